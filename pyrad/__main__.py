@@ -1,0 +1,3 @@
+from pyrad.cli import main
+
+main()

@@ -1,0 +1,94 @@
+"""`pyrad <command> ...`: one console script whose subcommands are Radiance's programs.
+
+Each command lives in pyrad/commands/<name>.py and provides ``HELP`` (its option summary, shown by
+``-help``/``--help``) and ``main(argv) -> int``. Commands raise PyradError for anything the user
+did wrong; this module turns that into ``pyrad CMD: error: ...`` on stderr and exit status 1
+(2 for usage errors), so no user ever sees a traceback for bad input.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import os
+import sys
+
+from pyrad.errors import PyradError
+
+# name -> one-line summary; the module is pyrad.commands.<name>.
+COMMANDS: dict[str, str] = {
+    "oconv": "compile scene files into a scene pyrad renders quickly",
+    "rpict": "render a picture of a scene",
+    "rtrace": "trace rays given on standard input",
+    "pfilt": "filter, scale and expose a picture",
+    "getinfo": "print a picture's header, or add lines to it",
+    "pflip": "flip a picture horizontally or vertically",
+    "pvalue": "convert a picture to or from pixel values",
+    "ra_png": "convert a picture to PNG (exposure, sRGB or gamma)",
+    "ra_tiff": "convert a picture to TIFF (exposure, sRGB or gamma)",
+    "ra_exr": "convert between Radiance pictures and OpenEXR",
+    "genbox": "generate a box (optionally rounded or bevelled)",
+    "genworm": "generate a worm: a tube along a parametric curve",
+    "xform": "transform, rename and array scene primitives",
+    "gensky": "generate a CIE sky description",
+}
+
+
+def _module_name(command: str) -> str:
+    return f"pyrad.commands.{command}"
+
+
+def available_commands() -> list[str]:
+    """Registered commands whose module is present in this installation."""
+    return [c for c in COMMANDS if importlib.util.find_spec(_module_name(c)) is not None]
+
+
+def _print_overview() -> None:
+    print("usage: pyrad COMMAND [options] [files]\n")
+    print("Radiance's programs, with Radiance's own options. 'pyrad COMMAND -help' lists a")
+    print("command's options.\n\ncommands:")
+    for name in available_commands():
+        print(f"  {name:<10} {COMMANDS[name]}")
+
+
+def run_command(command: str, argv: list[str]) -> int:
+    """Run one command as the console script would, returning its exit status."""
+    if command not in available_commands():
+        print(f"pyrad: unknown command '{command}' (pyrad --help lists them)", file=sys.stderr)
+        return 2
+    module = importlib.import_module(_module_name(command))
+    if any(word in ("-help", "--help") for word in argv):
+        print(module.HELP.rstrip())
+        return 0
+    try:
+        return int(module.main(argv) or 0)
+    except PyradError as exc:
+        print(f"pyrad {command}: error: {exc}", file=sys.stderr)
+        return exc.exit_status
+    except KeyboardInterrupt:
+        print(f"pyrad {command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # The reader of our output went away (e.g. `| head`): not an error worth a message.
+        _silence_stdout()
+        return 1
+
+
+def _silence_stdout() -> None:
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    if not args or args[0] in ("-h", "-help", "--help"):
+        _print_overview()
+        return 0 if args else 2
+    status = run_command(args[0], args[1:])
+    if argv is None:
+        sys.exit(status)
+    return status
+
+
+if __name__ == "__main__":
+    main()
