@@ -1,0 +1,1 @@
+"""The renderer: views, sampling, integration (rpict/rtrace)."""
