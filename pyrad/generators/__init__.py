@@ -1,0 +1,1 @@
+"""Scene generators (genbox, genworm, xform, gensky) as pure functions returning primitives."""
