@@ -1,1 +1,1 @@
-"""Scene generators (genbox, genworm, xform, gensky) as pure functions returning primitives."""
+"""Scene generators as pure functions: arguments in, primitives out (genbox, genworm, xform)."""
