@@ -1,0 +1,256 @@
+"""Reading .rad scene text into Primitive records, as Radiance's readobj() does.
+
+The lexical forms come from rad.lark (compiled by lark, then used here as plain regular
+expressions). The primitives themselves are count-driven (``5 .7 .1 .1 .06 .1``), so a hand loop
+groups words by their counts. Measured on a 100,000-polygon scene (1.9 M words): lark's LALR
+parser over the grammar takes ~9 s just to tokenize and build the tree; this scanner takes ~1 s,
+because each argument list is matched by one regular expression (``n`` numbers in a row) and
+converted in C, falling back to word-by-word reading only to explain an error.
+
+Semantics follow Radiance (src/common/readobj.c, readfargs.c, fgetword.c, words.c):
+
+* white space is ASCII white space; a word starting with ``"`` or ``'`` runs to the matching
+  quote (newlines included), any other word to the next white space;
+* ``#`` starts a comment, and ``!`` a command line, only where a primitive could start; inside a
+  primitive they are ordinary characters of a word;
+* a command line continues over newlines escaped with ``\\``;
+* ``modifier alias identifier reference`` has no argument lists (the reference is kept as the
+  one string argument, which is how pyrad.scene.writer prints it back);
+* any type word is accepted here; oconv checks types (pyrad/scene/types.py).
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from functools import lru_cache
+from pathlib import Path
+from typing import Iterable
+
+from lark import Lark
+
+from pyrad.errors import SceneError
+from pyrad.scene.primitive import Primitive
+from pyrad.scene.typography import normalize_typography
+
+_GRAMMAR_PATH = Path(__file__).with_name("rad.lark")
+
+
+def _load_terminals() -> dict[str, str]:
+    # Lexer-only mode keeps every terminal, including INTEGER and REAL that no rule uses.
+    parser = Lark(_GRAMMAR_PATH.read_text(), parser=None, lexer="basic")
+    return {t.name: t.pattern.to_regexp() for t in parser.terminals}
+
+
+_T = _load_terminals()
+_SPACE = "[ \t\n\r\f\v]"
+_END = f"(?=[ \t\n\r\f\v]|\\Z)"          # a word ends at white space or the end of the text
+
+_SKIP_SPACE = re.compile(f"{_SPACE}*")
+_COMMAND = re.compile(_T["COMMAND"])
+_WORD = re.compile(f"{_SPACE}*(?P<token>\"(?P<dq>[^\"]*)\"|'(?P<sq>[^']*)'"
+                   f"|(?P<open>[\"'])|(?P<word>{_T['WORD']}))")
+_IS_INT = re.compile(f"(?:{_T['INTEGER']})\\Z")
+_IS_REAL = re.compile(f"(?:{_T['REAL']})\\Z")
+
+# Beyond this many arguments the one-regex fast path is not compiled (the loop still works).
+_FAST_PATH_LIMIT = 100_000
+
+
+@lru_cache(maxsize=512)
+def _run_of(count: int, kind: str) -> re.Pattern:
+    """A pattern matching exactly ``count`` unquoted numbers of ``kind`` in a row."""
+    number = _T["INTEGER"] if kind == "int" else _T["REAL"]
+    return re.compile(f"(?:{_SPACE}*(?:{number}){_END}){{{count}}}")
+
+
+class _Scanner:
+    """Position in one scene text, with line numbers computed as the position moves on."""
+
+    def __init__(self, text: str, filename: str):
+        self.text = text
+        self.filename = filename
+        self.pos = 0
+        self._line_pos = 0
+        self._line = 1
+
+    def line_at(self, pos: int) -> int:
+        if pos >= self._line_pos:
+            self._line += self.text.count("\n", self._line_pos, pos)
+        else:
+            self._line = self.text.count("\n", 0, pos) + 1
+        self._line_pos = pos
+        return self._line
+
+    def error(self, message: str, pos: int) -> SceneError:
+        return SceneError(message, self.filename, self.line_at(pos))
+
+    def skip_space(self) -> int:
+        self.pos = _SKIP_SPACE.match(self.text, self.pos).end()
+        return self.pos
+
+    def word(self, what: str, owner: str | None = None) -> tuple[str, bool, int]:
+        """The next word (quotes removed), whether it was quoted, and where it starts."""
+        m = _WORD.match(self.text, self.pos)
+        if m is None:
+            where = f" of {owner}" if owner else ""
+            raise self.error(f"unexpected end of file: expected {what}{where}", len(self.text))
+        self.pos = m.end()
+        start = m.start("token")
+        if m.group("open") is not None:
+            raise self.error(f"unterminated quote {m.group('open')} in {what}"
+                             + (f" of {owner}" if owner else "")
+                             + " (the closing quote is missing)", start)
+        if m.group("word") is not None:
+            return m.group("word"), False, start
+        text = m.group("dq") if m.group("dq") is not None else m.group("sq")
+        return text, True, start
+
+
+def _describe(prim_type: str, name: str) -> str:
+    return f"{prim_type} '{name}'"
+
+
+def _read_count(sc: _Scanner, kind: str, owner: str) -> int:
+    word, _, start = sc.word(f"the number of {kind} arguments", owner)
+    if not _IS_INT.match(word) or int(word) < 0:
+        raise sc.error(f"{owner}: expected the number of {kind} arguments, found '{word}'",
+                       start)
+    return int(word)
+
+
+def _read_numbers(sc: _Scanner, count: int, kind: str, owner: str,
+                  count_pos: int) -> tuple:
+    """``count`` numbers (kind 'int' or 'real'), by the fast path when they are plain."""
+    if count == 0:
+        return ()
+    convert = int if kind == "int" else float
+    if count <= _FAST_PATH_LIMIT:
+        m = _run_of(count, kind).match(sc.text, sc.pos)
+        if m is not None:
+            sc.pos = m.end()
+            return tuple(map(convert, m.group().split()))
+    check = _IS_INT if kind == "int" else _IS_REAL
+    label = "integer" if kind == "int" else "real"
+    values = []
+    for index in range(1, count + 1):
+        try:
+            word, _, start = sc.word(f"{label} argument {index} of {count}", owner)
+        except SceneError as exc:
+            if "end of file" in exc.bare_message:
+                raise sc.error(f"{owner}: the {label} argument count (line "
+                               f"{sc.line_at(count_pos)}) says {count}, but the file ends "
+                               f"after {index - 1}", len(sc.text)) from None
+            raise
+        if not check.match(word):
+            raise sc.error(_bad_number_message(word, index, count, label, owner, kind), start)
+        values.append(convert(word))
+    return tuple(values)
+
+
+def _bad_number_message(word: str, index: int, count: int, label: str, owner: str,
+                        kind: str) -> str:
+    message = f"{owner}: {label} argument {index} of {count} is '{word}', not "
+    message += "an integer" if kind == "int" else "a number"
+    if kind == "int" and _IS_REAL.match(word):
+        return message
+    if index > 1 and not _IS_REAL.match(word):
+        # A word where the count promised a number is most often the next primitive.
+        message += f" (the count says {count}; fewer were given?)"
+    return message
+
+
+def _read_strings(sc: _Scanner, count: int, owner: str, count_pos: int) -> tuple[str, ...]:
+    values = []
+    for index in range(1, count + 1):
+        try:
+            word, _, _ = sc.word(f"string argument {index} of {count}", owner)
+        except SceneError as exc:
+            if "end of file" in exc.bare_message:
+                raise sc.error(f"{owner}: the string argument count (line "
+                               f"{sc.line_at(count_pos)}) says {count}, but the file ends "
+                               f"after {index - 1}", len(sc.text)) from None
+            raise
+        values.append(word)
+    return tuple(values)
+
+
+def _read_primitive(sc: _Scanner) -> Primitive:
+    start = sc.pos
+    modifier, _, _ = sc.word("a modifier")
+    prim_type, _, _ = sc.word("a type", f"primitive with modifier '{modifier}'")
+    name, _, _ = sc.word("an identifier", f"{prim_type} primitive")
+    owner = _describe(prim_type, name)
+    line = sc.line_at(start)
+    if prim_type == "alias":
+        reference, _, _ = sc.word("the referenced primitive", f"alias '{name}'")
+        return Primitive(modifier, prim_type, name, (reference,), (), (), sc.filename, line)
+    count_pos = sc.skip_space()
+    nstrings = _read_count(sc, "string", owner)
+    strings = _read_strings(sc, nstrings, owner, count_pos)
+    count_pos = sc.skip_space()
+    nints = _read_count(sc, "integer", owner)
+    ints = _read_numbers(sc, nints, "int", owner, count_pos)
+    count_pos = sc.skip_space()
+    nreals = _read_count(sc, "real", owner)
+    reals = _read_numbers(sc, nreals, "real", owner, count_pos)
+    return Primitive(modifier, prim_type, name, strings, ints, reals, sc.filename, line)
+
+
+def read_scene_text(text: str, filename: str = "<stdin>", *,
+                    allow_commands: bool = False) -> list[Primitive]:
+    """Parse .rad text into primitives, expanding inline ``!`` commands.
+
+    Typographic characters (curly quotes, dashes, no-break spaces) are first mapped to ASCII with
+    one warning. Errors are SceneErrors naming ``filename`` and the line."""
+    from pyrad.scene.inline import run_inline_command  # inline.py reads command output with us
+
+    text = normalize_typography(text, filename)
+    sc = _Scanner(text, filename)
+    primitives: list[Primitive] = []
+    end = len(text)
+    while sc.skip_space() < end:
+        first = text[sc.pos]
+        if first == "#":
+            newline = text.find("\n", sc.pos)
+            sc.pos = end if newline < 0 else newline + 1
+        elif first == "!":
+            m = _COMMAND.match(text, sc.pos)
+            line = sc.line_at(sc.pos)
+            sc.pos = m.end()
+            primitives.extend(run_inline_command(m.group()[1:], filename, line,
+                                                 allow_commands=allow_commands))
+        else:
+            primitives.append(_read_primitive(sc))
+    return primitives
+
+
+def _decode(data: bytes) -> str:
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        # Radiance reads bytes; old scenes in Latin-1 still have ASCII syntax.
+        return data.decode("latin-1")
+
+
+def read_scene_file(path: str | Path, *, allow_commands: bool = False) -> list[Primitive]:
+    """Read one .rad file (no search path: named files are opened as given, like oconv)."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise SceneError(f"cannot open scene file ({reason})", str(path)) from None
+    return read_scene_text(_decode(data), str(path), allow_commands=allow_commands)
+
+
+def read_scene_files(paths: Iterable[str | Path], *,
+                     allow_commands: bool = False) -> list[Primitive]:
+    """Read several scene files in order; '-' is standard input."""
+    primitives: list[Primitive] = []
+    for path in paths:
+        if str(path) == "-":
+            text = _decode(sys.stdin.buffer.read())
+            primitives.extend(read_scene_text(text, "<stdin>", allow_commands=allow_commands))
+        else:
+            primitives.extend(read_scene_file(path, allow_commands=allow_commands))
+    return primitives
