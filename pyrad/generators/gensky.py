@@ -32,7 +32,11 @@ from pyrad.scene.primitive import Primitive
 
 SKY_EFFICACY = 203.0   # lm/W, Radiance's D65 efficacy used for skylight
 SUN_EFFICACY = 208.0   # lm/W, illuminant B, for direct sun
-SUN_SOLID_ANGLE = 6e-5  # sr, the 0.5 degree solar disc as gensky accounts for it
+# Solid angle of the 0.5 degree solar disc, 2*pi*(1 - cos 0.25 deg): converts a horizontal
+# direct irradiance (-R) to radiance, as Radiance 6 gensky does. Its older, rounder value is
+# still what gensky uses for the sun's share of the ground's brightness.
+SUN_SOLID_ANGLE = 5.98e-5  # sr
+SUN_SOLID_ANGLE_GROUND = 6e-5  # sr
 MAX_SUN_ALTITUDE = 87.0 * solar.DEGREE  # the clear-sky formula is singular at the zenith
 
 
@@ -81,7 +85,7 @@ class SkyRequest:
     turbidity: float = 2.45
     latitude: float = solar.DEFAULT_SITE.latitude / solar.DEGREE
     longitude: float = solar.DEFAULT_SITE.longitude / solar.DEGREE
-    meridian: float = solar.DEFAULT_SITE.meridian / solar.DEGREE
+    meridian: float = 120.0  # degrees west: DEFAULT_SITE.meridian
 
     def site(self) -> solar.Site:
         meridian = self.meridian if self.zone_meridian is None else self.zone_meridian
@@ -326,7 +330,7 @@ def compute_sky(request: SkyRequest) -> Sky:
     solar_radiance = 0.0
     if has_sun_light:
         solar_radiance = _solar_radiance(request, sun_dir[2])
-        ground += SUN_SOLID_ANGLE / math.pi * solar_radiance * sun_dir[2]
+        ground += SUN_SOLID_ANGLE_GROUND / math.pi * solar_radiance * sun_dir[2]
     elif request.sun and not request.sky.is_overcast and sun_wanted and sun_dir[2] <= 0.0:
         warnings.append("sun is below the horizon: no sun source generated")
     ground *= request.ground_reflectance
