@@ -1,0 +1,44 @@
+"""pyrad genworm: Radiance's genworm (a worm: spheres joined by cones along a curve)."""
+
+from __future__ import annotations
+
+import sys
+
+from pyrad.errors import UsageError
+from pyrad.generators.genworm import genworm
+from pyrad.scene.primitive import Primitive
+from pyrad.scene.writer import write_primitives
+
+HELP = """\
+usage: pyrad genworm material name x(t) y(t) z(t) r(t) nseg [-e expr] [-f file]
+
+A worm along the curve (x(t), y(t), z(t)), 0 <= t <= 1, of radius r(t): nseg+1 spheres joined
+by cones (cylinders where the radius does not change), as Radiance's genworm makes it.
+The functions are .cal expressions of t; nseg is an expression too.
+  -e expr    define .cal variables or functions first
+  -f file    load a .cal file first (searched on the RAYPATH)
+"""
+
+_USAGE = "usage: genworm material name x(t) y(t) z(t) r(t) nseg [-e expr] [-f file]"
+
+
+def generate(argv: list[str], input: list[Primitive] | None = None) -> list[Primitive]:
+    if len(argv) < 7:
+        raise UsageError(_USAGE)
+    definitions = []
+    rest = argv[7:]
+    i = 0
+    while i < len(rest):
+        if rest[i] not in ("-e", "-f"):
+            raise UsageError(f"genworm: unexpected argument '{rest[i]}'\n{_USAGE}")
+        if i + 1 >= len(rest):
+            raise UsageError(f"option {rest[i]} needs a value")
+        definitions.append((rest[i], rest[i + 1]))
+        i += 2
+    return genworm(*argv[:7], exprs=definitions)
+
+
+def main(argv: list[str]) -> int:
+    prims = generate(argv)
+    write_primitives(prims, sys.stdout, header=" ".join(["genworm", *argv]))
+    return 0
