@@ -2,10 +2,11 @@
 
 The lexical forms come from rad.lark (compiled by lark, then used here as plain regular
 expressions). The primitives themselves are count-driven (``5 .7 .1 .1 .06 .1``), so a hand loop
-groups words by their counts. Measured on a 100,000-polygon scene (1.9 M words): lark's LALR
-parser over the grammar takes ~9 s just to tokenize and build the tree; this scanner takes ~1 s,
-because each argument list is matched by one regular expression (``n`` numbers in a row) and
-converted in C, falling back to word-by-word reading only to explain an error.
+groups words by their counts. Measured on a 100,000-polygon scene (20 MB, 1.8 M words): lark's
+lexer alone takes 4.6 s and its LALR parser 16 s; this scanner reads the whole scene in 0.8 s,
+because the usual header (``mod type id 0 0 n``) and each run of ``n`` numbers are matched by one
+regular expression each and converted in C, falling back to word-by-word reading for quoted
+words, string arguments and to explain errors.
 
 Semantics follow Radiance (src/common/readobj.c, readfargs.c, fgetword.c, words.c):
 
@@ -52,6 +53,11 @@ _WORD = re.compile(f"{_SPACE}*(?P<token>\"(?P<dq>[^\"]*)\"|'(?P<sq>[^']*)'"
                    f"|(?P<open>[\"'])|(?P<word>{_T['WORD']}))")
 _IS_INT = re.compile(f"(?:{_T['INTEGER']})\\Z")
 _IS_REAL = re.compile(f"(?:{_T['REAL']})\\Z")
+
+# The usual primitive: three unquoted words, no strings, no integers, then the real count.
+_PLAIN = "[^ \t\n\r\f\v\"'][^ \t\n\r\f\v]*"
+_PLAIN_HEADER = re.compile(f"({_PLAIN}){_SPACE}+({_PLAIN}){_SPACE}+({_PLAIN}){_SPACE}+"
+                           f"0{_SPACE}+0{_SPACE}+([0-9]+){_END}")
 
 # Beyond this many arguments the one-regex fast path is not compiled (the loop still works).
 _FAST_PATH_LIMIT = 100_000
@@ -143,21 +149,20 @@ def _read_numbers(sc: _Scanner, count: int, kind: str, owner: str,
                                f"after {index - 1}", len(sc.text)) from None
             raise
         if not check.match(word):
-            raise sc.error(_bad_number_message(word, index, count, label, owner, kind), start)
+            wanted = "an integer" if kind == "int" else "a number"
+            message = f"{owner}: {label} argument {index} of {count} is '{word}', not {wanted}"
+            if _starts_later_line(sc.text, start, count_pos) and not _IS_REAL.match(word):
+                # A word opening a new line where a number was promised is most often the
+                # next primitive: the count is larger than the list.
+                message += f" (the count says {count}; fewer were given?)"
+            raise sc.error(message, start)
         values.append(convert(word))
     return tuple(values)
 
 
-def _bad_number_message(word: str, index: int, count: int, label: str, owner: str,
-                        kind: str) -> str:
-    message = f"{owner}: {label} argument {index} of {count} is '{word}', not "
-    message += "an integer" if kind == "int" else "a number"
-    if kind == "int" and _IS_REAL.match(word):
-        return message
-    if index > 1 and not _IS_REAL.match(word):
-        # A word where the count promised a number is most often the next primitive.
-        message += f" (the count says {count}; fewer were given?)"
-    return message
+def _starts_later_line(text: str, pos: int, count_pos: int) -> bool:
+    line_start = text.rfind("\n", 0, pos) + 1
+    return line_start > count_pos and not text[line_start:pos].strip(" \t\r\f\v")
 
 
 def _read_strings(sc: _Scanner, count: int, owner: str, count_pos: int) -> tuple[str, ...]:
@@ -176,6 +181,20 @@ def _read_strings(sc: _Scanner, count: int, owner: str, count_pos: int) -> tuple
 
 
 def _read_primitive(sc: _Scanner) -> Primitive:
+    start = sc.pos
+    m = _PLAIN_HEADER.match(sc.text, start)
+    if m is not None and m.group(2) != "alias":
+        modifier, prim_type, name, nreals = m.groups()
+        sc.pos = m.end()
+        owner = _describe(prim_type, name)
+        reals = _read_numbers(sc, int(nreals), "real", owner, m.start(4))
+        return Primitive(modifier, prim_type, name, (), (), reals, sc.filename,
+                         sc.line_at(start))
+    return _read_primitive_slowly(sc)
+
+
+def _read_primitive_slowly(sc: _Scanner) -> Primitive:
+    """Any primitive, word by word (quoted words, string or integer arguments, errors)."""
     start = sc.pos
     modifier, _, _ = sc.word("a modifier")
     prim_type, _, _ = sc.word("a type", f"primitive with modifier '{modifier}'")
