@@ -1,0 +1,284 @@
+"""Radiance pictures: reading and writing RGBE/XYZE files (and OpenEXR), with their headers.
+
+Public API (other modules code against this):
+
+``read_picture(path_or_stream) -> (rgb, header)``
+    ``rgb`` is float32 (H, W, 3) in DISPLAY order: row 0 is the top of the true image, column 0
+    its left, whatever scanline order the file uses. ``header`` is a :class:`Header`;
+    ``header.orientation`` (e.g. ``"-Y +X"``) and ``header.resolution`` (a :class:`Resolution`)
+    remember the file's resolution line. XYZE pictures are returned as stored (X, Y, Z);
+    ``header.format`` tells which. Names ending in ``.exr`` (or data starting with the OpenEXR
+    magic number) are read as OpenEXR. A path of None or ``"-"`` reads standard input.
+
+``write_picture(path_or_stream, rgb, header=None)``
+    Writes ``rgb`` (H, W, 3, display order) as a run-length RGBE picture, or OpenEXR when the
+    name ends in ``.exr``. The header's lines are written as they are, with its FORMAT line
+    replaced by the picture's format (``header.format`` if it is XYZE, else RGBE); add your
+    command line first with ``header.add_command(argv)``. Scanline order comes from
+    ``header.orientation`` when set, else the standard ``-Y H +X W``. Named files are written
+    atomically; None or ``"-"`` writes standard output.
+
+Large pictures without extra copies (what pfilt uses):
+
+``open_picture(path_or_stream) -> PictureFile``
+    Reads the header and resolution line only. ``pic.header``, ``pic.resolution``,
+    ``pic.width``/``pic.height`` (true image), ``pic.scanlen``/``pic.nscans`` (file order),
+    ``pic.read_scanlines(count)`` -> float32 (count, scanlen, 3) next scanlines in FILE order,
+    ``pic.read_colrs(count)`` -> the raw uint8 (count, scanlen, 4) pixels, ``pic.read_all()`` ->
+    the whole picture in display order. For a standard picture the file order is the display
+    order, so a block of scanlines is a block of display rows, top first.
+``read_picture_stream(stream, name)``: ``read_picture`` for an open binary stream.
+``PictureWriter(stream, header, width, height)``: ``write_scanlines(rgb_block)`` writes
+    display rows top first (standard orientation) as they are produced.
+``file_to_display(array, flags)`` / ``display_to_file(array, flags)``: reorder an array between
+    file scanline order and display order (views, no copy).
+``float_to_rgbe`` / ``rgbe_to_float``: Radiance's exact pixel encoding.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+from typing import BinaryIO
+
+import numpy as np
+
+from pyrad.errors import PyradError
+from pyrad.image.header import (
+    MAGIC,
+    ORIENTATIONS,
+    PICTURE_FORMATS,
+    PIXSTANDARD,
+    RGBE_FORMAT,
+    XDECR,
+    XYZE_FORMAT,
+    YDECR,
+    YMAJOR,
+    Header,
+    Resolution,
+    flags_from_orientation,
+    format_command,
+    parse_resolution,
+    split_header,
+)
+from pyrad.image.rgbe import ScanlineDecoder, encode_scanlines, float_to_rgbe, rgbe_to_float
+from pyrad.streams import atomic_output, open_input
+
+EXR_MAGIC = b"\x76\x2f\x31\x01"
+
+__all__ = [
+    "Header", "Resolution", "PictureFile", "PictureWriter", "read_picture", "write_picture",
+    "read_picture_stream", "open_picture", "file_to_display", "display_to_file",
+    "float_to_rgbe", "rgbe_to_float", "read_header", "RGBE_FORMAT", "XYZE_FORMAT",
+    "ORIENTATIONS", "PIXSTANDARD", "XDECR", "YDECR", "YMAJOR", "MAGIC", "format_command",
+]
+
+
+# ---------------------------------------------------------------------------------------------
+# orientation
+def file_to_display(array: np.ndarray, flags: int) -> np.ndarray:
+    """(nscans, scanlen, ...) in file order -> (H, W, ...) display order (a view)."""
+    if not flags & YMAJOR:
+        array = array.swapaxes(0, 1)  # scanlines are columns
+    if not flags & YDECR:
+        array = array[::-1]  # first scanline/pixel is the bottom
+    if flags & XDECR:
+        array = array[:, ::-1]
+    return array
+
+
+def display_to_file(array: np.ndarray, flags: int) -> np.ndarray:
+    """(H, W, ...) display order -> (nscans, scanlen, ...) file order (a view)."""
+    if flags & XDECR:
+        array = array[:, ::-1]
+    if not flags & YDECR:
+        array = array[::-1]
+    if not flags & YMAJOR:
+        array = array.swapaxes(0, 1)
+    return array
+
+
+# ---------------------------------------------------------------------------------------------
+# reading
+def _source_name(source) -> str:
+    if source is None or str(source) == "-":
+        return "<stdin>"
+    return str(getattr(source, "name", source))
+
+
+def _read_all(source) -> tuple[bytes, str]:
+    name = _source_name(source)
+    if hasattr(source, "read"):
+        return source.read(), name
+    stream = open_input(source)
+    try:
+        return stream.read(), name
+    except OSError as exc:
+        raise PyradError(f"cannot read '{name}': {exc.strerror}") from None
+    finally:
+        if stream is not sys.stdin.buffer:
+            stream.close()
+
+
+def read_header(data: bytes, name: str) -> tuple[Header, int]:
+    """Parse the header of a picture held in ``data``; (Header, offset of resolution line)."""
+    lines, offset = split_header(data, name)
+    header = Header(lines)
+    if not lines[0].startswith("#?") and header.format is None:
+        raise PyradError(f"{name}: no Radiance header (not a Radiance picture)")
+    fmt = header.format
+    if fmt is not None and fmt not in PICTURE_FORMATS:
+        raise PyradError(f"{name}: not a Radiance picture (FORMAT={fmt}, expected "
+                         f"{RGBE_FORMAT} or {XYZE_FORMAT})")
+    return header, offset
+
+
+class PictureFile:
+    """A Radiance picture whose header is read and whose scanlines are read on demand."""
+
+    def __init__(self, data: bytes, name: str):
+        self.name = name
+        self.header, offset = read_header(data, name)
+        end = data.find(b"\n", offset, offset + 256)
+        if end < 0:
+            raise PyradError(f"{name}: missing resolution line (truncated picture)")
+        resolution = parse_resolution(data[offset:end].decode("latin-1"))
+        if resolution is None:
+            text = data[offset:end].decode("latin-1", "replace")[:40]
+            raise PyradError(f"{name}: bad resolution line '{text}'")
+        self.resolution = resolution
+        self.header.resolution = resolution
+        self.header.orientation = resolution.orientation
+        self._decoder = ScanlineDecoder(data, end + 1, resolution.scanlen, resolution.nscans,
+                                        name)
+
+    width = property(lambda self: self.resolution.xres)
+    height = property(lambda self: self.resolution.yres)
+    scanlen = property(lambda self: self.resolution.scanlen)
+    nscans = property(lambda self: self.resolution.nscans)
+    flags = property(lambda self: self.resolution.flags)
+
+    @property
+    def scanlines_left(self) -> int:
+        return self.nscans - self._decoder.done
+
+    def read_colrs(self, count: int | None = None) -> np.ndarray:
+        """The next scanlines' raw pixels, (count, scanlen, 4) uint8 in file order."""
+        return self._decoder.read(self.scanlines_left if count is None else count)
+
+    def read_scanlines(self, count: int | None = None) -> np.ndarray:
+        """The next scanlines as float32 (count, scanlen, 3) in file order."""
+        return rgbe_to_float(self.read_colrs(count))
+
+    def read_all(self) -> np.ndarray:
+        """All remaining scanlines as float32 (H, W, 3) in display order."""
+        rgb = rgbe_to_float(self.read_colrs())
+        if self.flags != PIXSTANDARD:
+            rgb = np.ascontiguousarray(file_to_display(rgb, self.flags))
+        return rgb
+
+
+def open_picture(source) -> PictureFile:
+    """Open a Radiance picture (path, stream, or None/'-' for stdin); reads the header."""
+    data, name = _read_all(source)
+    return PictureFile(data, name)
+
+
+def read_picture_stream(stream: BinaryIO, name: str = "<stdin>") -> tuple[np.ndarray, Header]:
+    """read_picture for an open binary stream."""
+    data = stream.read()
+    return _picture_from_bytes(data, name)
+
+
+def _picture_from_bytes(data: bytes, name: str) -> tuple[np.ndarray, Header]:
+    if data[:4] == EXR_MAGIC:
+        from pyrad.image.exr import read_exr_bytes
+
+        return read_exr_bytes(data, name)
+    pic = PictureFile(data, name)
+    return pic.read_all(), pic.header
+
+
+def read_picture(source) -> tuple[np.ndarray, Header]:
+    """Read a Radiance picture or OpenEXR file: (float32 (H, W, 3) display order, Header)."""
+    if isinstance(source, (str, os.PathLike)) and str(source).lower().endswith(".exr"):
+        from pyrad.image.exr import read_exr
+
+        return read_exr(source)
+    data, name = _read_all(source)
+    return _picture_from_bytes(data, name)
+
+
+# ---------------------------------------------------------------------------------------------
+# writing
+def _checked_rgb(rgb) -> np.ndarray:
+    array = np.asarray(rgb)
+    if array.ndim != 3 or array.shape[2] != 3 or array.shape[0] < 1 or array.shape[1] < 1:
+        raise PyradError(f"a picture must be an (H, W, 3) array, got shape {array.shape}")
+    return array
+
+
+def picture_bytes(rgb, header: Header | None = None, orientation=None) -> bytes:
+    """The complete RGBE/XYZE file for ``rgb`` (display order) and ``header``."""
+    rgb = _checked_rgb(rgb)
+    header = header.copy() if header is not None else Header()
+    flags = flags_from_orientation(orientation if orientation is not None else header.orientation)
+    fmt = XYZE_FORMAT if header.format == XYZE_FORMAT else RGBE_FORMAT
+    header.set_format(fmt)
+    height, width = rgb.shape[:2]
+    resolution = Resolution(flags, width, height)
+    colrs = float_to_rgbe(display_to_file(rgb, flags))
+    return header.to_bytes() + resolution.line().encode() + encode_scanlines(colrs)
+
+
+def colrs_bytes(colrs: np.ndarray, header: Header, resolution: Resolution) -> bytes:
+    """A picture file from raw pixels already in file order (pflip, getinfo -a)."""
+    return (header.to_bytes() + resolution.line().encode()
+            + encode_scanlines(np.asarray(colrs, dtype=np.uint8)))
+
+
+def write_bytes(target, data: bytes) -> None:
+    """Write ``data`` to a stream, or atomically to a named file (None/'-': stdout)."""
+    if hasattr(target, "write"):
+        target.write(data)
+        return
+    try:
+        with atomic_output(target) as out:
+            out.write(data)
+    except OSError as exc:
+        raise PyradError(f"cannot write '{target}': {exc.strerror}") from None
+
+
+def write_picture(target, rgb, header: Header | None = None) -> None:
+    """Write (H, W, 3) ``rgb`` as a Radiance picture, or OpenEXR for names ending in .exr."""
+    if isinstance(target, (str, os.PathLike)) and str(target).lower().endswith(".exr"):
+        from pyrad.image.exr import write_exr
+
+        write_exr(target, rgb, header)
+        return
+    write_bytes(target, picture_bytes(rgb, header))
+
+
+class PictureWriter:
+    """Write a standard-orientation picture a block of display rows at a time (top first)."""
+
+    def __init__(self, stream: BinaryIO, header: Header | None, width: int, height: int):
+        header = header.copy() if header is not None else Header()
+        fmt = XYZE_FORMAT if header.format == XYZE_FORMAT else RGBE_FORMAT
+        header.set_format(fmt)
+        self.stream = stream
+        self.width, self.height = width, height
+        self.rows_written = 0
+        stream.write(header.to_bytes() + Resolution(PIXSTANDARD, width, height).line().encode())
+
+    def write_scanlines(self, rgb: np.ndarray) -> None:
+        rgb = _checked_rgb(rgb)
+        if rgb.shape[1] != self.width or self.rows_written + rgb.shape[0] > self.height:
+            raise PyradError("PictureWriter: block does not fit the picture")
+        self.stream.write(encode_scanlines(float_to_rgbe(rgb)))
+        self.rows_written += rgb.shape[0]
+
+
+def is_exr_name(path) -> bool:
+    return path is not None and Path(str(path)).suffix.lower() == ".exr"
