@@ -1,0 +1,146 @@
+"""A bounding volume hierarchy over the exact quadrics (spheres, cones, rings), traversed for
+whole batches of rays at once.
+
+Testing every ray against every quadric costs rays x quadrics; genworm alone makes hundreds of
+spheres and cones.  The hierarchy is built once (median splits of box centroids along the widest
+axis, a few primitives per leaf) and traversed breadth first over (ray, node) pairs: each round
+tests all live pairs' boxes in one vectorized slab test, drops pairs whose box is missed or lies
+beyond the ray's best hit so far, intersects the leaves' primitives family by family, and
+replaces interior nodes by their two children.  The number of rounds is the tree depth; the work
+per ray is the handful of boxes along its path, not the primitive count.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+LEAF_SIZE = 4
+BOX_PAD = 1e-9   # relative padding so rounding never lets a ray slip between box and surface
+
+
+@dataclass(frozen=True)
+class QuadricHits:
+    t: np.ndarray        # (N,) float64, inf where nothing was hit
+    family: np.ndarray   # (N,) int8 index into QuadricIndex.families, -1 for a miss
+    row: np.ndarray      # (N,) int64 row within that family's table, -1 for a miss
+
+
+class QuadricIndex:
+    """Nearest-hit queries over several quadric tables (each with bounds/intersect/normals)."""
+
+    def __init__(self, families):
+        self.families = list(families)
+        counts = [len(f) for f in self.families]
+        self.prim_family = np.repeat(np.arange(len(counts), dtype=np.int8), counts)
+        self.prim_row = np.concatenate([np.arange(c) for c in counts]) if counts else np.zeros(0, int)
+        self.prim_row = self.prim_row.astype(np.int64)
+        boxes = [f.bounds() for f in self.families if len(f)]
+        if boxes:
+            lo = np.concatenate([b[0] for b in boxes])
+            hi = np.concatenate([b[1] for b in boxes])
+            pad = BOX_PAD * (np.abs(lo) + np.abs(hi) + (hi - lo)) + 1e-12
+            lo, hi = lo - pad, hi + pad
+        else:
+            lo = hi = np.zeros((0, 3))
+        self._build(lo, hi)
+
+    def __len__(self) -> int:
+        return len(self.prim_row)
+
+    # ---- construction -------------------------------------------------------------------
+    def _build(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        node_lo, node_hi, left, right, first, count = [], [], [], [], [], []
+        order = np.arange(len(lo))
+        centroid = 0.5 * (lo + hi)
+        if len(lo):
+            stack = [(0, len(lo), None, False)]   # (start, end, parent, is_right_child)
+            while stack:
+                start, end, parent, is_right = stack.pop()
+                idx = order[start:end]
+                node = len(node_lo)
+                node_lo.append(lo[idx].min(axis=0))
+                node_hi.append(hi[idx].max(axis=0))
+                left.append(-1), right.append(-1), first.append(start), count.append(end - start)
+                if parent is not None:
+                    (right if is_right else left)[parent] = node
+                if end - start <= LEAF_SIZE:
+                    continue
+                spread = centroid[idx].max(axis=0) - centroid[idx].min(axis=0)
+                axis = int(np.argmax(spread))
+                order[start:end] = idx[np.argsort(centroid[idx, axis], kind="stable")]
+                mid = (start + end) // 2
+                count[node] = 0   # interior
+                stack.append((mid, end, node, True))
+                stack.append((start, mid, node, False))
+        self.node_lo = np.array(node_lo).reshape(-1, 3)
+        self.node_hi = np.array(node_hi).reshape(-1, 3)
+        self.node_left = np.array(left, dtype=np.int64)
+        self.node_right = np.array(right, dtype=np.int64)
+        self.node_first = np.array(first, dtype=np.int64)
+        self.node_count = np.array(count, dtype=np.int64)
+        self.order = order
+
+    # ---- queries ------------------------------------------------------------------------
+    def nearest(self, origins, dirs, tmin, tmax) -> QuadricHits:
+        """Nearest quadric hit of each ray with t in (tmin, tmax] (per-ray arrays)."""
+        n = len(origins)
+        best_t = np.full(n, np.inf)
+        family = np.full(n, -1, np.int8)
+        row = np.full(n, -1, np.int64)
+        if len(self.node_lo) == 0 or n == 0:
+            return QuadricHits(best_t, family, row)
+        limit = np.array(tmax, np.float64, copy=True)   # shrinks to the best hit so far
+        with np.errstate(divide="ignore"):
+            inv_dir = 1.0 / dirs
+        ray = np.arange(n)
+        node = np.zeros(n, np.int64)
+        while ray.size:
+            t_enter, t_exit = _slab(self.node_lo[node], self.node_hi[node], origins[ray],
+                                    inv_dir[ray])
+            live = (t_enter <= t_exit) & (t_exit > tmin[ray]) & (t_enter <= limit[ray])
+            ray, node = ray[live], node[live]
+            leaf = self.node_count[node] > 0
+            self._intersect_leaves(ray[leaf], node[leaf], origins, dirs, tmin, limit,
+                                   best_t, family, row)
+            inner_ray, inner_node = ray[~leaf], node[~leaf]
+            ray = np.concatenate([inner_ray, inner_ray])
+            node = np.concatenate([self.node_left[inner_node], self.node_right[inner_node]])
+        return QuadricHits(best_t, family, row)
+
+    def _intersect_leaves(self, ray, node, origins, dirs, tmin, limit, best_t, family, row):
+        if ray.size == 0:
+            return
+        counts = self.node_count[node]
+        pair_ray = np.repeat(ray, counts)
+        starts = np.repeat(self.node_first[node] - np.cumsum(counts) + counts, counts)
+        prim = self.order[starts + np.arange(pair_ray.size)]
+        fam_of = self.prim_family[prim]
+        for k, table in enumerate(self.families):
+            sel = fam_of == k
+            if not sel.any():
+                continue
+            r = pair_ray[sel]
+            rows = self.prim_row[prim[sel]]
+            t = table.intersect(rows, origins[r], dirs[r], tmin[r], limit[r])
+            hit = np.isfinite(t)
+            r, rows, t = r[hit], rows[hit], t[hit]
+            np.minimum.at(best_t, r, t)
+            win = t == best_t[r]
+            family[r[win]] = k
+            row[r[win]] = rows[win]
+            limit[r[win]] = t[win]
+
+
+def _slab(lo, hi, origin, inv_dir):
+    """Entry and exit t of rays through boxes (NaN from 0 * inf is ignored by fmin/fmax,
+    which keeps a ray lying in a slab's plane conservatively inside)."""
+    with np.errstate(invalid="ignore"):
+        t0 = (lo - origin) * inv_dir
+        t1 = (hi - origin) * inv_dir
+        near = np.fmin(t0, t1)
+        far = np.fmax(t0, t1)
+        t_enter = np.fmax(np.fmax(near[:, 0], near[:, 1]), near[:, 2])
+        t_exit = np.fmin(np.fmin(far[:, 0], far[:, 1]), far[:, 2])
+    return t_enter, t_exit

@@ -1,0 +1,243 @@
+"""The nearest-hit ray query: triangles through Embree, quadrics exactly, one answer per ray.
+
+Polygons arrive triangulated (float32 vertices, int32 indices, each triangle tagged with the
+surface it came from).  Spheres, cones and rings arrive as exact tables (pyrad.geometry.sphere,
+.cone, .ring) and are never tessellated.  ``Tracer.nearest`` returns a ``Hits`` structure of
+arrays; ``Tracer.occluded`` answers shadow rays.
+
+Self-intersection policy (Radiance's, src/rt/raytrace.c rayreject): a hit counts only when
+FTINY < t <= tmax, with FTINY = 1e-6 and t measured from the unmodified origin along the
+(unit) direction.  Radiance starts a reflected or transmitted ray exactly at the parent's hit
+point; the FTINY floor is what keeps it off its own surface.  Quadrics are solved in float64
+and obey that rule directly.  Embree works in float32, so its answer is only a candidate:
+  * the ray is handed to Embree from ``origin + FTINY * dir`` (Embree has no tnear argument);
+  * the candidate triangle is re-intersected in float64 against the plane of its vertices,
+    which gives the exact t, point and normal;
+  * if that exact t is <= FTINY, Embree has re-found the surface the ray starts on (float32
+    rounding of the origin put it on the wrong side); the ray is retraced from a start pushed
+    further along, ``FTINY + s * S`` with S = 1 + max |origin component| and s = 1e-6, 1e-5,
+    1e-4, the largest float32 rounding of the origin being about 6e-8 S.  So a genuine
+    triangle closer than that push is lost only on those retraced rays.
+The float64 re-intersection makes triangle distances agree with Radiance to about float32
+vertex rounding (1e-7 relative), far inside 1e-5.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+from dataclasses import dataclass
+
+import numpy as np
+
+from pyrad.errors import PyradError
+from pyrad.geometry.cone import Cones
+from pyrad.geometry.quadratic import FTINY
+from pyrad.geometry.quadric_bvh import QuadricIndex
+from pyrad.geometry.ring import Rings
+from pyrad.geometry.sphere import Spheres
+
+MISS, TRIANGLE, SPHERE, CONE, RING = -1, 0, 1, 2, 3
+RETRY_PUSH = (1e-6, 1e-5, 1e-4)
+CHUNK = 1 << 16   # rays per work item: bounds memory and feeds both threads
+EMBREE_FAR = np.float32(3e38)
+
+
+@dataclass
+class Hits:
+    """Nearest hits of a batch of rays (structure of arrays, one entry per ray).
+
+    kind: MISS, TRIANGLE, SPHERE, CONE (cone/cup/cylinder/tube) or RING.
+    primitive: triangle index or row of the kind's table (-1 on a miss).
+    surface: the caller's surface index of what was hit (-1 on a miss).
+    t: distance along the unit direction (inf on a miss).
+    point: origin + t dir, float64 (the origin on a miss, as rtrace -op prints it).
+    normal: unit geometric normal with Radiance's orientation, not flipped toward the ray
+        (zero on a miss, as rtrace -oN prints it).
+    uv: barycentric (u, v) of triangle hits (Embree's, weight of vertex 1 and 2); 0 otherwise.
+    """
+
+    kind: np.ndarray
+    primitive: np.ndarray
+    surface: np.ndarray
+    t: np.ndarray
+    point: np.ndarray
+    normal: np.ndarray
+    uv: np.ndarray
+
+    @classmethod
+    def allocate(cls, n: int) -> "Hits":
+        return cls(np.full(n, MISS, np.int8), np.full(n, -1, np.int64),
+                   np.full(n, -1, np.int32), np.full(n, np.inf), np.zeros((n, 3)),
+                   np.zeros((n, 3)), np.zeros((n, 2)))
+
+    @property
+    def hit(self) -> np.ndarray:
+        return self.kind != MISS
+
+
+class Tracer:
+    """Nearest-hit and shadow queries over one scene's triangles and quadrics."""
+
+    def __init__(self, vertices=None, indices=None, triangle_surface=None, *,
+                 spheres: Spheres | None = None, cones: Cones | None = None,
+                 rings: Rings | None = None, threads: int = 2):
+        self.vertices = np.zeros((0, 3), np.float32) if vertices is None else \
+            np.ascontiguousarray(vertices, np.float32).reshape(-1, 3)
+        self.indices = np.zeros((0, 3), np.int32) if indices is None else \
+            np.ascontiguousarray(indices, np.int32).reshape(-1, 3)
+        ntri = len(self.indices)
+        self.triangle_surface = np.arange(ntri, dtype=np.int32) if triangle_surface is None \
+            else np.asarray(triangle_surface, np.int32).reshape(-1)
+        if len(self.triangle_surface) != ntri:
+            raise PyradError(f"Tracer: {ntri} triangles but {len(self.triangle_surface)} "
+                             "triangle surfaces")
+        if ntri and (self.indices.min() < 0 or self.indices.max() >= len(self.vertices)):
+            raise PyradError("Tracer: triangle index out of range of the vertex array")
+        self.spheres = spheres if spheres is not None else Spheres.empty()
+        self.cones = cones if cones is not None else Cones.empty()
+        self.rings = rings if rings is not None else Rings.empty()
+        self.threads = max(1, int(threads))
+        self._prepare_triangles()
+        # family k of the index is kind k + 1 (SPHERE, CONE, RING)
+        self.quadrics = QuadricIndex([self.spheres, self.cones, self.rings])
+        self._quadric_tables = (self.spheres, self.cones, self.rings)
+
+    def _prepare_triangles(self) -> None:
+        v = self.vertices.astype(np.float64)[self.indices] if len(self.indices) else \
+            np.zeros((0, 3, 3))
+        cross = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])   # right hand: Radiance's side
+        area2 = np.linalg.norm(cross, axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            self.tri_normal = np.where(area2[:, None] > 0, cross / area2[:, None], 0.0)
+        self.tri_offset = np.einsum("ij,ij->i", self.tri_normal, v[:, 0]) if len(v) else np.zeros(0)
+        self.embree = None
+        if len(self.indices):
+            from embreex import rtcore_scene
+            from embreex.mesh_construction import TriangleMesh
+            self.embree = rtcore_scene.EmbreeScene()
+            TriangleMesh(self.embree, self.vertices, self.indices)
+
+    # ---- public queries -----------------------------------------------------------------
+    def nearest(self, origins, dirs, tmax=None) -> Hits:
+        """Nearest hit of each ray with FTINY < t <= tmax (tmax None or inf: unlimited)."""
+        origins, dirs, tmax = self._check_rays(origins, dirs, tmax)
+        hits = Hits.allocate(len(origins))
+        self._run_chunks(lambda s: self._nearest_chunk(origins[s], dirs[s], tmax[s], hits, s),
+                         len(origins))
+        return hits
+
+    def occluded(self, origins, dirs, tmax) -> np.ndarray:
+        """True where something lies at FTINY < t < tmax (a shadow ray to a source at tmax)."""
+        origins, dirs, tmax = self._check_rays(origins, dirs, tmax)
+        result = np.zeros(len(origins), bool)
+
+        def work(s):
+            t = self._nearest_t(origins[s], dirs[s], tmax[s])[0]
+            result[s] = t < tmax[s]
+        self._run_chunks(work, len(origins))
+        return result
+
+    # ---- internals ----------------------------------------------------------------------
+    @staticmethod
+    def _check_rays(origins, dirs, tmax):
+        origins = np.ascontiguousarray(origins, np.float64).reshape(-1, 3)
+        dirs = np.ascontiguousarray(dirs, np.float64).reshape(-1, 3)
+        if len(origins) != len(dirs):
+            raise PyradError(f"Tracer: {len(origins)} origins but {len(dirs)} directions")
+        if not (np.isfinite(origins).all() and np.isfinite(dirs).all()):
+            raise PyradError("Tracer: ray origins and directions must be finite")
+        tmax = np.full(len(origins), np.inf) if tmax is None else \
+            np.broadcast_to(np.asarray(tmax, np.float64), (len(origins),)).copy()
+        tmax[np.isnan(tmax)] = np.inf
+        return origins, dirs, tmax
+
+    def _run_chunks(self, work, n: int) -> None:
+        slices = [slice(i, min(i + CHUNK, n)) for i in range(0, n, CHUNK)]
+        if self.threads == 1 or len(slices) <= 1:
+            for s in slices:
+                work(s)
+            return
+        with concurrent.futures.ThreadPoolExecutor(self.threads) as pool:
+            list(pool.map(work, slices))
+
+    def _nearest_t(self, origins, dirs, tmax):
+        """(t, kind, primitive) of the nearest hit of each ray of one chunk."""
+        t_tri, tri = self._triangles(origins, dirs, tmax)
+        limit = np.minimum(tmax, t_tri)   # quadrics must beat the triangle (ties: triangle)
+        with np.errstate(invalid="ignore"):
+            limit = np.where(np.isfinite(t_tri), np.nextafter(t_tri, -np.inf), limit)
+        q = self.quadrics.nearest(origins, dirs, np.full(len(origins), FTINY), limit)
+        use_q = q.family >= 0
+        t = np.where(use_q, q.t, t_tri)
+        kind = np.where(use_q, q.family.astype(np.int8) + SPHERE,
+                        np.where(tri >= 0, TRIANGLE, MISS)).astype(np.int8)
+        prim = np.where(use_q, q.row, tri)
+        return t, kind, prim
+
+    def _nearest_chunk(self, origins, dirs, tmax, hits: Hits, s: slice) -> None:
+        t, kind, prim = self._nearest_t(origins, dirs, tmax)
+        point = origins + np.where(np.isfinite(t), t, 0.0)[:, None] * dirs
+        normal = np.zeros_like(point)
+        surface = np.full(len(t), -1, np.int32)
+        uv = np.zeros((len(t), 2))
+        tri = kind == TRIANGLE
+        normal[tri] = self.tri_normal[prim[tri]]
+        surface[tri] = self.triangle_surface[prim[tri]]
+        if tri.any():
+            uv[tri] = _barycentric(self.vertices, self.indices, prim[tri], point[tri])
+        for k, table in zip((SPHERE, CONE, RING), self._quadric_tables):
+            sel = kind == k
+            if sel.any():
+                normal[sel] = table.normals(prim[sel], point[sel])
+                surface[sel] = table.surface[prim[sel]]
+        hits.kind[s], hits.primitive[s], hits.surface[s] = kind, prim, surface
+        hits.t[s], hits.point[s], hits.normal[s], hits.uv[s] = t, point, normal, uv
+
+    def _triangles(self, origins, dirs, tmax):
+        """Exact (float64) t and index of the nearest triangle hit, Embree finding it."""
+        n = len(origins)
+        t_best = np.full(n, np.inf)
+        tri_best = np.full(n, -1, np.int64)
+        if self.embree is None or n == 0:
+            return t_best, tri_best
+        scale = 1.0 + np.abs(origins).max(axis=1)
+        todo = np.arange(n)
+        push = np.full(n, FTINY)
+        for attempt in range(len(RETRY_PUSH) + 1):
+            o, d, p = origins[todo], dirs[todo], push[todo]
+            start = (o + p[:, None] * d).astype(np.float32)
+            far = np.minimum((tmax[todo] - p) * (1 + 1e-6), EMBREE_FAR).astype(np.float32)
+            far = np.maximum(far, np.float32(0))
+            prim = self.embree.run(start, d.astype(np.float32), dists=far,
+                                   query="INTERSECT").astype(np.int64)
+            hit = prim >= 0
+            t_exact = np.full(len(todo), np.inf)
+            nrm = self.tri_normal[prim[hit]]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                t_exact[hit] = (self.tri_offset[prim[hit]] - np.einsum("ij,ij->i", nrm, o[hit])) \
+                    / np.einsum("ij,ij->i", nrm, d[hit])
+            good = hit & (t_exact > FTINY) & (t_exact <= tmax[todo])
+            t_best[todo[good]] = t_exact[good]
+            tri_best[todo[good]] = prim[good]
+            retry = hit & ~good & ~(t_exact > tmax[todo])
+            if attempt == len(RETRY_PUSH) or not retry.any():
+                break
+            todo = todo[retry]
+            push[todo] = FTINY + RETRY_PUSH[attempt] * scale[todo]
+        return t_best, tri_best
+
+
+def _barycentric(vertices, indices, tri, points):
+    """(u, v) weights of vertices 1 and 2 at points in their triangles (float64)."""
+    v = vertices.astype(np.float64)[indices[tri]]
+    e1, e2, w = v[:, 1] - v[:, 0], v[:, 2] - v[:, 0], points - v[:, 0]
+    d11 = np.einsum("ij,ij->i", e1, e1)
+    d12 = np.einsum("ij,ij->i", e1, e2)
+    d22 = np.einsum("ij,ij->i", e2, e2)
+    w1 = np.einsum("ij,ij->i", w, e1)
+    w2 = np.einsum("ij,ij->i", w, e2)
+    det = d11 * d22 - d12 * d12
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = (d22 * w1 - d12 * w2) / det
+        vv = (d11 * w2 - d12 * w1) / det
+    return np.nan_to_num(np.stack([u, vv], axis=1))
