@@ -100,10 +100,11 @@ def split_command(line: str) -> CommandLine:
             end_word()
             i += 1
         elif c == "|":
-            if line[i + 1:i + 2] == "|" and result.shell_syntax is None:
-                result.shell_syntax = "||"
             end_stage()
             i += 1
+            if line[i:i + 1] == "|":         # sh's "or" list: not a pipeline
+                result.shell_syntax = result.shell_syntax or "||"
+                i += 1
         elif c == "#" and not word.started:
             break                            # sh comment to the end of the line
         else:
