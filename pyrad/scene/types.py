@@ -211,7 +211,8 @@ def type_info(prim: Primitive) -> TypeInfo:
 
 
 def _plural(word: str, count: Count) -> str:
-    return f"{word} argument" + ("" if count.text == "1" else "s")
+    singular = count.text in ("1", "at least 1")
+    return f"{word} argument" + ("" if singular else "s")
 
 
 def check_arguments(prim: Primitive, info: TypeInfo | None = None) -> TypeInfo:
