@@ -252,6 +252,20 @@ def test_generate_gives_the_printed_primitives(capsys):
     assert gensky_command.generate(["gensky", *args]) == prims
 
 
+@pytest.mark.oracle
+def test_inline_gensky_in_a_scene(radiance):
+    """The man page's sky scene: '!gensky' expands in the scene reader to Radiance's sky."""
+    from pyrad.scene.reader import read_scene_text
+    scene = ("!gensky 4 1 14 -a 42 -o 89\n\nskyfunc glow skyglow\n0\n0\n4 .99 .99 1.1 0\n"
+             "\nskyglow source sky\n0\n0\n4 0 0 1 180\n")
+    prims = read_scene_text(scene, "sky.rad")
+    assert [p.name for p in prims] == ["solar", "sun", "skyfunc", "skyglow", "sky"]
+    theirs = radiance_gensky(radiance, "4 1 14 -a 42 -o 89".split())[0]
+    for prim, tokens in zip(prims, real_tokens(theirs)):
+        for value, token in zip(prim.reals, tokens, strict=True):
+            assert abs(value - float(token)) <= printed_half_unit(token) * 1.001 + 1e-12
+
+
 def test_command_line_subprocess():
     result = run_pyrad("gensky", "-ang", "30", "20", "-c", check=True)
     text = result.stdout.decode()

@@ -70,8 +70,9 @@ def main(argv: list[str]) -> int:
     return 0
 
 
-def generate(argv: list[str], input: bytes | str | None = None) -> list[Primitive]:
-    """The primitives of ``!gensky ARGS`` in a scene (gensky reads no input)."""
+def generate(argv: list[str], input: list[Primitive] | None = None) -> list[Primitive]:
+    """The primitives of ``!gensky ARGS`` in a scene. gensky reads no input: primitives piped
+    into it are dropped, as Radiance's gensky never reads its standard input."""
     sky = compute_sky(parse_gensky_args(_strip_program_name(list(argv))))
     for message in sky.warnings:
         warn(f"gensky: {message}")

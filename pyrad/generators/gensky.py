@@ -21,7 +21,7 @@ parse_gensky_args() reads gensky's command line; compute_sky() does the work.
 from __future__ import annotations
 
 import math
-import string
+import re
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -114,29 +114,26 @@ class Sky:
 # ---- command line --------------------------------------------------------------------------
 
 
+# [+]hours, then :minutes or .fraction, then an optional time zone name.
+_TIME_WORD = re.compile(r"(?P<solar>\+?)(?P<hours>[0-9]*)"
+                        r"(?::(?P<minutes>[0-9]*)|(?P<fraction>\.[0-9]*))?(?P<zone>.*)", re.S)
+
+
 def parse_time(text: str) -> tuple[float, bool, float | None]:
     """gensky's time word -> (hours, is_solar_time, zone meridian or None).
 
     Forms: ``14.5``, ``14:30``, ``+14:30`` (local solar time), ``14:30EST`` (standard time in
     a named zone, which fixes the standard meridian).
     """
-    body = text[1:] if text.startswith("+") else text
-    solar_time = text.startswith("+")
-    digits = len(body) - len(body.lstrip(string.digits))
-    whole, rest = body[:digits], body[digits:]
-    if rest.startswith(":"):
-        minutes_len = len(rest) - 1 - len(rest[1:].lstrip(string.digits))
-        minutes = rest[1:1 + minutes_len]
-        hours = int(whole or 0) + int(minutes or 0) / 60.0
-        suffix = rest[1 + minutes_len:]
+    m = _TIME_WORD.fullmatch(text)
+    solar_time, suffix = m["solar"] == "+", m["zone"]
+    if m["minutes"] is not None:
+        hours = int(m["hours"] or 0) + int(m["minutes"] or 0) / 60.0
     else:
-        if rest.startswith("."):
-            frac_len = len(rest) - 1 - len(rest[1:].lstrip(string.digits))
-            whole, rest = whole + rest[:1 + frac_len], rest[1 + frac_len:]
-        if whole in ("", "."):
+        number = m["hours"] + (m["fraction"] or "")
+        if number in ("", "."):
             raise UsageError(f"bad time format: {text}")
-        hours = float(whole)
-        suffix = rest
+        hours = float(number)
     if not suffix:
         return hours, solar_time, None
     if solar_time or not suffix[0].isalpha():
