@@ -24,7 +24,10 @@ def _load(source, name: str):
 
     try:
         with OpenEXR.File(source, separate_channels=True) as exr:
-            return exr.header(), {k: v.pixels for k, v in exr.channels().items()}
+            # copy out: the binding's header and pixel buffers do not outlive the file
+            header = dict(exr.header())
+            channels = {k: np.array(v.pixels) for k, v in exr.channels().items()}
+            return header, channels
     except PyradError:
         raise
     except Exception as exc:  # the OpenEXR binding raises plain exceptions for bad files
