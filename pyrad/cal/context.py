@@ -1,0 +1,217 @@
+"""CalContext: a set of .cal definitions (pyrad's rayinit.cal plus what is loaded) evaluated
+over numpy arrays.
+
+    ctx = CalContext()
+    ctx.load_file("angmap.cal")
+    u = ctx.value("u", {"Dx": dx, "Dy": dy, "Dz": dz})
+    x = ctx.call("x", [t])
+    uv = ctx.compile("u");  uv(env)   # reuse in a render loop
+
+Later definitions of a name replace earlier ones, as in calcomp. Inputs broadcast against each
+other; results are float64 arrays of the broadcast shape.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from pyrad.cal import library
+from pyrad.cal.compiler import RAY_VARIABLES, EvalEnv, Linker
+from pyrad.cal.parser import Definition, parse_text
+from pyrad.errors import SceneError
+from pyrad.searchpath import find_file
+
+RAYINIT = "rayinit.cal"
+
+
+class RayEnv:
+    """Ray variables for one batch (``Dx``, ``Nx``, ``Px``, ``T``, ...: arrays or scalars that
+    broadcast together) and the real arguments of the primitive whose function is evaluated
+    (``args``, each a number or a per-ray array)."""
+
+    def __init__(self, variables: Mapping | None = None, args: Sequence = (), **more):
+        self.variables = dict(variables or {})
+        self.variables.update(more)
+        self.args = tuple(args)
+
+
+@lru_cache(maxsize=64)
+def _parse_cached(text: str, filename: str) -> tuple[Definition, ...]:
+    return tuple(parse_text(text, filename))
+
+
+def _flatten_inputs(variables: Mapping, args: Sequence, extra: Sequence = ()):
+    """Convert inputs to float64, find their broadcast shape, and flatten every non-scalar one
+    to 1-D of that size (the compiled code indexes flat batches)."""
+    arrays = {name: np.asarray(v, dtype=np.float64) for name, v in variables.items()}
+    arg_arrays = [np.asarray(a, dtype=np.float64) for a in args]
+    extra_arrays = [np.asarray(a, dtype=np.float64) for a in extra]
+    try:
+        shape = np.broadcast_shapes(*(a.shape for a in
+                                      [*arrays.values(), *arg_arrays, *extra_arrays]))
+    except ValueError as err:
+        raise SceneError(f"ray variables and arguments do not broadcast together: {err}") \
+            from None
+
+    def flat(a):
+        if a.ndim == 0:
+            return a[()]
+        return np.broadcast_to(a, shape).reshape(-1)
+
+    return (shape, {n: flat(a) for n, a in arrays.items()}, tuple(flat(a) for a in arg_arrays),
+            [flat(a) for a in extra_arrays])
+
+
+def _split_env(env) -> tuple[dict, tuple]:
+    if env is None:
+        return {}, ()
+    if isinstance(env, RayEnv):
+        return env.variables, env.args
+    if isinstance(env, Mapping):
+        variables = {k: v for k, v in env.items() if k != "args"}
+        return variables, tuple(env.get("args", ()))
+    raise TypeError(f"env must be a RayEnv or a mapping, not {type(env).__name__}")
+
+
+def _shape_result(value, shape) -> np.ndarray:
+    value = np.asarray(value, dtype=np.float64)
+    size = int(np.prod(shape, dtype=np.int64))
+    if value.ndim == 0:
+        return np.full(shape, float(value))
+    # a copy: the value may be an input array or a cached intermediate
+    return np.array(np.broadcast_to(value, (size,)).reshape(shape))
+
+
+class CalContext:
+    """Definitions from .cal files and text, compiled to numpy functions on demand."""
+
+    def __init__(self, rayinit: bool = True):
+        self._definitions: dict[str, Definition] = {}
+        self._linker: Linker | None = None
+        self._files_loaded: list[str] = []
+        if rayinit:
+            self.load_file(RAYINIT)
+
+    # -- loading -------------------------------------------------------------------------------
+
+    def load_file(self, name, relative_to=None) -> None:
+        """Load a .cal file found through pyrad's search path (like Radiance's RAYPATH)."""
+        path = find_file(name, relative_to)
+        if path is None or not Path(path).is_file():
+            raise SceneError(f"cannot find function file \"{name}\"")
+        try:
+            text = Path(path).read_text(encoding="utf-8", errors="replace")
+        except OSError as err:
+            raise SceneError(f"cannot read function file \"{name}\": {err.strerror}") from None
+        self._add(_parse_cached(text, str(path) if name != RAYINIT else RAYINIT))
+        self._files_loaded.append(str(path))
+
+    def load_text(self, text: str, filename: str = "<string>") -> None:
+        """Load definitions given as text (e.g. a generator's -e expressions)."""
+        self._add(_parse_cached(text, filename))
+
+    def _add(self, definitions) -> None:
+        for definition in definitions:
+            self._definitions[definition.name] = definition
+        self._linker = None        # recompile on next use: any name may have changed meaning
+
+    # -- queries -------------------------------------------------------------------------------
+
+    def defines(self, name: str) -> bool:
+        """True when ``name`` is defined by a loaded definition or is a library function."""
+        return name in self._definitions or name in library.BUILTINS
+
+    def is_function(self, name: str) -> bool:
+        definition = self._definitions.get(name)
+        if definition is not None:
+            return definition.is_function
+        return name in library.BUILTINS
+
+    @property
+    def files(self) -> list[str]:
+        return list(self._files_loaded)
+
+    # -- evaluation ----------------------------------------------------------------------------
+
+    def _get_linker(self) -> Linker:
+        if self._linker is None:
+            self._linker = Linker(self._definitions.get)
+        return self._linker
+
+    def _definition(self, name: str, want_function: bool) -> Definition:
+        definition = self._definitions.get(name)
+        if definition is None:
+            kind = "function" if want_function else "variable"
+            raise SceneError(f"undefined {kind} {name}")
+        if definition.is_function != want_function:
+            kind = "a function" if definition.is_function else "a variable"
+            raise SceneError(f"{name} is {kind} (defined at {definition.file}:"
+                             f"{definition.line})")
+        return definition
+
+    def compile(self, name: str) -> Callable:
+        """A reusable evaluator ``f(env) -> ndarray`` for the variable ``name``. All names it
+        uses are resolved now; unknown ones raise SceneError (file:line of the reference)."""
+        if name in RAY_VARIABLES and name not in self._definitions:
+            return lambda env=None: self._evaluate(lambda e: e.ray(name), env)
+        definition = self._definition(name, want_function=False)
+        function = self._get_linker().function_for(definition)
+
+        def evaluate(env=None) -> np.ndarray:
+            return self._evaluate(function, env, definition)
+
+        return evaluate
+
+    def value(self, name: str, env=None) -> np.ndarray:
+        """The value of variable ``name`` for the ray variables in ``env``."""
+        return self.compile(name)(env)
+
+    def compile_function(self, name: str) -> Callable:
+        """A reusable evaluator ``f(args, env=None) -> ndarray`` for the function ``name``."""
+        definition = self._definitions.get(name)
+        if definition is None and name in library.BUILTINS:
+            builtin = library.BUILTINS[name]
+            impl = builtin.impl
+
+            def call_builtin(args, env=None):
+                if len(args) < builtin.min_args:
+                    raise SceneError(f"{name}: too few arguments")
+                return self._evaluate(lambda e, *a: impl(e, *a), env, None, args)
+
+            return call_builtin
+        definition = self._definition(name, want_function=True)
+        function = self._get_linker().function_for(definition)
+        needed = [p for p in definition.params if definition.uses.get(p)]
+
+        def call(args, env=None) -> np.ndarray:
+            if len(args) < len(definition.params) and \
+                    any(definition.params.index(p) >= len(args) for p in needed):
+                raise SceneError(f"{name}: {len(definition.params)} arguments expected, "
+                                 f"{len(args)} given", definition.file, definition.line)
+            padded = list(args[:len(definition.params)])
+            padded += [0.0] * (len(definition.params) - len(padded))
+            return self._evaluate(function, env, definition, padded)
+
+        return call
+
+    def call(self, name: str, args: Sequence, env=None) -> np.ndarray:
+        """The function ``name`` applied to ``args`` (arrays or numbers, broadcast)."""
+        return self.compile_function(name)(list(args), env)
+
+    def _evaluate(self, function, env, definition=None, call_args=()) -> np.ndarray:
+        variables, real_args = _split_env(env)
+        shape, flat_vars, flat_args, flat_call = _flatten_inputs(variables, real_args, call_args)
+        source = None if definition is None else definition.file
+        eval_env = EvalEnv(flat_vars, flat_args, source)
+        try:
+            with np.errstate(all="ignore"):
+                result = function(eval_env, *flat_call)
+        except RecursionError:
+            where = "" if definition is None else f" in {definition.name}"
+            raise SceneError(f"recursion too deep{where}",
+                             source, None if definition is None else definition.line) from None
+        return _shape_result(result, shape)
