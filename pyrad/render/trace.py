@@ -80,7 +80,7 @@ class Tracer:
 
     def __init__(self, vertices=None, indices=None, triangle_surface=None, *,
                  spheres: Spheres | None = None, cones: Cones | None = None,
-                 rings: Rings | None = None, threads: int = 2):
+                 rings: Rings | None = None, triangle_normal=None, threads: int = 2):
         self.vertices = np.zeros((0, 3), np.float32) if vertices is None else \
             np.ascontiguousarray(vertices, np.float32).reshape(-1, 3)
         self.indices = np.zeros((0, 3), np.int32) if indices is None else \
@@ -97,12 +97,29 @@ class Tracer:
         self.cones = cones if cones is not None else Cones.empty()
         self.rings = rings if rings is not None else Rings.empty()
         self.threads = max(1, int(threads))
-        self._prepare_triangles()
+        self._prepare_triangles(triangle_normal)
         # family k of the index is kind k + 1 (SPHERE, CONE, RING)
         self.quadrics = QuadricIndex([self.spheres, self.cones, self.rings])
         self._quadric_tables = (self.spheres, self.cones, self.rings)
 
-    def _prepare_triangles(self) -> None:
+    @classmethod
+    def from_scene(cls, scene, threads: int = 2) -> "Tracer":
+        """A tracer over a compiled scene's arrays (pyrad.scene.compiled.Scene)."""
+        a = scene.arrays
+        return cls(a["vertices"], a["triangles"], a["triangle_surface"],
+                   triangle_normal=a["triangle_normal"],
+                   spheres=Spheres.from_arrays(a["sphere_center"], a["sphere_radius"],
+                                               a["sphere_inward"], a["sphere_surface"]),
+                   cones=Cones.from_arrays(a["cone_p0"], a["cone_p1"], a["cone_r0"],
+                                           a["cone_r1"], a["cone_inward"], a["cone_surface"]),
+                   rings=Rings.from_arrays(a["ring_center"], a["ring_normal"], a["ring_r0"],
+                                           a["ring_r1"], a["ring_surface"]),
+                   threads=threads)
+
+    def _prepare_triangles(self, polygon_normal) -> None:
+        """Float64 planes of the triangles (for exact distances) and the normals reported:
+        the polygon's own normal when given (Radiance shades a polygon with its plane's
+        normal), else the triangle's, both by the right-hand rule of the vertex order."""
         v = self.vertices.astype(np.float64)[self.indices] if len(self.indices) else \
             np.zeros((0, 3, 3))
         cross = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])   # right hand: Radiance's side
@@ -110,6 +127,13 @@ class Tracer:
         with np.errstate(invalid="ignore", divide="ignore"):
             self.tri_normal = np.where(area2[:, None] > 0, cross / area2[:, None], 0.0)
         self.tri_offset = np.einsum("ij,ij->i", self.tri_normal, v[:, 0]) if len(v) else np.zeros(0)
+        self.report_normal = self.tri_normal
+        if polygon_normal is not None and len(v):
+            given = np.asarray(polygon_normal, np.float64).reshape(-1, 3)
+            length = np.linalg.norm(given, axis=1)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                given = given / length[:, None]
+            self.report_normal = np.where((length > 0)[:, None], given, self.tri_normal)
         self.embree = None
         if len(self.indices):
             from embreex import rtcore_scene
@@ -181,7 +205,7 @@ class Tracer:
         surface = np.full(len(t), -1, np.int32)
         uv = np.zeros((len(t), 2))
         tri = kind == TRIANGLE
-        normal[tri] = self.tri_normal[prim[tri]]
+        normal[tri] = self.report_normal[prim[tri]]
         surface[tri] = self.triangle_surface[prim[tri]]
         if tri.any():
             uv[tri] = _barycentric(self.vertices, self.indices, prim[tri], point[tri])
