@@ -21,6 +21,7 @@ How Radiance's xform treats its arguments, reproduced here:
 
 from __future__ import annotations
 
+import gc
 import itertools
 import re
 import shlex
@@ -82,7 +83,24 @@ class Job:
         """``words`` written out for every copy (shared lists where nothing varies)."""
         if all(isinstance(w, str) for w in words):
             return [list(words)] * self.n_copies
-        return [[self.resolve(w, idx) for w in words] for idx in self.copy_indices()]
+        columns = [self.values(w) for w in words]
+        return [list(row) for row in zip(*columns)]
+
+    def values(self, word: Word) -> list[str]:
+        """The value ``word`` takes in every copy (copies in order, first array outermost)."""
+        n = self.n_copies
+        if isinstance(word, str):
+            return [word] * n
+        which = word.which
+        inner = int(np.prod(self.array_sizes[which + 1:], dtype=np.int64))
+        outer = n // (inner * self.array_sizes[which])
+        digits = [str(k) for k in range(self.array_sizes[which])]
+        index = [d for d in digits for _ in range(inner)] * outer
+        if isinstance(word, ArrayIndex):
+            return index
+        if word.old is None:
+            return ["a" + d for d in index]
+        return [f"{o}.{d}" for o, d in zip(self.values(word.old), index)]
 
 
 @dataclass
@@ -255,7 +273,7 @@ def _reals(prim: Primitive, n: int | None = None, *, strings_ok: bool = False,
 
 
 def _flat(arr: np.ndarray, n: int) -> list[tuple[float, ...]]:
-    return [tuple(row) for row in arr.reshape(n, -1).tolist()]
+    return list(map(tuple, arr.reshape(n, -1).tolist()))
 
 
 def _round6(values: np.ndarray) -> np.ndarray:
@@ -412,9 +430,21 @@ def _prefixes(job: Job) -> list[str | None]:
 
 def transform_primitives(job: Job, prims: Sequence[Primitive]) -> list[list[Primitive]]:
     """The primitives of every copy (copy order as Radiance writes them)."""
+    # Millions of new objects would trigger Python's cycle collector over and over (it scans
+    # all live containers each time); none of these objects form cycles, so pause it.
+    paused = gc.isenabled()
+    gc.disable()
+    try:
+        return _transform_all(job, prims)
+    finally:
+        if paused:
+            gc.enable()
+
+
+def _transform_all(job: Job, prims: Sequence[Primitive]) -> list[list[Primitive]]:
     c = _copies(job)
     n = job.n_copies
-    per_prim = []
+    columns = []  # one column per input primitive: its n copies
     for prim in prims:
         handler = HANDLERS.get(prim.type)
         if handler is None:
@@ -425,28 +455,28 @@ def transform_primitives(job: Job, prims: Sequence[Primitive]) -> list[list[Prim
         except BadPrimitive:
             raise PyradError(f"xform: ({prim.where()}): bad {prim.type} \"{prim.name}\"") \
                 from None
-        per_prim.append((prim, strings, reals))
-    return [_assemble_copy(k, per_prim, job, c) for k in range(n)]
+        columns.append(_column(prim, strings, reals, job, c, n))
+    if not columns:
+        return [[] for _ in range(n)]
+    return [list(row) for row in zip(*columns)]
 
 
-def _assemble_copy(k: int, per_prim, job: Job, c: Copies) -> list[Primitive]:
-    prefix = c.mist_prefix[k]
-    out = []
-    for prim, strings, reals in per_prim:
-        surface = prim.type in INSIDE_OUT
-        modifier, typ, name = prim.modifier, prim.type, prim.name
-        if surface:
-            if job.modifier is not None:
-                modifier = job.modifier
-            if job.invert:
-                typ = INSIDE_OUT[typ]
-            if prefix is not None:
-                name = f"{prefix}.{name}"
-        out.append(Primitive(modifier, typ, name,
-                             prim.strings if strings is None else strings[k], (),
-                             reals if isinstance(reals, tuple) else reals[k],
-                             prim.file, prim.line))
-    return out
+def _column(prim: Primitive, strings, reals, job: Job, c: Copies, n: int) -> list[Primitive]:
+    """The n copies of one primitive; what does not vary is decided once, outside the loop."""
+    modifier, typ = prim.modifier, prim.type
+    names = [prim.name] * n
+    if typ in INSIDE_OUT:
+        if job.modifier is not None:
+            modifier = job.modifier
+        if job.invert:
+            typ = INSIDE_OUT[typ]
+        if c.mist_prefix[0] is not None:
+            names = [f"{p}.{prim.name}" for p in c.mist_prefix]
+    strings = [prim.strings] * n if strings is None else strings
+    reals = [reals] * n if isinstance(reals, tuple) else reals
+    file, line = prim.file, prim.line
+    return [Primitive(modifier, typ, name, s, (), r, file, line)
+            for name, s, r in zip(names, strings, reals)]
 
 
 def copy_headers(job: Job) -> list[str]:
