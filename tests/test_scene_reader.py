@@ -12,7 +12,6 @@ import pytest
 
 from pyrad.errors import SceneError
 from pyrad.scene import Primitive, read_scene_file, read_scene_files, read_scene_text
-from tests.conftest import SCENES
 
 
 def one(text: str) -> Primitive:
@@ -218,3 +217,25 @@ def test_hundred_thousand_polygons_read_quickly():
     assert prims[-1].line == text.count("\n", 0, text.rfind("m polygon")) + 1
     assert elapsed < 4.0, f"reading 100,000 polygons took {elapsed:.2f} s"
     assert all(math.isfinite(v) for p in prims[:100] for v in p.reals)
+
+
+ORACLE_WORDS = [".5", "5.", "1e-3", "-0", "+3", "1E+5", "-.25e2", "007", "3.e1", "1e05", '"7"',
+                "'-2.5'", "inf", "nan", "1_0", "0x10", "1e", "1e+", ".", "-", "1.2.3", "e5",
+                "5x", "1e5.5", "--1", "1,5", "+.e1"]
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("word", ORACLE_WORDS)
+def test_real_words_accepted_exactly_as_radiance_does(radiance, tmp_path, word):
+    path = tmp_path / "n.rad"
+    path.write_text(f"void plastic m 0 0 1 {word}\n")
+    result = radiance.run("xform", path.name, cwd=tmp_path, check=False)
+    radiance_ok = result.returncode == 0
+    try:
+        ours = read_scene_file(path)[0].reals[0]
+    except SceneError:
+        ours = None
+    assert (ours is not None) == radiance_ok, result.stderr
+    if radiance_ok:
+        printed = result.stdout.decode().strip().splitlines()[-1].split()
+        assert printed[0] == "1" and float(printed[1]) == ours
