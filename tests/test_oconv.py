@@ -307,10 +307,21 @@ def _generators_present() -> bool:
                for name in ("genworm", "genbox", "xform"))
 
 
+@pytest.mark.oracle
 @pytest.mark.skipif(not _generators_present(), reason="generators not in this checkout yet")
-def test_tutorial_scene_compiles():
+def test_tutorial_scene_compiles(radiance):
+    """scenes/scene.rad compiles; its surfaces, counted by type, are those Radiance's own
+    expansion of the scene (xform with no transform runs the inline commands) has."""
+    from collections import Counter
+
+    from pyrad.scene.reader import read_scene_text
+
     result = run_pyrad("oconv", "scene.rad", cwd=SCENES)
     assert result.returncode == 0, result.stderr.decode()
     scene = load_bytes(result.stdout)
-    assert len(scene.sphere_radius) == 5 and len(scene.source_direction) == 1
-    assert len(scene.triangles) > 0 and len(scene.cone_r0) > 0
+    expanded = radiance.run("xform", "scene.rad", cwd=SCENES).stdout.decode()
+    theirs = Counter(p.type for p in read_scene_text(expanded, "expanded.rad"))
+    ours = Counter(compiled.SURFACE_TYPES[t] for t in scene.surface_type)
+    assert ours == Counter({k: v for k, v in theirs.items() if k in compiled.SURFACE_TYPES})
+    assert len(scene.sphere_radius) == theirs["sphere"] and len(scene.source_direction) == 1
+    assert len(scene.triangles) >= 2 * theirs["polygon"]

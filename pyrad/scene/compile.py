@@ -102,8 +102,7 @@ def compile_scene(primitives: Iterable[Primitive], *, base: Scene | None = None,
                        defined={} if base is None else _definitions(base),
                        files=[] if base is None else list(base.files))
     first_surface = 0 if base is None else base.surface_count
-    for prim in primitives:
-        _add_primitive(builder, prim, first_surface)
+    _add_all(builder, primitives, first_surface)
     builder.warnings.finish()
     scene = _assemble(builder, first_surface, info or {})
     if base is not None:
@@ -119,6 +118,50 @@ def _definitions(scene: Scene) -> dict[str, int]:
 
 # ---------------------------------------------------------------------------------------------
 # the pass over the primitives
+
+def _add_all(b: _Builder, primitives: Iterable[Primitive], first_surface: int) -> None:
+    """The pass over all primitives. Plain polygons (the bulk of big scenes) take an inlined
+    path with local bindings: it is the one Python loop that runs once per polygon."""
+    polygon_code = SURFACE_TYPE_CODE["polygon"]
+    s_type, s_mod, s_file = b.s_type.append, b.s_mod.append, b.s_file.append
+    s_line, s_name = b.s_line.append, b.s_name.append
+    defined, polygons, file_index = b.defined, b.polygons, b.file_index
+    last_file, last_file_index = object(), -1
+    last_mod, last_mod_index = None, -1
+    for prim in primitives:
+        reals = prim.reals
+        n = len(reals)
+        if prim.type != "polygon" or n < 9 or n % 3 or prim.strings or prim.ints \
+                or prim.file is None:
+            _add_primitive(b, prim, first_surface)
+            last_mod = None                 # a definition may have changed the names
+            continue
+        mod = prim.modifier
+        if mod is not last_mod:
+            if mod == "void":
+                last_mod_index = -1
+            else:
+                found = defined.get(mod)
+                last_mod_index = _resolve(b, prim, mod) if found is None else found
+            last_mod = mod
+        file = prim.file
+        if file is not last_file:
+            index = file_index.get(file)
+            if index is None:
+                index = file_index[file] = len(b.files)
+                b.files.append(file)
+            last_file, last_file_index = file, index
+        group = polygons.get(n)
+        if group is None:
+            group = polygons[n] = ([], [])
+        group[0].append(reals)
+        group[1].append(first_surface + len(b.s_type))
+        s_type(polygon_code)
+        s_mod(last_mod_index)
+        s_file(last_file_index)
+        s_line(-1 if prim.line is None else prim.line)
+        s_name(prim.name)
+
 
 def _add_primitive(b: _Builder, prim: Primitive, first_surface: int) -> None:
     if prim.type == "polygon":
