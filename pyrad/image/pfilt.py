@@ -1,0 +1,237 @@
+"""pfilt: anti-alias, resize and expose a Radiance picture, computed as Radiance's pfilt does.
+
+Everything here works on pictures in FILE scanline order, as Radiance's pfilt does: ``xres`` is
+the scanline length, ``yres`` the number of scanlines, row 0 the first scanline in the file. The
+command (pyrad/commands/pfilt.py) reads and writes the file; this module is pure numpy.
+
+The steps (Radiance's src/px/pfilt.c, pf2.c, pf3.c):
+
+1. output size: ``-x``/``-y`` (absolute, or the input size divided by ``/N``, rounded), then
+   fitted to the pixel aspect ratio ``-p`` by shrinking one of the two sizes
+   (:func:`output_size`);
+2. exposure: the ``-e`` multipliers; with two passes (the default) also scaled so that the mean
+   brightness of the picture, hot pixels (brightness >= ``-h``) left out unless ``-a``, becomes
+   0.5 (:func:`pass_one_exposure`);
+3. star patterns (``-n``, two passes only): every hot pixel gets one randomly chosen star point
+   direction, drawn with the C library's ``lrand48`` sequence as Radiance draws it, and spreads
+   its value along that line (pfilt_stars.py);
+4. the filter, each output pixel from the input pixels around its centre: box (default),
+   Gaussian ``-r`` (pfilt_filters.py) or the influence-limited Gaussian ``-m`` (pfilt_thresh.py).
+
+Output pixels are the exposed, filtered input pixels; the command adds the header lines pfilt
+adds (its command line, PIXASPECT, EXPOSURE, COLORCORR) from :class:`PfiltResult`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pyrad.errors import PyradError
+
+
+
+def _rgb_bright_coefficients() -> tuple[float, float, float]:
+    """Y of Radiance's RGB primaries (color.h CIE_rf/gf/bf: nominal CRT primaries, white at
+    exactly (1/3, 1/3); the often quoted .265074126 belongs to a white of .3333)."""
+    xr, yr, xg, yg, xb, yb = 0.640, 0.330, 0.290, 0.600, 0.150, 0.060
+    xw = yw = 1.0 / 3.0
+    d = xr * (yg - yb) + xg * (yb - yr) + xb * (yr - yg)
+    cr = (xw * (yg - yb) - yw * (xg - xb) + xg * yb - xb * yg) / yw
+    cg = (xw * (yb - yr) - yw * (xb - xr) - xr * yb + xb * yr) / yw
+    cb = (xw * (yr - yg) - yw * (xr - xg) + xr * yg - xg * yr) / yw
+    return yr * cr / d, yg * cg / d, yb * cb / d
+
+
+# Radiance's brightness of an RGB colour.
+CIE_RGB_BRIGHT = _rgb_bright_coefficients()
+AVERAGE_LEVEL = 0.5  # pf2.c AVGLVL: two passes expose the mean brightness to this
+FTINY = 1e-6
+
+
+@dataclass
+class PfiltSettings:
+    """pfilt's options, with Radiance's defaults."""
+
+    ncols: int = 0  # -x N (0: from x_ratio)
+    nrows: int = 0  # -y N
+    x_ratio: float = 1.0  # -x /N gives 1/N
+    y_ratio: float = 1.0
+    out_aspect: float = 0.0  # -p
+    correct_aspect: bool = False  # -c
+    exposure: np.ndarray = field(default_factory=lambda: np.ones(3, dtype=np.float32))
+    single_pass: bool = False  # -1
+    average_hot: bool = False  # -a
+    hot_level: float = 100.0  # -h
+    star_points: int = 0  # -n N gives N // 2 (Radiance's "half number of points")
+    spread: float = 1e-4  # -s
+    radius: float = 0.0  # -r (0: box filter)
+    threshold: float = 0.0  # -m (0: no influence limit)
+
+    def scale_exposure(self, factor: float, channel: int | None = None) -> None:
+        """-e/-er/-eg/-eb: multiply (pfilt keeps its exposure in single precision)."""
+        if channel is None:
+            self.exposure = (self.exposure * factor).astype(np.float32)
+        else:
+            self.exposure[channel] = np.float32(self.exposure[channel] * factor)
+
+
+@dataclass
+class PictureInfo:
+    """What pfilt takes from the input header and resolution line."""
+
+    xres: int  # scanline length
+    yres: int  # number of scanlines
+    ymajor: bool = True  # scanlines run along x (standard pictures)
+    pixaspect: float = 1.0  # product of PIXASPECT= lines
+    exposure: float = 1.0  # product of EXPOSURE= lines (scales the hot level)
+    xyz: bool = False  # XYZE picture: brightness is the Y channel
+    wrap: bool = False  # 360 degree cylindrical view: filter wraps around horizontally
+
+
+@dataclass
+class PfiltResult:
+    """The filtered picture (file order) and the header values pfilt writes."""
+
+    pixels: np.ndarray
+    exposure: np.ndarray  # final per-channel exposure (float32, like pfilt's COLOR)
+    header_lines: list[str]
+
+
+@dataclass
+class Geometry:
+    """Input/output sizes and the ratios between them, as pfilt computes them."""
+
+    xres: int
+    yres: int
+    ncols: int
+    nrows: int
+    wrap: bool = False
+
+    @property
+    def x_c(self) -> float:
+        return self.ncols / self.xres
+
+    @property
+    def y_r(self) -> float:
+        return self.nrows / self.yres
+
+    def xcent(self) -> np.ndarray:
+        """Input column under each output column's centre: (int)((c+.5)*xres/ncols)."""
+        return ((np.arange(self.ncols) + 0.5) * self.xres / self.ncols).astype(np.int64)
+
+    def ycent(self) -> np.ndarray:
+        return ((np.arange(self.nrows) + 0.5) * self.yres / self.nrows).astype(np.int64)
+
+    @property
+    def xbrad(self) -> int:
+        return self.xres // self.ncols // 2 + 1
+
+    @property
+    def ybrad(self) -> int:
+        return self.yres // self.nrows // 2 + 1
+
+
+def output_size(settings: PfiltSettings, info: PictureInfo) -> tuple[int, int]:
+    """(ncols, nrows) exactly as pfilt.c computes them, aspect fitting and truncation included."""
+    xres, yres = info.xres, info.yres
+    inpaspect = info.pixaspect if info.ymajor else 1.0 / info.pixaspect
+    ncols = settings.ncols if settings.ncols > 0 else int(settings.x_ratio * xres + 0.5)
+    nrows = settings.nrows if settings.nrows > 0 else int(settings.y_ratio * yres + 0.5)
+    if settings.out_aspect > 0.01:
+        d = inpaspect * yres / xres / settings.out_aspect
+        if d * ncols > nrows:
+            ncols = int(nrows / d)
+        else:
+            nrows = int(ncols * d)
+    if ncols <= 0 or nrows <= 0:
+        raise PyradError(f"output resolution {ncols}x{nrows} is empty (input {xres}x{yres})")
+    return ncols, nrows
+
+
+def brightness(pixels: np.ndarray, xyz: bool) -> np.ndarray:
+    """pfilt's brightness of each pixel (float64): CIE Y of RGB, or the Y of XYZ."""
+    if xyz:
+        return pixels[..., 1].astype(np.float64)
+    rf, gf, bf = CIE_RGB_BRIGHT
+    return rf * pixels[..., 0].astype(np.float64) + gf * pixels[..., 1] + bf * pixels[..., 2]
+
+
+def rgb_bright(color) -> float:
+    rf, gf, bf = CIE_RGB_BRIGHT
+    return rf * float(color[0]) + gf * float(color[1]) + bf * float(color[2])
+
+
+def pass_one_exposure(pixels: np.ndarray, settings: PfiltSettings, hot_level: float,
+                      xyz: bool) -> np.ndarray:
+    """The exposure after pass one: -e times AVGLVL over the mean brightness (pf2.c)."""
+    bright = brightness(pixels, xyz)
+    counted = bright > 0
+    if not settings.average_hot:
+        counted &= bright < hot_level
+    npix = int(np.count_nonzero(counted))
+    if npix == 0:
+        raise PyradError("picture too dark or too bright (no pixel to set the exposure from)")
+    average = float(bright[counted].sum()) / npix
+    return (settings.exposure * (AVERAGE_LEVEL / average)).astype(np.float32)
+
+
+def _feq(a: float, b: float, tolerance: float = 0.02) -> bool:
+    return (1.0 - tolerance) * b <= a <= (1.0 + tolerance) * b
+
+
+def header_lines(geometry: Geometry, exposure: np.ndarray, settings: PfiltSettings,
+                 ymajor: bool) -> list[str]:
+    """PIXASPECT, EXPOSURE and COLORCORR lines as pfilt's scan2init writes them."""
+    lines = []
+    if not settings.correct_aspect:
+        d = geometry.x_c / geometry.y_r if ymajor else geometry.y_r / geometry.x_c
+        # Radiance 6 writes PIXASPECT beyond 0.5% (measured), EXPOSURE/COLORCORR beyond 2%.
+        if not _feq(d, 1.0, 0.005):
+            lines.append(f"PIXASPECT={d:f}")
+    d = rgb_bright(exposure)
+    if not _feq(d, 1.0):
+        lines.append(f"EXPOSURE={d:.4e}")
+    corr = [float(np.float32(float(e) * (1.0 / d))) for e in exposure]
+    if not _feq(corr[0], corr[1]) or not _feq(corr[1], corr[2]):
+        lines.append(f"COLORCORR= {corr[0]:f} {corr[1]:f} {corr[2]:f}")
+    return lines
+
+
+def pfilt(pixels: np.ndarray, settings: PfiltSettings, info: PictureInfo) -> PfiltResult:
+    """Filter ``pixels`` (float32, (yres, xres, 3) in file order) as Radiance's pfilt does."""
+    from pyrad.image import pfilt_filters, pfilt_stars, pfilt_thresh
+
+    pixels = np.asarray(pixels, dtype=np.float32)
+    yres, xres = pixels.shape[:2]
+    ncols, nrows = output_size(settings, info)
+    geometry = Geometry(xres, yres, ncols, nrows, wrap=info.wrap)
+    hot_level = settings.hot_level * info.exposure
+
+    if settings.single_pass:
+        exposure = settings.exposure.astype(np.float32)
+        exposed = pixels * exposure
+    else:
+        exposure = pass_one_exposure(pixels, settings, hot_level, info.xyz)
+        if settings.star_points > 0:
+            sprdfact = (settings.spread / (hot_level * rgb_bright(exposure))
+                        * (float(xres) * xres + float(yres) * yres) / 4.0)
+            stars = pfilt_stars.star_patterns(pixels, brightness(pixels, info.xyz), hot_level,
+                                              settings.star_points, sprdfact)
+            exposed = (pixels + stars) * exposure
+        else:
+            exposed = pixels * exposure
+
+    radius = settings.radius
+    if radius > FTINY and nrows >= yres and ncols >= xres:
+        radius *= (geometry.y_r + geometry.x_c) / 2.0  # enlarging: radius in input pixels
+    if settings.threshold > FTINY:
+        out = pfilt_thresh.threshold_filter(exposed, geometry, radius, settings.threshold,
+                                            info.xyz)
+    elif radius > FTINY:
+        out = pfilt_filters.gaussian_filter(exposed, geometry, radius)
+    else:
+        out = pfilt_filters.box_filter(exposed, geometry)
+    lines = header_lines(geometry, exposure, settings, info.ymajor)
+    return PfiltResult(out, exposure, lines)
