@@ -42,12 +42,31 @@ def _fade(t):
     return t * t * t * (t * (t * 6.0 - 15.0) + 10.0)
 
 
+def _gradient_tables():
+    """Perlin's 12 edge directions, tabulated by the low 4 hash bits: for hash h the gradient
+    term is u +- v with u = x (h < 8) or y, v = y (h < 4), x (h = 12, 14) or z, and the signs
+    from bits 0 and 1. As coefficient tables the term is gx[h]*x + gy[h]*y + gz[h]*z."""
+    gx, gy, gz = np.zeros(16), np.zeros(16), np.zeros(16)
+    for h in range(16):
+        u_sign = -1.0 if h & 1 else 1.0
+        v_sign = -1.0 if h & 2 else 1.0
+        (gx if h < 8 else gy)[h] += u_sign
+        if h < 4:
+            gy[h] += v_sign
+        elif h in (12, 14):
+            gx[h] += v_sign
+        else:
+            gz[h] += v_sign
+    return gx, gy, gz
+
+
+_GX, _GY, _GZ = _gradient_tables()
+
+
 def _gradient(hash_value, x, y, z):
     """Dot product of (x,y,z) with one of 12 edge directions chosen by the low 4 hash bits."""
     h = hash_value & 15
-    u = np.where(h < 8, x, y)
-    v = np.where(h < 4, y, np.where((h == 12) | (h == 14), x, z))
-    return np.where(h & 1, -u, u) + np.where(h & 2, -v, v)
+    return _GX[h] * x + _GY[h] * y + _GZ[h] * z
 
 
 def _lattice_cell(x):
