@@ -66,7 +66,7 @@ def rgbe_to_float(colr: np.ndarray) -> np.ndarray:
     colr = np.asarray(colr, dtype=np.uint8)
     exp = colr[..., 3].astype(np.int32)
     scale = np.ldexp(np.float32(1.0), exp - (COLXS + 8)).astype(np.float32)
-    scale[exp == 0] = 0.0
+    scale = np.where(exp == 0, np.float32(0.0), scale)
     rgb = colr[..., :3].astype(np.float32) + np.float32(0.5)
     rgb *= scale[..., None]
     return rgb
@@ -224,11 +224,14 @@ class ScanlineDecoder:
         while filled < width:
             need = width - filled
             chunk = self.buf[self.pos:self.pos + 4 * need]
-            if chunk.size < 4 * need:
+            chunk = chunk[: chunk.size - chunk.size % 4]
+            if chunk.size == 0:
                 raise self._truncated()
             records = chunk.reshape(-1, 4)
             marker = (records[:, 0] == 1) & (records[:, 1] == 1) & (records[:, 2] == 1)
             if not marker.any():
+                if records.shape[0] < need:
+                    raise self._truncated()
                 out[filled:] = records
                 self.pos += 4 * need
                 return
