@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 LEAF_SIZE = 4
-BOX_PAD = 1e-9   # relative padding so rounding never lets a ray slip between box and surface
+BOX_PAD = 1e-5   # relative padding: box tests run in float32, and must never lose a hit
 
 
 @dataclass(frozen=True)
@@ -74,8 +74,10 @@ class QuadricIndex:
                 count[node] = 0   # interior
                 stack.append((mid, end, node, True))
                 stack.append((start, mid, node, False))
-        self.node_lo = np.array(node_lo).reshape(-1, 3)
-        self.node_hi = np.array(node_hi).reshape(-1, 3)
+        # Boxes are tested in float32 (half the memory traffic of the traversal's gathers);
+        # the padding above dwarfs float32 rounding, so the test stays conservative.
+        self.node_lo = np.array(node_lo, np.float32).reshape(-1, 3)
+        self.node_hi = np.array(node_hi, np.float32).reshape(-1, 3)
         self.node_left = np.array(left, dtype=np.int64)
         self.node_right = np.array(right, dtype=np.int64)
         self.node_first = np.array(first, dtype=np.int64)
@@ -92,14 +94,18 @@ class QuadricIndex:
         if len(self.node_lo) == 0 or n == 0:
             return QuadricHits(best_t, family, row)
         limit = np.array(tmax, np.float64, copy=True)   # shrinks to the best hit so far
-        with np.errstate(divide="ignore"):
-            inv_dir = 1.0 / dirs
+        origins32 = origins.astype(np.float32)
+        with np.errstate(divide="ignore", over="ignore"):
+            inv_dir = (1.0 / dirs).astype(np.float32)
+        tmin32 = np.asarray(tmin, np.float32)
         ray = np.arange(n)
         node = np.zeros(n, np.int64)
         while ray.size:
-            t_enter, t_exit = _slab(self.node_lo[node], self.node_hi[node], origins[ray],
+            t_enter, t_exit = _slab(self.node_lo[node], self.node_hi[node], origins32[ray],
                                     inv_dir[ray])
-            live = (t_enter <= t_exit) & (t_exit > tmin[ray]) & (t_enter <= limit[ray])
+            # float32 entry/exit err by ~1e-7 t: compare with a margin, never losing a box
+            live = ((t_enter <= t_exit * (1 + 1e-5) + 1e-6) & (t_exit * (1 + 1e-5) + 1e-6 > tmin32[ray])
+                    & (t_enter * (1 - 1e-5) - 1e-6 <= limit[ray]))
             ray, node = ray[live], node[live]
             leaf = self.node_count[node] > 0
             self._intersect_leaves(ray[leaf], node[leaf], origins, dirs, tmin, limit,

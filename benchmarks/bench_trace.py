@@ -1,0 +1,107 @@
+"""Rays per second of pyrad's nearest-hit query on a tutorial-like scene, 1 vs 2 threads.
+
+Scene: a room (floor, walls, ceiling as boxes), a table and two boxes, three balls, and a
+genworm-like chain of 200 spheres joined by 200 cones (radius varying along a helix), all
+built here with numpy so the benchmark needs nothing but pyrad.  Rays: a 1000 x 1000 pinhole
+view looking into the room (1M primary rays).
+
+    python benchmarks/bench_trace.py [--rays N] [--repeat K]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from pyrad.geometry.cone import Cones
+from pyrad.geometry.sphere import Spheres
+from pyrad.render.trace import Tracer
+
+BOX_FACES = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]
+
+
+def box(lo, hi):
+    """12 outward-facing triangles of an axis-aligned box (like genbox)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    corners = np.array([[(hi if (k >> a) & 1 else lo)[a] for a in range(3)] for k in range(8)])
+    tris = []
+    for a, b, c, d in BOX_FACES:
+        tris += [(a, b, c), (a, c, d)]
+    return corners, np.array(tris)
+
+
+def tutorial_like_scene(threads: int) -> Tracer:
+    boxes = [((-5, -5, -0.1), (5, 5, 0)), ((-5, -5, 3), (5, 5, 3.1)),      # floor, ceiling
+             ((-5.1, -5, 0), (-5, 5, 3)), ((5, -5, 0), (5.1, 5, 3)),       # walls
+             ((-5, 5, 0), (5, 5.1, 3)),
+             ((-1, -1, 0.7), (1, 1, 0.75)),                                 # table top
+             ((-0.95, -0.95, 0), (-0.85, -0.85, 0.7)), ((0.85, 0.85, 0), (0.95, 0.95, 0.7)),
+             ((2, 2, 0), (3, 3, 1)), ((-3, 2, 0), (-2.5, 2.5, 2))]
+    verts, tris, surf = [], [], []
+    for k, (lo, hi) in enumerate(boxes):
+        v, t = box(lo, hi)
+        tris.append(t + sum(len(x) for x in verts))
+        verts.append(v)
+        surf.append(np.full(len(t), k))
+    t = np.linspace(0, 1, 200)
+    spine = np.column_stack([2.5 * np.cos(4 * np.pi * t), -2 + 1.5 * np.sin(4 * np.pi * t),
+                             0.3 + 2.2 * t])
+    radius = 0.08 + 0.04 * np.sin(6 * np.pi * t)
+    balls_c = np.array([[0, 0, 1.0], [0.5, -0.3, 0.9], [-2, -3, 0.5]])
+    balls_r = np.array([0.25, 0.15, 0.5])
+    nb = len(boxes)
+    spheres = Spheres.from_arrays(np.vstack([spine, balls_c]), np.concatenate([radius, balls_r]),
+                                  np.zeros(203, bool), nb + np.arange(203))
+    cones = Cones.from_arrays(spine[:-1], spine[1:], radius[:-1], radius[1:],
+                              np.zeros(199, bool), nb + 203 + np.arange(199))
+    return Tracer(np.vstack(verts), np.vstack(tris), np.concatenate(surf), spheres=spheres,
+                  cones=cones, threads=threads)
+
+
+def primary_rays(n: int):
+    side = int(np.sqrt(n))
+    u, v = np.meshgrid(np.linspace(-1, 1, side), np.linspace(-0.75, 0.75, side))
+    eye = np.array([0.0, -4.8, 1.6])
+    forward, right, up = np.array([0, 1.0, -0.15]), np.array([1.0, 0, 0]), np.array([0, 0.15, 1.0])
+    dirs = forward + u.reshape(-1, 1) * right + v.reshape(-1, 1) * up
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    return np.broadcast_to(eye, dirs.shape).copy(), dirs
+
+
+def timed(fn, repeat):
+    best = np.inf
+    for _ in range(repeat):
+        start = time.perf_counter()
+        result = fn()
+        best = min(best, time.perf_counter() - start)
+    return best, result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rays", type=int, default=1_000_000)
+    parser.add_argument("--repeat", type=int, default=2)
+    args = parser.parse_args()
+    origins, dirs = primary_rays(args.rays)
+    n = len(origins)
+    print(f"{n} primary rays; 120 box triangles, 203 spheres, 199 cones")
+    for threads in (1, 2):
+        tracer = tutorial_like_scene(threads)
+        seconds, hits = timed(lambda: tracer.nearest(origins, dirs), args.repeat)
+        kinds = np.bincount(hits.kind + 1, minlength=5)
+        print(f"nearest, {threads} thread(s): {seconds:6.2f} s  {n / seconds / 1e6:5.2f} Mrays/s"
+              f"  (miss {kinds[0]}, triangle {kinds[1]}, sphere {kinds[2]}, cone {kinds[3]})")
+        seconds, _ = timed(lambda: tracer.occluded(origins, dirs, np.full(n, 3.0)), args.repeat)
+        print(f"occluded, {threads} thread(s): {seconds:6.2f} s  {n / seconds / 1e6:5.2f} Mrays/s")
+    tracer = tutorial_like_scene(1)
+    seconds, _ = timed(lambda: tracer._triangles(origins, dirs, np.full(n, np.inf)), 1)
+    print(f"  of which triangles (Embree + float64 re-intersection): {seconds:6.2f} s")
+    seconds, _ = timed(lambda: tracer.quadrics.nearest(origins, dirs, np.full(n, 1e-6),
+                                                       np.full(n, np.inf)), 1)
+    print(f"  of which quadric BVH (whole batch at once):           {seconds:6.2f} s")
+
+
+if __name__ == "__main__":
+    main()
