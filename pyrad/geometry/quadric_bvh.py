@@ -34,8 +34,8 @@ class QuadricIndex:
         self.families = list(families)
         counts = [len(f) for f in self.families]
         self.prim_family = np.repeat(np.arange(len(counts), dtype=np.int8), counts)
-        self.prim_row = np.concatenate([np.arange(c) for c in counts]) if counts else np.zeros(0, int)
-        self.prim_row = self.prim_row.astype(np.int64)
+        rows = [np.arange(c, dtype=np.int64) for c in counts]
+        self.prim_row = np.concatenate(rows) if rows else np.zeros(0, np.int64)
         boxes = [f.bounds() for f in self.families if len(f)]
         if boxes:
             lo = np.concatenate([b[0] for b in boxes])
@@ -104,7 +104,8 @@ class QuadricIndex:
             t_enter, t_exit = _slab(self.node_lo[node], self.node_hi[node], origins32[ray],
                                     inv_dir[ray])
             # float32 entry/exit err by ~1e-7 t: compare with a margin, never losing a box
-            live = ((t_enter <= t_exit * (1 + 1e-5) + 1e-6) & (t_exit * (1 + 1e-5) + 1e-6 > tmin32[ray])
+            slack_exit = t_exit * (1 + 1e-5) + 1e-6
+            live = ((t_enter <= slack_exit) & (slack_exit > tmin32[ray])
                     & (t_enter * (1 - 1e-5) - 1e-6 <= limit[ray]))
             ray, node = ray[live], node[live]
             leaf = self.node_count[node] > 0

@@ -37,7 +37,8 @@ class Rings:
         r1 = np.asarray(r1, np.float64).reshape(-1)
         return cls(np.asarray(center, np.float64).reshape(-1, 3),
                    normal / np.linalg.norm(normal, axis=1)[:, None],
-                   np.minimum(r0, r1), np.maximum(r0, r1), np.asarray(surface, np.int32).reshape(-1))
+                   np.minimum(r0, r1), np.maximum(r0, r1),
+                   np.asarray(surface, np.int32).reshape(-1))
 
     @classmethod
     def from_primitives(cls, prims, surfaces) -> "Rings":

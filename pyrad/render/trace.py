@@ -38,7 +38,7 @@ from pyrad.geometry.sphere import Spheres
 
 MISS, TRIANGLE, SPHERE, CONE, RING = -1, 0, 1, 2, 3
 RETRY_PUSH = (1e-6, 1e-5, 1e-4)
-CHUNK = 1 << 12   # rays per work item: bounds memory, stays in cache (measured best), feeds both threads
+CHUNK = 1 << 12   # rays per work item: bounds memory and stays in cache (measured best)
 EMBREE_FAR = np.float32(3e38)
 
 
