@@ -1,0 +1,98 @@
+"""Emitting materials: light, glow, spotlight and illum (Radiance's m_light in source.c).
+
+A ray that reaches an emitting surface gets the material's radiance times the pattern colour,
+except where Radiance avoids counting a source twice:
+* a shadow ray aimed at another source gets nothing from this one (wrongsource);
+* ambient and sampled-specular rays get nothing from a source the direct calculation already
+  samples, unless it is a glow seen from beyond its radius (badcomponent, distglow);
+* with -dv- sources are invisible except to shadow rays and distant glows (srcignore);
+* surfaces are one-sided: the back gives nothing.
+illum surfaces act as sources only for shadow rays aimed at them; every other ray sees the
+alternate material named by their string argument, or passes through.
+Spotlight cones (spotout) are handled in pyrad.render.sources when sampling; rays seeing a
+spotlight outside its cone get nothing.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pyrad.materials import Shading, register_material
+from pyrad.render.rays import AMBIENT, SHADOW, SPECULAR, TRANS
+
+FTINY = 1e-6
+
+
+@register_material("light", "glow", "spotlight", "illum")
+class LightMaterial:
+    is_light = True
+
+    def __init__(self, record, ctx):
+        self.record = record
+        self.type = record.type
+        self.color = np.asarray(record.reals[:3], np.float64)
+        self.glow_radius = record.reals[3] if record.type == "glow" else None
+        if record.type == "spotlight":
+            self.spot_cos = math.cos(math.radians(record.reals[3]) / 2)
+            axis = np.asarray(record.reals[4:7], np.float64)
+            self.spot_axis = axis / np.linalg.norm(axis) if np.linalg.norm(axis) > 0 else axis
+        self.alternate = None
+        if record.type == "illum" and record.strings and record.strings[0] != "void":
+            self.alternate = record.refs.get(0, -1)
+
+    def shade(self, ctx, shading: Shading) -> None:
+        rays = shading.rays
+        aimed = rays.source >= 0
+        source_here = ctx.sources.source_of_surface(shading.surface)
+        wrong = aimed & (rays.source != source_here)
+        if self.type == "illum":
+            self._shade_illum(ctx, shading, aimed & ~wrong)
+            return
+        keep = ~wrong & ~self._bad_component(shading) & ~self._ignored(ctx, shading)
+        keep &= shading.rod >= 0.0
+        if self.type == "spotlight":
+            keep &= self._inside_spot(shading)
+        if keep.any():
+            sub = shading.subset(keep)
+            ctx.add(sub, self.color * sub.pcol)
+
+    def _distant_glow(self, distance: np.ndarray) -> np.ndarray:
+        if self.glow_radius is None or self.glow_radius < -FTINY:
+            return np.zeros(len(distance), bool)
+        return distance > self.glow_radius
+
+    def _bad_component(self, shading: Shading) -> np.ndarray:
+        crtype = shading.rays.crtype
+        indirect = (crtype & np.uint8(AMBIENT | SPECULAR)) != 0
+        exempt = ((crtype & np.uint8(SHADOW)) != 0) | (shading.rod < 0.0) | \
+            self._distant_glow(shading.t)
+        return indirect & ~exempt
+
+    def _ignored(self, ctx, shading: Shading) -> np.ndarray:
+        if ctx.params.direct_visible:
+            return np.zeros(len(shading), bool)
+        shadow = (shading.rays.crtype & np.uint8(SHADOW)) != 0
+        # Radiance measures the glow distance along the primary path (raydist PRIMARY);
+        # pyrad's rays carry only their own distance, which equals it for primary rays.
+        return ~(shadow | self._distant_glow(shading.t))
+
+    def _inside_spot(self, shading: Shading) -> np.ndarray:
+        cosines = np.einsum("ij,j->i", shading.rays.direction, self.spot_axis)
+        return cosines >= self.spot_cos
+
+    def _shade_illum(self, ctx, shading: Shading, is_its_shadow_ray: np.ndarray) -> None:
+        if is_its_shadow_ray.any():
+            sub = shading.subset(is_its_shadow_ray & (shading.rod >= 0.0))
+            if len(sub):
+                ctx.add(sub, self.color * sub.pcol)
+        others = ~is_its_shadow_ray
+        if not others.any():
+            return
+        sub = shading.subset(others)
+        if self.alternate is not None and self.alternate >= 0:
+            ctx.shade_with_modifier(sub, self.alternate)
+        else:
+            ctx.spawn(sub, TRANS, sub.rays.direction, np.ones((len(sub), 3)))
+

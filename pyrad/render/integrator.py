@@ -1,0 +1,244 @@
+"""The integrator: traces batches of rays through a compiled scene and sums what they find.
+
+``RenderContext.trace(batch)`` returns one RGB value per output slot. It runs a work list of
+ray batches: each batch is intersected (pyrad.render.trace.Tracer), rays that miss everything
+are tested against distant sources (Radiance's sourcehit), and the hits are grouped by the
+modifier of the surface hit. For each group the patterns and textures of the modifier chain
+are applied, then the material shades the group: it adds emitted or reflected light with
+``add`` and queues child rays (specular, transmitted, shadow) with ``spawn``. Child values
+reach the picture through their cumulative coefficients (see pyrad.render.rays).
+
+Modifier chains follow Radiance's rayshade()/raytexture(): starting at the surface's modifier,
+patterns and textures met before the material are applied first, then the material, whose own
+modifiers (towards void) must all be patterns or textures ("conflicting material" otherwise).
+A chain with no material transmits the ray unchanged (raytrans).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pyrad.errors import SceneError
+from pyrad.materials import MATERIALS, PATTERNS, Shading, load_plugins, unsupported
+from pyrad.render.params import RenderParams
+from pyrad.render.rays import PRIMARY, SHADOW, TRANS, RayBatch, spawn
+from pyrad.render.trace import Tracer
+from pyrad.scene.compiled import Scene
+
+FHUGE = 1e10          # Radiance's "infinite" distance, for points on distant sources
+MAX_BATCH = 1 << 18   # rays traced at once: bounds the memory of one step
+IRRADIANCE_MATERIAL = ("plastic", (np.pi, np.pi, np.pi, 0.0, 0.0))   # Radiance's "Lamb"
+
+
+@dataclass
+class ModifierChain:
+    """What shading a surface with one modifier means: patterns, then a material."""
+
+    outer: list[int]          # patterns/textures before the material, applied first
+    material: int             # the material's modifier index (-1: none, ray passes through)
+    inner: list[int]          # the material's own patterns/textures
+
+
+class RenderContext:
+    """Everything a batch of rays needs: scene, tracer, options, random numbers, sources."""
+
+    def __init__(self, scene: Scene, params: RenderParams | None = None,
+                 tracer: Tracer | None = None, threads: int = 2):
+        load_plugins()
+        self.scene = scene
+        self.params = params or RenderParams.for_rpict()
+        self.params.check()
+        self.rng = np.random.default_rng(self.params.seed)
+        self.tracer = tracer or Tracer.from_scene(scene, threads=threads)
+        self._models: dict[int, object] = {}
+        self._chains: dict[int, ModifierChain] = {}
+        self._irradiance_model = None
+        from pyrad.render.sources import SourceSet
+        self.sources = SourceSet(self)
+        self._result: np.ndarray | None = None
+        self._pending: list[RayBatch] = []
+        self.ray_count = 0
+
+    # ----- the public entry ---------------------------------------------------------------
+
+    def trace(self, batch: RayBatch, slots: int | None = None) -> np.ndarray:
+        """Trace primary rays to completion; returns (slots, 3) summed values."""
+        slots = int(batch.slot.max()) + 1 if slots is None and len(batch) else (slots or 0)
+        self._result = np.zeros((slots, 3))
+        self._pending = [batch]
+        while self._pending:
+            current = self._pending.pop()
+            for start in range(0, len(current), MAX_BATCH):
+                self._step(current.subset(slice(start, start + MAX_BATCH)))
+        result, self._result = self._result, None
+        return result
+
+    # ----- what materials call --------------------------------------------------------------
+
+    def add(self, shading: Shading, value: np.ndarray) -> None:
+        """Add light leaving the hit points toward the rays (value (N,3), before coef)."""
+        contribution = shading.rays.coef * value
+        np.add.at(self._result, shading.rays.slot, contribution)
+
+    def spawn(self, shading: Shading, rtype: int, direction: np.ndarray, coef: np.ndarray,
+              origin: np.ndarray | None = None, tmax=None, source=None) -> None:
+        """Queue child rays of the shading's rays (one per row), Radiance's rayorigin rules."""
+        p = self.params
+        child = spawn(shading.rays, shading.t, rtype,
+                      shading.point if origin is None else origin, direction, coef,
+                      p.max_depth, p.min_weight, self.rng, tmax=tmax, source=source)
+        if len(child):
+            self._pending.append(child)
+
+    def queue(self, batch: RayBatch) -> None:
+        """Queue ready-made rays (e.g. shadow rays built by the source sampler)."""
+        if len(batch):
+            self._pending.append(batch)
+
+    def direct(self, shading: Shading, brdf) -> None:
+        """Source contributions: shadow rays toward every source sample, weighted by brdf.
+
+        brdf(shading_rows, light_dir (M,3), omega (M,)) -> (M,3) coefficients (BRDF times
+        cosine times solid angle), see pyrad.render.sources."""
+        self.sources.direct(shading, brdf)
+
+    def shade_with_modifier(self, shading: Shading, modifier: int) -> None:
+        """Shade rays as if the surface had this modifier (illum alternates, mixtures)."""
+        self._shade_chain(shading, modifier)
+
+    def ambient_value(self, shading: Shading) -> np.ndarray:
+        """The ambient value for -ab 0 (Radiance's -av); (N,3)."""
+        return np.broadcast_to(np.asarray(self.params.ambient_value, np.float64),
+                               (len(shading), 3))
+
+    # ----- one step of the work list --------------------------------------------------------
+
+    def _step(self, rays: RayBatch) -> None:
+        self.ray_count += len(rays)
+        hits = self.tracer.nearest(rays.origin, rays.direction, rays.tmax)
+        hit = hits.hit
+        if (~hit).any():
+            self._shade_misses(rays.subset(~hit))
+        if hit.any():
+            index = np.flatnonzero(hit)
+            shading = Shading(rays.subset(index), hits.point[index], hits.normal[index],
+                              hits.t[index], hits.surface[index], hits.uv[index])
+            modifiers = self.scene.arrays["surface_modifier"][shading.surface]
+            self._shade_groups(shading, modifiers)
+
+    def _shade_misses(self, rays: RayBatch) -> None:
+        """Rays that hit no surface may still see a distant source (Radiance's sourcehit)."""
+        surface = self.sources.distant_hit(rays)
+        seen = surface >= 0
+        if not seen.any():
+            return
+        rays = rays.subset(seen)
+        surface = surface[seen]
+        n = len(rays)
+        shading = Shading(rays, rays.origin + FHUGE * rays.direction, -rays.direction,
+                          np.full(n, np.inf), surface, np.zeros((n, 2)))
+        modifiers = self.scene.arrays["surface_modifier"][surface]
+        self._shade_groups(shading, modifiers)
+
+    def _shade_groups(self, shading: Shading, modifiers: np.ndarray) -> None:
+        order = np.argsort(modifiers, kind="stable")
+        sorted_mods = modifiers[order]
+        bounds = np.flatnonzero(np.diff(sorted_mods)) + 1
+        for group in np.split(order, bounds):
+            if len(group):
+                self._shade_chain(shading.subset(group), int(modifiers[group[0]]))
+
+    def _shade_chain(self, shading: Shading, modifier: int) -> None:
+        chain = self._chain(modifier)
+        if self.params.irradiance and chain.material >= 0:
+            if self._irradiance_hack(shading, chain):
+                return
+        for index in chain.outer + chain.inner:
+            self._model(index, PATTERNS).apply(self, shading)
+        if chain.material < 0:
+            self.spawn(shading, TRANS, shading.rays.direction, np.ones((len(shading), 3)))
+            return
+        self._model(chain.material, MATERIALS).shade(self, shading)
+
+    def _irradiance_hack(self, shading: Shading, chain: ModifierChain) -> bool:
+        """-i: primary (and transmitted-primary) rays see every opaque, non-emitting surface
+        as Radiance's white Lambertian "Lamb", so pixels are irradiance values."""
+        crtype = shading.rays.crtype
+        eligible = (crtype & ~np.uint8(PRIMARY | TRANS)) == 0
+        if not eligible.any():
+            return False
+        record = self.scene.modifiers[chain.material]
+        model = self._model(chain.material, MATERIALS)
+        if getattr(model, "is_light", False):
+            return False
+        if getattr(model, "is_transparent", False):
+            self.spawn(shading.subset(eligible), TRANS, shading.rays.direction[eligible],
+                       np.ones((int(eligible.sum()), 3)))
+        else:
+            self._lambertian().shade(self, shading.subset(eligible))
+        rest = ~eligible
+        if rest.any():
+            sub = shading.subset(rest)
+            for index in chain.outer + chain.inner:
+                self._model(index, PATTERNS).apply(self, sub)
+            model.shade(self, sub)
+        del record
+        return True
+
+    def _lambertian(self):
+        if self._irradiance_model is None:
+            from pyrad.scene.compiled import ModifierRecord
+            kind, reals = IRRADIANCE_MATERIAL
+            record = ModifierRecord(type=kind, name="Lambertian", kind="material",
+                                    modifier=-1, strings=[], reals=list(reals))
+            self._irradiance_model = MATERIALS[kind](record, self)
+        return self._irradiance_model
+
+    # ----- modifier records -> models and chains ---------------------------------------------
+
+    def _model(self, index: int, registry: dict):
+        model = self._models.get(index)
+        if model is None:
+            record = self.scene.modifiers[index]
+            factory = registry.get(record.type)
+            if factory is None:
+                raise unsupported(record)
+            model = factory(record, self)
+            self._models[index] = model
+        return model
+
+    def _chain(self, modifier: int) -> ModifierChain:
+        chain = self._chains.get(modifier)
+        if chain is None:
+            chain = self._build_chain(modifier)
+            self._chains[modifier] = chain
+        return chain
+
+    def _build_chain(self, modifier: int) -> ModifierChain:
+        mods = self.scene.modifiers
+        outer: list[int] = []
+        index = modifier
+        while index >= 0 and mods[index].kind != "material":
+            self._check_modifier_kind(mods[index])
+            outer.append(index)
+            index = mods[index].modifier
+        material = index
+        inner: list[int] = []
+        if material >= 0:
+            below = mods[material].modifier
+            while below >= 0:
+                record = mods[below]
+                if record.kind == "material":
+                    raise SceneError(f"conflicting material '{record.name}' in the modifiers of "
+                                     f"'{mods[material].name}'", record.file, record.line)
+                self._check_modifier_kind(record)
+                inner.append(below)
+                below = record.modifier
+        return ModifierChain(outer, material, inner)
+
+    @staticmethod
+    def _check_modifier_kind(record) -> None:
+        if record.kind not in ("pattern", "texture"):
+            raise unsupported(record)

@@ -1,0 +1,132 @@
+"""Batches of rays as structures of arrays, and Radiance's rules for starting new rays.
+
+Radiance traces one ray at a time, depth first; a ray's value is its own emission plus its
+children's values times their coefficients. pyrad traces breadth first in batches: every ray
+carries ``coef``, the product of the coefficients of all its ancestors (Radiance's raycontrib),
+and whatever a ray finds is added, times ``coef``, straight into the slot of the picture sample
+it belongs to. Because a ray's value is linear in its children's, both orders give the same sum.
+
+Ray types are Radiance's bit flags (src/rt/ray.h); ``crtype`` is the union of the types of the
+ray and all its ancestors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+PRIMARY = 0o1
+SHADOW = 0o2
+REFLECTED = 0o4
+REFRACTED = 0o10
+TRANS = 0o20
+AMBIENT = 0o40
+SPECULAR = 0o100
+# Types that start a new reflection level (Radiance's RAYREFL).
+RAYREFL = SHADOW | REFLECTED | AMBIENT | SPECULAR
+
+
+@dataclass
+class RayBatch:
+    """N rays; every field is an array whose first axis is the ray."""
+
+    origin: np.ndarray      # (N,3) float64
+    direction: np.ndarray   # (N,3) float64, unit
+    tmax: np.ndarray        # (N,) float64, inf: unlimited
+    coef: np.ndarray        # (N,3) float64, contribution of this ray's value to its slot
+    weight: np.ndarray      # (N,) float64, Radiance's rweight (for -lw)
+    depth: np.ndarray       # (N,) int16, reflection level (Radiance's rlvl)
+    rtype: np.ndarray       # (N,) uint8, this ray's type
+    crtype: np.ndarray      # (N,) uint8, cumulative type of the ray and its ancestors
+    slot: np.ndarray        # (N,) int64, which output sample the ray contributes to
+    source: np.ndarray      # (N,) int32, the light source a shadow ray aims at (-1: none)
+
+    def __len__(self) -> int:
+        return len(self.slot)
+
+    @classmethod
+    def primary(cls, origin, direction, tmax=None, slot=None) -> "RayBatch":
+        """Primary rays (eye rays of rpict, input rays of rtrace)."""
+        origin = np.ascontiguousarray(origin, np.float64).reshape(-1, 3)
+        n = len(origin)
+        direction = np.ascontiguousarray(direction, np.float64).reshape(-1, 3)
+        if tmax is None:
+            tmax = np.full(n, np.inf)
+        tmax = np.where(np.asarray(tmax, np.float64) > 0, tmax, np.inf)
+        return cls(origin, direction, tmax,
+                   np.ones((n, 3)), np.ones(n), np.zeros(n, np.int16),
+                   np.full(n, PRIMARY, np.uint8), np.full(n, PRIMARY, np.uint8),
+                   np.arange(n, dtype=np.int64) if slot is None else np.asarray(slot, np.int64),
+                   np.full(n, -1, np.int32))
+
+    def subset(self, index) -> "RayBatch":
+        """The rays selected by a boolean mask or an index array."""
+        return RayBatch(*(getattr(self, f.name)[index] for f in fields(self)))
+
+    @staticmethod
+    def concatenate(batches: list["RayBatch"]) -> "RayBatch":
+        return RayBatch(*(np.concatenate([getattr(b, f.name) for b in batches])
+                          for f in fields(RayBatch)))
+
+
+def intensity(color: np.ndarray) -> np.ndarray:
+    """Radiance's intens(): the largest component of each colour (N,3) -> (N,)."""
+    return np.max(color, axis=-1)
+
+
+def spawn(parent: RayBatch, parent_t: np.ndarray, rtype: int, origin: np.ndarray,
+          direction: np.ndarray, coef: np.ndarray, max_depth: int, min_weight: float,
+          rng: np.random.Generator, tmax: np.ndarray | None = None,
+          source: np.ndarray | None = None) -> RayBatch:
+    """Child rays, one per parent row, with Radiance's rayorigin() rules applied.
+
+    ``coef`` is the child's own coefficient (Radiance's rc); the child's weight is the parent's
+    times intens(coef) (at most 1). Reflections (RAYREFL types) go one level deeper; a
+    transmitted ray keeps the parent's level and what is left of its distance limit. Children
+    below the -lw weight or beyond the -lr depth are dropped; with -lr <= 0 Radiance's Russian
+    roulette keeps a light ray with probability weight/minweight and promotes it.
+    """
+    coef = np.asarray(coef, np.float64)
+    n = len(parent)
+    rw = np.minimum(intensity(coef), 1.0)
+    weight = parent.weight * rw
+    reflects = bool(rtype & RAYREFL)
+    depth = parent.depth + (1 if reflects else 0)
+    if tmax is None:
+        if reflects:
+            tmax = np.full(n, np.inf)
+        else:
+            tmax = parent.tmax - parent_t
+    crtype = parent.crtype | np.uint8(rtype)
+    child_coef = parent.coef * coef
+    keep = weight > 0.0
+    if not (crtype & SHADOW).all():
+        keep &= _survives(weight, depth, child_coef, crtype, max_depth, min_weight, rng)
+    child = RayBatch(np.asarray(origin, np.float64), np.asarray(direction, np.float64),
+                     np.asarray(tmax, np.float64), child_coef, weight, depth.astype(np.int16),
+                     np.full(n, rtype, np.uint8), crtype, parent.slot,
+                     np.full(n, -1, np.int32) if source is None else np.asarray(source, np.int32))
+    return child.subset(keep)
+
+
+def _survives(weight, depth, child_coef, crtype, max_depth, min_weight, rng):
+    """Radiance's weight and depth limits (shadow rays are always kept).
+
+    Modifies weight and child_coef in place for promoted Russian-roulette survivors."""
+    is_shadow = (crtype & SHADOW) != 0
+    if max_depth > 0:
+        return is_shadow | ((weight >= min_weight) & (depth <= max_depth))
+    keep = np.ones(len(weight), bool)
+    if max_depth < 0:
+        keep &= depth <= -max_depth
+    light = (weight < min_weight) & ~is_shadow & keep
+    if light.any():
+        draw = rng.random(int(light.sum()))
+        survive = draw <= weight[light] / min_weight
+        idx = np.flatnonzero(light)
+        promoted = idx[survive]
+        child_coef[promoted] *= (min_weight / weight[promoted])[:, None]
+        weight[promoted] = min_weight
+        keep[idx[~survive]] = False
+    return keep | is_shadow
