@@ -75,6 +75,22 @@ class RenderContext:
         result, self._result = self._result, None
         return result
 
+    def evaluate(self, batch: RayBatch) -> np.ndarray:
+        """The value of each ray of ``batch`` (N,3), traced to completion now.
+
+        For calculations that need ray values before going on (shadow tests with -dt/-dc,
+        ambient records): the batch's slots are replaced by its row numbers and its
+        coefficients by ones, and the rays run in a nested work list, so nothing reaches the
+        caller's picture until the caller adds it."""
+        saved = (self._result, self._pending)
+        try:
+            fresh = batch.subset(slice(None))
+            fresh.slot = np.arange(len(batch), dtype=np.int64)
+            fresh.coef = np.ones((len(batch), 3))
+            return self.trace(fresh, slots=len(batch))
+        finally:
+            self._result, self._pending = saved
+
     # ----- what materials call --------------------------------------------------------------
 
     def add(self, shading: Shading, value: np.ndarray) -> None:
