@@ -140,29 +140,17 @@ def _single_copy(job: Job, k: int) -> Job:
 
 def _read_keeping_commands(text: str, filename: str) -> list:
     """Primitive runs and '!command' lines, in order (commands kept as text)."""
-    from pyrad.scene import reader
-    try:
-        scanner, read_one, command = reader._Scanner, reader._read_primitive, reader._COMMAND
-    except AttributeError:  # the reader changed shape: say so rather than guess
-        raise UsageError("xform -c is unavailable: the scene reader cannot keep commands")
-    sc = scanner(text, filename)
+    from pyrad.scene.reader import CommandLine, iter_scene_items
     chunks: list = []
     run: list[Primitive] = []
-    end = len(text)
-    while sc.skip_space() < end:
-        first = text[sc.pos]
-        if first == "#":
-            newline = text.find("\n", sc.pos)
-            sc.pos = end if newline < 0 else newline + 1
-        elif first == "!":
-            m = command.match(text, sc.pos)
-            sc.pos = m.end()
+    for item in iter_scene_items(text, filename):
+        if isinstance(item, CommandLine):
             if run:
                 chunks.append(run)
                 run = []
-            chunks.append(m.group().rstrip("\n"))
+            chunks.append("!" + item.text)
         else:
-            run.append(read_one(sc))
+            run.append(item)
     if run:
         chunks.append(run)
     return chunks

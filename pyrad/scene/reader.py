@@ -24,9 +24,10 @@ from __future__ import annotations
 
 import re
 import sys
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Iterable
+from typing import Iterable, Iterator
 
 from lark import Lark
 
@@ -216,17 +217,21 @@ def _read_primitive_slowly(sc: _Scanner) -> Primitive:
     return Primitive(modifier, prim_type, name, strings, ints, reals, sc.filename, line)
 
 
-def read_scene_text(text: str, filename: str = "<stdin>", *,
-                    allow_commands: bool = False) -> list[Primitive]:
-    """Parse .rad text into primitives, expanding inline ``!`` commands.
+@dataclass(frozen=True)
+class CommandLine:
+    """A ``!command`` line of a scene file, as written (without the '!')."""
+
+    text: str
+    line: int
+
+
+def iter_scene_items(text: str, filename: str = "<stdin>") -> Iterator[Primitive | CommandLine]:
+    """The primitives and ``!`` command lines of .rad text, in order, commands not run.
 
     Typographic characters (curly quotes, dashes, no-break spaces) are first mapped to ASCII with
     one warning. Errors are SceneErrors naming ``filename`` and the line."""
-    from pyrad.scene.inline import run_inline_command  # inline.py reads command output with us
-
     text = normalize_typography(text, filename)
     sc = _Scanner(text, filename)
-    primitives: list[Primitive] = []
     end = len(text)
     while sc.skip_space() < end:
         first = text[sc.pos]
@@ -237,10 +242,23 @@ def read_scene_text(text: str, filename: str = "<stdin>", *,
             m = _COMMAND.match(text, sc.pos)
             line = sc.line_at(sc.pos)
             sc.pos = m.end()
-            primitives.extend(run_inline_command(m.group()[1:], filename, line,
+            yield CommandLine(m.group()[1:].rstrip("\n"), line)
+        else:
+            yield _read_primitive(sc)
+
+
+def read_scene_text(text: str, filename: str = "<stdin>", *,
+                    allow_commands: bool = False) -> list[Primitive]:
+    """Parse .rad text into primitives, expanding inline ``!`` commands (see iter_scene_items)."""
+    from pyrad.scene.inline import run_inline_command  # inline.py reads command output with us
+
+    primitives: list[Primitive] = []
+    for item in iter_scene_items(text, filename):
+        if isinstance(item, CommandLine):
+            primitives.extend(run_inline_command(item.text, filename, item.line,
                                                  allow_commands=allow_commands))
         else:
-            primitives.append(_read_primitive(sc))
+            primitives.append(item)
     return primitives
 
 
