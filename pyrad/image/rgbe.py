@@ -16,10 +16,13 @@ Scanlines are stored one of three ways (Radiance's color.c):
 The writer produces exactly the bytes Radiance's fwritecolrs produces; the reader accepts all
 three forms.
 
-Run-length decoding is sequential by nature (each token's length says where the next starts);
-here it is vectorized within each scanline by pointer doubling: every byte position's "next
-token" is computed at once, then jumps of 1, 2, 4, ... tokens mark the token chain in
-log2(tokens) numpy steps.
+Run-length coding is sequential by nature (each token's length says where the next starts).
+The fast path is compiled: rgbe_jit.py's numba kernels walk the bytes as Radiance does (numba
+is imported, and the kernels loaded from its cache, on the first picture read or written). The
+pure-numpy code here is the reference the kernels are tested against (``use_jit(False)``
+selects it): decoding is vectorized within each scanline by pointer doubling (every byte
+position's "next token" computed at once, then jumps of 1, 2, 4, ... tokens mark the token
+chain in log2(tokens) numpy steps), encoding over whole blocks of scanlines.
 """
 
 from __future__ import annotations
@@ -32,6 +35,24 @@ MINELEN = 8  # shortest scanline written run-length encoded
 MAXELEN = 0x7FFF  # longest
 MINRUN = 4  # shortest run written as a run
 COLXS = 128  # exponent bias
+
+_USE_JIT = True
+
+
+def use_jit(enabled: bool) -> bool:
+    """Select the compiled kernels (default) or the numpy reference; returns the old setting."""
+    global _USE_JIT
+    previous, _USE_JIT = _USE_JIT, bool(enabled)
+    return previous
+
+
+def _jit():
+    """The compiled kernels module, or None when the numpy reference is selected."""
+    if not _USE_JIT:
+        return None
+    from pyrad.image import rgbe_jit  # imports numba: only when a picture is first coded
+
+    return rgbe_jit
 
 
 # ---------------------------------------------------------------------------------------------
@@ -79,6 +100,12 @@ def encode_scanlines(colrs: np.ndarray) -> bytes:
     nscans, scanlen = colrs.shape[:2]
     if scanlen < MINELEN or scanlen > MAXELEN:
         return np.ascontiguousarray(colrs, dtype=np.uint8).tobytes()
+    kernels = _jit()
+    if kernels is not None:
+        colrs = np.ascontiguousarray(colrs, dtype=np.uint8)
+        out = np.empty(nscans * (4 + 4 * (scanlen + scanlen // 128 + 1)), dtype=np.uint8)
+        used = kernels.encode_scanlines(colrs, out)
+        return out[:used].tobytes()
     block = max(1, (1 << 22) // (4 * scanlen))  # bound the temporary index arrays
     parts = [_encode_block(colrs[i:i + block]) for i in range(0, nscans, block)]
     return b"".join(parts)
@@ -179,6 +206,10 @@ class ScanlineDecoder:
         """The next ``count`` scanlines as (count, scanlen, 4) uint8."""
         count = min(count, self.nscans - self.done)
         out = np.empty((count, self.scanlen, 4), dtype=np.uint8)
+        kernels = _jit()
+        if kernels is not None:
+            self._read_compiled(kernels, out)
+            return out
         flat_ok = self.scanlen < MINELEN or self.scanlen > MAXELEN
         for i in range(count):
             if flat_ok or not self._starts_new_style():
@@ -188,6 +219,21 @@ class ScanlineDecoder:
             self._last = out[i, -1]
             self.done += 1
         return out
+
+    def _read_compiled(self, kernels, out: np.ndarray) -> None:
+        last = np.array(self._last, dtype=np.uint8)
+        pos, done, error = kernels.decode_scanlines(self.buf, self.pos, out, last)
+        self.pos = pos
+        self.done += done
+        self._last = last
+        if error == kernels.TRUNCATED:
+            raise self._truncated()
+        if error == kernels.LENGTH_MISMATCH:
+            raise self._corrupt("scanline length mismatch")
+        if error == kernels.PLANE_OVERRUN:
+            raise self._corrupt("run overruns a byte plane")
+        if error == kernels.SCAN_OVERRUN:
+            raise self._corrupt("run overruns the scanline")
 
     def _truncated(self) -> PyradError:
         return PyradError(f"{self.name}: picture data ends early (truncated) at scanline "
