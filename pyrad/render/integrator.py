@@ -23,7 +23,7 @@ import numpy as np
 from pyrad.errors import SceneError
 from pyrad.materials import MATERIALS, PATTERNS, Shading, load_plugins, unsupported
 from pyrad.render.params import RenderParams
-from pyrad.render.rays import PRIMARY, SHADOW, TRANS, RayBatch, spawn
+from pyrad.render.rays import PRIMARY, SHADOW, TRANS, RayBatch, extinction, spawn
 from pyrad.render.trace import Tracer
 from pyrad.scene.compiled import Scene
 
@@ -99,12 +99,15 @@ class RenderContext:
         np.add.at(self._result, shading.rays.slot, contribution)
 
     def spawn(self, shading: Shading, rtype: int, direction: np.ndarray, coef: np.ndarray,
-              origin: np.ndarray | None = None, tmax=None, source=None) -> None:
-        """Queue child rays of the shading's rays (one per row), Radiance's rayorigin rules."""
+              origin: np.ndarray | None = None, tmax=None, source=None, cext=None) -> None:
+        """Queue child rays of the shading's rays (one per row), Radiance's rayorigin rules.
+
+        ``cext`` (N,3): the medium the children travel in (default: the parent's)."""
         p = self.params
         child = spawn(shading.rays, shading.t, rtype,
                       shading.point if origin is None else origin, direction, coef,
-                      p.max_depth, p.min_weight, self.rng, tmax=tmax, source=source)
+                      p.max_depth, p.min_weight, self.rng, tmax=tmax, source=source,
+                      cext=cext)
         if len(child):
             self._pending.append(child)
 
@@ -135,6 +138,8 @@ class RenderContext:
         self.ray_count += len(rays)
         hits = self.tracer.nearest(rays.origin, rays.direction, rays.tmax)
         hit = hits.hit
+        if rays.cext.any():     # absorbing medium along the ray (Radiance's rayparticipate)
+            rays.coef = rays.coef * extinction(rays.cext, np.where(hit, hits.t, np.inf))
         if (~hit).any():
             self._shade_misses(rays.subset(~hit))
         if hit.any():

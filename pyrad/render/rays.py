@@ -41,6 +41,13 @@ class RayBatch:
     crtype: np.ndarray      # (N,) uint8, cumulative type of the ray and its ancestors
     slot: np.ndarray        # (N,) int64, which output sample the ray contributes to
     source: np.ndarray      # (N,) int32, the light source a shadow ray aims at (-1: none)
+    # (N,3) extinction coefficient of the medium the ray travels in (Radiance's cext), per
+    # unit distance; zeros outside any absorbing medium (see extinction()).
+    cext: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.cext is None:
+            self.cext = np.zeros((len(self.slot), 3))
 
     def __len__(self) -> int:
         return len(self.slot)
@@ -75,10 +82,22 @@ def intensity(color: np.ndarray) -> np.ndarray:
     return np.max(color, axis=-1)
 
 
+def extinction(cext: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Radiance's rayparticipate() without scattering: exp(-cext*t) per channel (N,3).
+
+    A channel whose optical depth is at most FTINY passes unchanged, beyond 92 nothing passes;
+    rays that hit nothing (t = inf) travel Radiance's FHUGE."""
+    t = np.where(np.isfinite(t), t, 1e10)
+    depth = np.asarray(cext, np.float64) * t[:, None]
+    with np.errstate(over="ignore"):
+        factor = np.exp(-np.minimum(depth, 100.0))
+    return np.where(depth <= 1e-6, 1.0, np.where(depth > 92.0, 0.0, factor))
+
+
 def spawn(parent: RayBatch, parent_t: np.ndarray, rtype: int, origin: np.ndarray,
           direction: np.ndarray, coef: np.ndarray, max_depth: int, min_weight: float,
           rng: np.random.Generator, tmax: np.ndarray | None = None,
-          source: np.ndarray | None = None) -> RayBatch:
+          source: np.ndarray | None = None, cext: np.ndarray | None = None) -> RayBatch:
     """Child rays, one per parent row, with Radiance's rayorigin() rules applied.
 
     ``coef`` is the child's own coefficient (Radiance's rc); the child's weight is the parent's
@@ -86,11 +105,14 @@ def spawn(parent: RayBatch, parent_t: np.ndarray, rtype: int, origin: np.ndarray
     transmitted ray keeps the parent's level and what is left of its distance limit. Children
     below the -lw weight or beyond the -lr depth are dropped; with -lr <= 0 Radiance's Russian
     roulette keeps a light ray with probability weight/minweight and promotes it.
+    The child travels in the parent's medium unless ``cext`` gives another (refraction);
+    its weight includes Radiance's estimate of the parent's own extinction.
     """
     coef = np.asarray(coef, np.float64)
     n = len(parent)
     rw = np.minimum(intensity(coef), 1.0)
     weight = parent.weight * rw
+    weight = weight * _extinction_estimate(parent.cext, parent_t)
     reflects = bool(rtype & RAYREFL)
     depth = parent.depth + (1 if reflects else 0)
     if tmax is None:
@@ -106,8 +128,19 @@ def spawn(parent: RayBatch, parent_t: np.ndarray, rtype: int, origin: np.ndarray
     child = RayBatch(np.asarray(origin, np.float64), np.asarray(direction, np.float64),
                      np.asarray(tmax, np.float64), child_coef, weight, depth.astype(np.int16),
                      np.full(n, rtype, np.uint8), crtype, parent.slot,
-                     np.full(n, -1, np.int32) if source is None else np.asarray(source, np.int32))
+                     np.full(n, -1, np.int32) if source is None else np.asarray(source, np.int32),
+                     parent.cext if cext is None else np.asarray(cext, np.float64))
     return child.subset(keep)
+
+
+def _extinction_estimate(cext: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """rayorigin()'s weight factor: exp(-re) with re = smallest cext times the parent's
+    length, applied only when re > 0.1 (0 beyond 92)."""
+    least = np.min(cext, axis=1)
+    if not (least > 0).any():
+        return np.ones(len(t))
+    re = np.where(least > 0, least * np.where(np.isfinite(t), t, 1e10), 0.0)
+    return np.where(re > 92.0, 0.0, np.where(re > 0.1, np.exp(-np.minimum(re, 92.0)), 1.0))
 
 
 def _survives(weight, depth, child_coef, crtype, max_depth, min_weight, rng):
