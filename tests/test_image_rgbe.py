@@ -188,3 +188,74 @@ def test_png_tiff_exposure_and_gamma(tmp_path):
     srgb = 1.055 * (2 * value) ** (1 / 2.4) - 0.055
     assert abs(int(iio.imread(tmp_path / "a.png")[0, 0, 0]) - srgb * 255) <= 0.5 + 1e-6
     assert abs(int(iio.imread(tmp_path / "a.tif")[0, 0, 0]) - value ** (1 / 2.2) * 255) <= 0.51
+
+
+# ---- compiled kernels (rgbe_jit) against the numpy reference --------------------------------
+def _run_heavy_colrs(rng, h, w):
+    """Pixels with long runs, runs of 2-3, runs crossing 127/128 and random literals."""
+    colrs = rng.integers(0, 256, (h, w, 4)).astype(np.uint8)
+    for s in range(h):
+        for plane in range(4):
+            for _ in range(int(rng.integers(0, 6))):
+                start = int(rng.integers(0, w))
+                length = int(rng.choice([2, 3, 4, 5, 126, 127, 128, 129, 300]))
+                colrs[s, start:start + length, plane] = rng.integers(0, 256)
+    return colrs
+
+
+@pytest.fixture
+def reference_coder():
+    from pyrad.image import rgbe
+
+    def select(compiled: bool):
+        rgbe.use_jit(compiled)
+
+    yield select
+    rgbe.use_jit(True)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_compiled_coder_matches_numpy_reference(reference_coder, seed):
+    from pyrad.image.rgbe import ScanlineDecoder
+
+    rng = np.random.default_rng(seed)
+    h, w = int(rng.integers(1, 12)), int(rng.choice([8, 9, 127, 128, 300, 1000]))
+    colrs = _run_heavy_colrs(rng, h, w)
+    reference_coder(False)
+    expected = encode_scanlines(colrs)
+    assert np.array_equal(ScanlineDecoder(expected, 0, w, h, "r").read(h), colrs)
+    reference_coder(True)
+    data = encode_scanlines(colrs)
+    assert data == expected
+    assert np.array_equal(ScanlineDecoder(data, 0, w, h, "c").read(h), colrs)
+
+
+def test_compiled_decoder_reads_old_style_like_reference(reference_coder):
+    from pyrad.image.rgbe import ScanlineDecoder
+
+    # flat scanlines of 10 with "1 1 1 n" repeats, two markers in a row (n << 8)
+    pix = [[10, 20, 30, 130], [1, 1, 1, 3], [5, 6, 7, 128], [1, 1, 1, 5],
+           [9, 9, 9, 140], [1, 1, 1, 9], [1, 1, 1, 0]]
+    data = bytes(sum(pix, []))
+    results = []
+    for compiled in (False, True):
+        reference_coder(compiled)
+        results.append(ScanlineDecoder(data, 0, 10, 2, "o").read(2))
+    assert np.array_equal(results[0], results[1])
+    assert results[1][0, 9].tolist() == [5, 6, 7, 128] and results[1][1, 0].tolist() == [9] * 3 + [140]
+
+
+@pytest.mark.parametrize("damage, message", [
+    (lambda d: d[:-7], "truncated"),
+    (lambda d: d[:2] + b"\x00\x09" + d[4:], "length mismatch"),
+    (lambda d: d[:4] + b"\xff\x01" + d[6:], "overruns"),
+])
+def test_compiled_decoder_rejects_damage_like_reference(reference_coder, damage, message):
+    from pyrad.image.rgbe import ScanlineDecoder
+
+    colrs = _run_heavy_colrs(np.random.default_rng(3), 3, 40)
+    data = damage(encode_scanlines(colrs))
+    for compiled in (False, True):
+        reference_coder(compiled)
+        with pytest.raises(PyradError, match=message):
+            ScanlineDecoder(data, 0, 40, 3, "bad").read(3)

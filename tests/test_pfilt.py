@@ -168,3 +168,33 @@ def test_black_picture_cannot_be_exposed(tmp_path):
     result = run_pyrad("pfilt", path)
     assert result.returncode == 1 and "too dark" in result.stderr.decode()
     assert run_pyrad("pfilt", "-1", path).returncode == 0
+
+
+# ---- compiled, band-streaming filters against the numpy reference filters -------------------
+@pytest.mark.parametrize("options", [
+    dict(ncols=40, nrows=30),                       # box, shrinking by 3 and 4
+    dict(ncols=37, nrows=29),                       # box, no exact ratio
+    dict(ncols=300, nrows=200),                     # box, enlarging
+    dict(ncols=40, nrows=30, radius=0.6),           # Gaussian, regular taps
+    dict(ncols=37, nrows=29, radius=0.8),           # Gaussian, per-pixel weights
+    dict(ncols=300, nrows=200, radius=0.6),         # Gaussian, enlarging
+    dict(ncols=37, nrows=29, radius=0.6, single_pass=True),
+])
+@pytest.mark.parametrize("wrap", [False, True])
+def test_compiled_filters_match_numpy_reference(options, wrap):
+    from pyrad.image.pfilt import pfilt, pfilt_colrs
+    from pyrad.image.rgbe import float_to_rgbe, rgbe_to_float
+
+    rng = np.random.default_rng(5)
+    rgb = (rng.random((120, 160, 3)) * 4).astype(np.float32)
+    rgb[40:44, 70:75] = 300.0  # hot: left out of the average
+    colrs = float_to_rgbe(rgb)
+    info = PictureInfo(xres=160, yres=120, wrap=wrap)
+    settings = PfiltSettings(**options)
+    fast = pfilt_colrs(colrs, settings, info)
+    reference = pfilt(rgbe_to_float(colrs), settings, info)
+    assert fast.pixels.shape == reference.pixels.shape
+    assert np.array_equal(fast.exposure, reference.exposure)
+    assert fast.header_lines == reference.header_lines
+    # Only the order of the single-precision sums differs.
+    np.testing.assert_allclose(fast.pixels, reference.pixels, rtol=2e-6, atol=1e-9)

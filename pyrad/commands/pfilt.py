@@ -16,7 +16,7 @@ from pyrad.image import (
     open_picture,
     write_picture,
 )
-from pyrad.image.pfilt import PfiltSettings, PictureInfo, pfilt
+from pyrad.image.pfilt import PfiltSettings, PictureInfo, pfilt_colrs
 from pyrad.options import expand_option_files, parse_float, parse_int
 
 HELP = """\
@@ -165,8 +165,7 @@ def main(argv: list[str]) -> int:
         xres=pic.scanlen, yres=pic.nscans, ymajor=ymajor, pixaspect=header.pixaspect,
         exposure=header.exposure, xyz=header.format == XYZE_FORMAT,
         wrap=_view_wraps(header.view, ymajor))
-    pixels = pic.read_scanlines()
-    result = pfilt(pixels, settings, info)
+    result = pfilt_colrs(pic.read_colrs(), settings, info)
     if not np.all(np.isfinite(result.pixels)):
         raise PyradError("filtering produced non-finite values (picture values overflow)")
     out_header = header.copy()

@@ -171,9 +171,14 @@ def pass_one_exposure(pixels: np.ndarray, settings: PfiltSettings, hot_level: fl
     if not settings.average_hot:
         counted &= bright < hot_level
     npix = int(np.count_nonzero(counted))
+    return exposure_from_average(settings, float(bright[counted].sum()), npix)
+
+
+def exposure_from_average(settings: PfiltSettings, total: float, npix: int) -> np.ndarray:
+    """-e times AVGLVL over the mean of ``npix`` brightnesses summing to ``total``."""
     if npix == 0:
         raise PyradError("picture too dark or too bright (no pixel to set the exposure from)")
-    average = float(bright[counted].sum()) / npix
+    average = total / npix
     return (settings.exposure * (AVERAGE_LEVEL / average)).astype(np.float32)
 
 
@@ -223,9 +228,7 @@ def pfilt(pixels: np.ndarray, settings: PfiltSettings, info: PictureInfo) -> Pfi
         else:
             exposed = pixels * exposure
 
-    radius = settings.radius
-    if radius > FTINY and nrows >= yres and ncols >= xres:
-        radius *= (geometry.y_r + geometry.x_c) / 2.0  # enlarging: radius in input pixels
+    radius = filter_radius(settings, geometry)
     if settings.threshold > FTINY:
         out = pfilt_thresh.threshold_filter(exposed, geometry, radius, settings.threshold,
                                             info.xyz)
@@ -235,3 +238,55 @@ def pfilt(pixels: np.ndarray, settings: PfiltSettings, info: PictureInfo) -> Pfi
         out = pfilt_filters.box_filter(exposed, geometry)
     lines = header_lines(geometry, exposure, settings, info.ymajor)
     return PfiltResult(out, exposure, lines)
+
+
+def filter_radius(settings: PfiltSettings, g: Geometry) -> float:
+    """The Gaussian radius (0: box): in output pixels, or in input pixels when enlarging."""
+    radius = settings.radius
+    if radius > FTINY and g.nrows >= g.yres and g.ncols >= g.xres:
+        radius *= (g.y_r + g.x_c) / 2.0
+    return radius
+
+
+def needs_whole_picture(settings: PfiltSettings) -> bool:
+    """Star patterns and -m spread input pixels over the picture: no band-by-band filtering."""
+    return settings.threshold > FTINY or (not settings.single_pass and settings.star_points > 0)
+
+
+def pfilt_colrs(colrs: np.ndarray, settings: PfiltSettings, info: PictureInfo) -> PfiltResult:
+    """:func:`pfilt` for the raw pixels of a picture (uint8 (yres, xres, 4), file order).
+
+    Box and Gaussian filters run compiled (pfilt_jit.py), converting to exposed float rows only
+    the band of input rows each band of output rows needs, so memory stays near the size of the
+    raw pixels. Stars and -m need the whole float picture and go through :func:`pfilt`.
+    """
+    from pyrad.image import pfilt_filters, pfilt_jit, rgbe_jit
+    from pyrad.image.rgbe import rgbe_to_float
+
+    if needs_whole_picture(settings):
+        return pfilt(rgbe_to_float(colrs), settings, info)
+    colrs = np.ascontiguousarray(colrs, dtype=np.uint8)
+    yres, xres = colrs.shape[:2]
+    ncols, nrows = output_size(settings, info)
+    geometry = Geometry(xres, yres, ncols, nrows, wrap=info.wrap)
+    if settings.single_pass:
+        exposure = settings.exposure.astype(np.float32)
+    else:
+        total, npix = pfilt_jit.brightness_sum(
+            colrs, rgbe_jit.mantissa_steps(), np.array(CIE_RGB_BRIGHT, dtype=np.float64), info.xyz,
+            float(settings.hot_level * info.exposure), settings.average_hot)
+        exposure = exposure_from_average(settings, float(total), int(npix))
+
+    steps = rgbe_jit.mantissa_steps()
+
+    def rows(lo: int, hi: int) -> np.ndarray:
+        band = np.empty((hi - lo, xres, 3), dtype=np.float32)
+        rgbe_jit.colrs_to_float(colrs[lo:hi], steps, exposure, band)
+        return band
+
+    radius = filter_radius(settings, geometry)
+    if radius > FTINY:
+        out = pfilt_filters.compiled_gaussian_filter(rows, geometry, radius)
+    else:
+        out = pfilt_filters.compiled_box_filter(rows, geometry)
+    return PfiltResult(out, exposure, header_lines(geometry, exposure, settings, info.ymajor))

@@ -225,3 +225,69 @@ def _gauss_general(planes, ys, xs, ky, kx, dy2, dx2, yin, xvalid, table) -> np.n
             wsum += w
             acc += rows[:, :, xs + ox] * w[None]
     return _finish(acc, wsum)
+
+
+# ---------------------------------------------------------------------------------------------
+# compiled filters, streaming input rows band by band
+#
+# ``rows(lo, hi)`` gives the exposed input rows lo..hi-1 as float32 (hi-lo, xres, 3); it is
+# called from two threads at once. Only the rows a band of output rows needs are converted, so
+# the float picture never exists whole.
+STREAM_BAND_BYTES = 6 << 20  # float input rows per band
+
+
+def _stream_bands(g: Geometry, rows, kernel, first_row, last_row) -> np.ndarray:
+    """Run ``kernel(band_rows, row0, r0, r1, out_band)`` over bands of output rows.
+
+    ``first_row(r)`` / ``last_row(r)``: the input rows output row r reads (inclusive range).
+    """
+    out = np.empty((g.nrows, g.ncols, 3), dtype=np.float32)
+    in_rows_per_out = max(1.0, g.yres / g.nrows)
+    row_bytes = g.xres * 3 * 4
+    rows_per_band = max(1, int(STREAM_BAND_BYTES / (row_bytes * in_rows_per_out)))
+    bands = _bands(g.nrows, rows_per_band)
+
+    def band(rng: tuple[int, int]) -> None:
+        r0, r1 = rng
+        lo = max(0, first_row(r0))
+        hi = min(g.yres, max(lo, last_row(r1 - 1) + 1))
+        kernel(rows(lo, hi), lo, r0, r1, out[r0:r1])
+
+    _run_bands(band, bands)
+    return out
+
+
+def compiled_box_filter(rows, g: Geometry) -> np.ndarray:
+    """box_filter with pfilt_jit's kernel, summing in Radiance's order."""
+    from pyrad.image import pfilt_jit
+
+    ylo, ycount = box_ranges(g.ycent(), g.yres, g.y_r, g.ybrad, False)
+    xlo, xcount = box_ranges(g.xcent(), g.xres, g.x_c, g.xbrad, g.wrap)
+    ylo, ycount = ylo.astype(np.int64), ycount.astype(np.int64)
+    xlo, xcount = xlo.astype(np.int64), xcount.astype(np.int64)
+
+    def kernel(band_rows, row0, r0, r1, out_band):
+        pfilt_jit.box_band(band_rows, row0, ylo[r0:r1], ycount[r0:r1], xlo, xcount, out_band)
+
+    return _stream_bands(g, rows, kernel, lambda r: int(ylo[r]),
+                         lambda r: int(ylo[r] + max(ycount[r], 1) - 1))
+
+
+def compiled_gaussian_filter(rows, g: Geometry, radius: float) -> np.ndarray:
+    """gaussian_filter with pfilt_jit's kernel: per-pixel table weights, any size ratio."""
+    from pyrad.image import pfilt_jit
+
+    xrad = int(CHECKRAD * radius / g.x_c + 1)
+    yrad = int(CHECKRAD * radius / g.y_r + 1)
+    table = gauss_table(g, radius)
+    xcent, ycent = g.xcent(), g.ycent()
+    kx, dx2, xin = _taps(xcent, g.xres, g.x_c, radius, xrad)
+    ky, dy2, yin = _taps(ycent, g.yres, g.y_r, radius, yrad)
+    xvalid = np.ones_like(xin) if g.wrap else xin
+
+    def kernel(band_rows, row0, r0, r1, out_band):
+        pfilt_jit.gauss_band(band_rows, row0, ycent[r0:r1], ky, dy2[r0:r1], yin[r0:r1],
+                             xcent, kx, dx2, xvalid, table, out_band)
+
+    return _stream_bands(g, rows, kernel, lambda r: int(ycent[r] - yrad),
+                         lambda r: int(ycent[r] + yrad))

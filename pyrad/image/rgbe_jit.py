@@ -13,8 +13,6 @@ pure-numpy functions in rgbe.py stay as the reference: tests check both give ide
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
@@ -167,8 +165,11 @@ def encode_scanlines(colrs, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def colrs_to_float(colrs, scale, out):  # pragma: no cover - compiled
-    """Radiance's colr_color for (n, width, 4) pixels, times per-channel float32 ``scale``."""
+def colrs_to_float(colrs, steps, scale, out):  # pragma: no cover - compiled
+    """Radiance's colr_color for (n, width, 4) pixels, times per-channel float32 ``scale``.
+
+    ``steps`` is :func:`mantissa_steps`: (m + 0.5) * steps[e] is the pixel's float32 value.
+    """
     nscans, width = colrs.shape[0], colrs.shape[1]
     for s in range(nscans):
         for x in range(width):
@@ -177,7 +178,14 @@ def colrs_to_float(colrs, scale, out):  # pragma: no cover - compiled
                 for c in range(3):
                     out[s, x, c] = np.float32(0.0)
             else:
-                f = np.float32(math.ldexp(1.0, e - 136))
+                f = steps[e]
                 for c in range(3):
                     v = (np.float32(colrs[s, x, c]) + np.float32(0.5)) * f
                     out[s, x, c] = v * scale[c]
+
+
+def mantissa_steps() -> np.ndarray:
+    """float32 2**(e - 136) for each exponent byte e (colr_color's scale), 0 for e = 0."""
+    steps = np.ldexp(np.float32(1.0), np.arange(256, dtype=np.int32) - 136).astype(np.float32)
+    steps[0] = 0.0
+    return steps
