@@ -487,3 +487,56 @@ def test_pattern_families_registered():
     for name in ("colordata", "brightdata", "texdata"):
         assert name not in PATTERNS
     assert math.isfinite(FHUGE)
+
+
+PLASTIC_SCENE = """
+void light sun_light
+0
+0
+3 1000 1000 1000
+
+sun_light source sun
+0
+0
+4 0.3 0.2 1 0.5
+
+void texfunc bumps
+{n} px py pz bumps.cal{transform}
+0
+1 .3
+
+bumps colorfunc tint
+4 r g b funcs.cal
+0
+3 2 3 -4
+
+tint plastic bumpy
+0
+0
+5 .6 .5 .4 {spec} {rough}
+
+bumpy sphere ball
+0
+0
+4 0 0 0 1
+
+bumpy polygon floor
+0
+0
+12  -4 -4 -2   4 -4 -2   4 4 -2   -4 4 -2
+"""
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("transform,spec,rough", [("", 0, 0), (" -rz 90 -s 3", .04, .1)])
+def test_texfunc_and_colorfunc_on_plastic(radiance, tmp_path, monkeypatch, transform, spec,
+                                          rough):
+    """The perturbation and pattern colour reach pyrad's plastic (pyrad.materials.normal): its
+    direct-lit value under a distant source agrees with rtrace."""
+    pytest.importorskip("pyrad.materials.normal")
+    (tmp_path / "bumps.cal").write_text(BUMPS_CAL)
+    (tmp_path / "funcs.cal").write_text(FUNCS_CAL)
+    text = PLASTIC_SCENE.format(transform=transform, n=4 + len(transform.split()),
+                                spec=spec, rough=rough)
+    origins, directions = _texture_rays()
+    print(compare_with_rtrace(radiance, tmp_path, monkeypatch, text, origins, directions))
