@@ -1,0 +1,436 @@
+"""pyrad rpict: render a picture of a compiled scene (Radiance's rpict).
+
+The command line is Radiance's (pyrad.render.rpict_options); the pixels are sampled the way
+rpict samples them (pyrad.render.picture_sampler) and traced through the integrator a band of
+scanlines at a time, so memory stays bounded whatever the resolution. Finished scanlines are
+written as they come.
+
+Output and recovery follow Radiance: -o refuses to overwrite an existing picture; -r FILE
+copies the complete scanlines of an interrupted render (and its view and size) and renders the
+rest; -ro FILE does that in place. A named output is written to a temporary file beside it and
+renamed when complete, so a failed run never leaves a broken picture under the name. An
+interrupted run (Ctrl-C, SIGTERM, SIGHUP) is different: its complete scanlines are exactly what
+-r/-ro recover, so they are put in place under the output name, as Radiance leaves them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import os
+import signal
+import socket
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pyrad import __version__
+from pyrad.diagnostics import set_warnings_enabled, warn
+from pyrad.errors import PyradError, UsageError
+from pyrad.image import Header, open_picture
+from pyrad.image.header import PIXSTANDARD, RGBE_FORMAT, Resolution
+from pyrad.image.rgbe import encode_scanlines, float_to_rgbe
+from pyrad.render.picture_sampler import PixelTracer, render_rows
+from pyrad.render.rpict_options import MAXDIV, RpictOptions, parse_rpict_args
+from pyrad.render.view import View, fit_resolution
+
+HELP = """\
+usage: pyrad rpict [options] [scene.oct] > picture.hdr
+
+Render a picture of a compiled scene (made by pyrad oconv) with Radiance's rpict options.
+No scene named: read it from standard input.
+
+view       -vt[vlhacs] -vp x y z -vd x y z -vu x y z -vh deg -vv deg -vo d -va d -vs f -vl f
+           -vf file (view file or picture)
+picture    -x res -y res (maxima)  -pa aspect (0: keep -x -y)  -ps spacing (adaptive sampling,
+           1: every pixel)  -pt frac (sample threshold)  -pj frac (pixel jitter)  -pRGB
+render     -d* -s* -l* -a* -i -u -bv as Radiance (-sj is -ss); -ab > 0 needs the ambient module
+output     -o file (never overwritten)  -z file (distances, float32 per pixel)
+           -r file (recover an interrupted picture)  -ro file (recover it in place)
+reports    -t sec (progress every sec seconds on stderr)  -e file (messages to file)
+           -w (toggle warnings)  -defaults (print the defaults)  -version
+
+Not supported (rejected): -pm/-pd non-zero (motion blur, depth of field), -S, -P, -PP,
+-pXYZ -pY -pS -pM -pc, participating media (-me -ma -mg -ms), photon maps (-ap -am).
+"""
+
+SOFTWARE = f"pyrad {__version__}"
+STANDARD_PRIMARIES = "PRIMARIES= 0.6400 0.3300 0.2900 0.6000 0.1500 0.0600 0.3333 0.3333"
+
+
+class RenderInterrupted(Exception):
+    """A signal asked us to stop; complete scanlines are kept for recovery."""
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self.name = name
+
+
+def main(argv: list[str]) -> int:
+    opts = parse_rpict_args(argv)
+    if opts.print_version:
+        print(SOFTWARE)
+        return 0
+    if opts.print_defaults:
+        sys.stdout.write(opts.defaults_text())
+        return 0
+    with _error_file(opts, argv) as errors:
+        try:
+            set_warnings_enabled(opts.warnings)
+            return Rpict(opts).run()
+        except PyradError as exc:
+            if errors is None:
+                raise
+            print(f"pyrad rpict: error: {exc}", file=errors)
+            return exc.exit_status
+        finally:
+            set_warnings_enabled(True)
+
+
+@contextlib.contextmanager
+def _error_file(opts: RpictOptions, argv: list[str]):
+    """-e: messages go to the end of a file, after a line naming the process (as Radiance)."""
+    if opts.error_file is None:
+        yield None
+        return
+    try:
+        stream = open(opts.error_file, "a")
+    except OSError as exc:
+        raise PyradError(f"cannot open error file '{opts.error_file}': {exc.strerror}") from None
+    saved = sys.stderr
+    stream.write(f"**************\n*** PID {os.getpid():5d}: rpict {' '.join(argv)}\n")
+    stream.flush()
+    sys.stderr = stream
+    try:
+        yield stream
+    finally:
+        sys.stderr = saved
+        stream.close()
+
+
+# ---------------------------------------------------------------------------------------------
+class Rpict:
+    def __init__(self, opts: RpictOptions):
+        self.opts = opts
+        opts.check()
+        self._check_ambient(opts)
+        if opts.pixel_sample > MAXDIV:
+            warn(f"pixel sampling reduced from {opts.pixel_sample} to {MAXDIV}")
+            opts.pixel_sample = MAXDIV
+
+    @staticmethod
+    def _check_ambient(opts: RpictOptions) -> None:
+        bounces = opts.params.ambient_bounces
+        if bounces > 0 and importlib.util.find_spec("pyrad.render.ambient") is None:
+            raise UsageError(f"-ab {bounces}: ambient bounces are not implemented yet")
+
+    def run(self) -> int:
+        opts = self.opts
+        recover = _prepare_recovery(opts)
+        if opts.output is not None and Path(opts.output).exists():
+            raise PyradError(f"cannot open output file '{opts.output}': it exists (rpict never "
+                             f"overwrites a picture; remove it or recover it with -ro)")
+        view, hres, vres, pixel_aspect = self._picture_geometry(recover)
+        from pyrad.scene.compiled import load
+        scene = load(opts.scene if opts.scene is not None else "-")
+        from pyrad.render.integrator import RenderContext
+        started = time.time()
+        ctx = RenderContext(scene, opts.params.copy())
+        header = self._header(scene, view, pixel_aspect)
+        tracer = PixelTracer(ctx, view.prepared(), hres, vres, opts.pixel_jitter,
+                             want_distance=opts.zfile is not None, seed=opts.params.seed,
+                             warn=warn)
+        progress = Progress(opts.report_interval, ctx, vres, started)
+        with _SignalsAsInterrupts(), Outputs(opts, header, hres, vres) as out:
+            try:
+                first_row = out.salvage(recover)
+                if hres > 0 and vres > 0:
+                    progress.report_start(first_row)
+                    for block in render_rows(tracer, hres, vres, opts.pixel_sample,
+                                             opts.pixel_threshold, opts.zfile is not None,
+                                             first_row):
+                        out.write(block.rgb, block.distance)
+                        progress.update(block.rows_done)
+                progress.finish()
+            except (KeyboardInterrupt, RenderInterrupted) as exc:
+                out.interrupted = True
+                name = exc.name if isinstance(exc, RenderInterrupted) else "Interrupt"
+                progress.clear()
+                print(f"pyrad rpict: {name}: stopped after {out.rows} of {vres} scanlines"
+                      + (f"; recover with -ro {opts.output}" if opts.output else ""),
+                      file=sys.stderr)
+        if recover is not None:
+            recover.remove()
+        return 3 if out.interrupted else 0
+
+    def _picture_geometry(self, recover: "Recovery | None"):
+        """The view and picture size (Radiance: a recovered file's own view and size win)."""
+        opts = self.opts
+        view = opts.view.copy()
+        hres, vres, aspect = opts.xres, opts.yres, opts.pixel_aspect
+        if recover is not None and recover.view is not None:
+            view = recover.view
+            hres, vres, aspect = recover.width, recover.height, 0.0
+        prepared = view.prepared()
+        if hres <= 0 or vres <= 0:
+            warn("empty output picture")
+            return view, max(hres, 0), max(vres, 0), aspect or 1.0
+        hres, vres, aspect = fit_resolution(prepared.aspect, hres, vres, aspect)
+        return view, hres, vres, aspect
+
+    def _header(self, scene, view: View, pixel_aspect: float) -> Header:
+        header = Header()
+        command = scene.info.get("command") if isinstance(scene.info, dict) else None
+        if command:
+            header.add_line(command)
+        header.add_command(["rpict", *self.opts.options])
+        header.add_line(f"SOFTWARE= {SOFTWARE}")
+        header.add_line("VIEW=" + view.option_string())
+        if pixel_aspect < 0.99 or pixel_aspect > 1.01:
+            header.add_line(f"PIXASPECT={pixel_aspect:f}")
+        now = time.time()
+        header.add_line("CAPDATE= " + time.strftime("%Y:%m:%d %H:%M:%S", time.localtime(now)))
+        header.add_line("GMT= " + time.strftime("%Y:%m:%d %H:%M:%S", time.gmtime(now)))
+        header.add_line(STANDARD_PRIMARIES)
+        header.set_format(RGBE_FORMAT)
+        return header
+
+
+# ---------------------------------------------------------------------------------------------
+# recovery (-r, -ro)
+class Recovery:
+    """An interrupted picture to continue: its view, size and complete scanlines."""
+
+    def __init__(self, path: Path, remove_after: bool):
+        self.path = path
+        self.remove_after = remove_after
+        self.view: View | None = None
+        self.width = self.height = 0
+        self.colrs: np.ndarray | None = None
+        self._read()
+
+    def _read(self) -> None:
+        try:
+            picture = open_picture(self.path)
+        except PyradError as exc:
+            warn(f"bad recover file '{self.path}' - not removed ({exc})")
+            self.remove_after = False
+            return
+        view = View()
+        try:
+            view.update_from_file(str(self.path))
+            self.view = view
+        except PyradError:
+            warn(f"cannot recover view parameters from '{self.path}'")
+        self.width, self.height = picture.width, picture.height
+        if picture.flags != PIXSTANDARD:
+            raise PyradError(f"recover file '{self.path}' is not in standard scanline order")
+        rows = []
+        for _ in range(picture.nscans):
+            try:
+                rows.append(picture.read_colrs(1))
+            except PyradError:
+                break            # the scanline being written when the render stopped
+        self.colrs = np.concatenate(rows) if rows else np.zeros((0, picture.width, 4), np.uint8)
+
+    def remove(self) -> None:
+        if self.remove_after:
+            with contextlib.suppress(OSError):
+                self.path.unlink()
+
+
+def _prepare_recovery(opts: RpictOptions) -> Recovery | None:
+    if opts.recover is None:
+        return None
+    source = Path(opts.recover)
+    if opts.output is not None and Path(opts.output) == source:
+        if not source.exists():
+            warn(f"new output file '{source}'")
+            return None
+        fd, name = tempfile.mkstemp(prefix="rf", dir=str(source.parent or "."))
+        os.close(fd)
+        os.replace(source, name)       # never write over what we are recovering from
+        return Recovery(Path(name), remove_after=True)
+    if not source.exists():
+        warn(f"cannot open recover file '{source}'")
+        return None
+    return Recovery(source, remove_after=True)
+
+
+# ---------------------------------------------------------------------------------------------
+# output files
+class _PendingFile:
+    """A named output written beside its target and renamed into place."""
+
+    def __init__(self, target: str):
+        self.target = Path(target)
+        directory = self.target.parent if str(self.target.parent) else Path(".")
+        try:
+            fd, self.tmp = tempfile.mkstemp(prefix=f".{self.target.name}.", suffix=".part",
+                                            dir=directory)
+        except OSError as exc:
+            raise PyradError(f"cannot write '{target}': {exc.strerror}") from None
+        self.stream = os.fdopen(fd, "wb")
+
+    def commit(self) -> None:
+        self.stream.close()
+        os.replace(self.tmp, self.target)
+
+    def discard(self) -> None:
+        self.stream.close()
+        with contextlib.suppress(OSError):
+            os.unlink(self.tmp)
+
+
+class Outputs:
+    """The picture (and -z distance file) being written, scanline blocks top first."""
+
+    def __init__(self, opts: RpictOptions, header: Header, hres: int, vres: int):
+        self.opts, self.header, self.hres, self.vres = opts, header, hres, vres
+        self.rows = 0
+        self.interrupted = False
+        self._files: list[_PendingFile] = []
+
+    def __enter__(self) -> "Outputs":
+        if self.opts.output is not None:
+            self.picture = self._open(self.opts.output)
+        else:
+            self.picture = sys.stdout.buffer
+        self.zstream = self._open(self.opts.zfile) if self.opts.zfile is not None else None
+        self.picture.write(self.header.to_bytes()
+                           + Resolution(PIXSTANDARD, self.hres, self.vres).line().encode())
+        return self
+
+    def _open(self, path: str):
+        pending = _PendingFile(path)
+        self._files.append(pending)
+        return pending.stream
+
+    def __exit__(self, kind, value, tb) -> bool:
+        try:
+            self.picture.flush()
+        except OSError:
+            pass
+        if kind is None or self.interrupted:
+            for pending in self._files:
+                pending.commit()
+        else:
+            for pending in self._files:
+                pending.discard()
+        return False
+
+    def salvage(self, recover: Recovery | None) -> int:
+        """Copy a recovered picture's complete scanlines; returns how many."""
+        if recover is None or recover.colrs is None:
+            return 0
+        if (recover.width, recover.height) != (self.hres, self.vres):
+            raise PyradError(f"resolution mismatch in recover file '{recover.path}'")
+        rows = len(recover.colrs)
+        if rows:
+            self.picture.write(encode_scanlines(recover.colrs))
+            self.picture.flush()
+        if self.zstream is not None and rows:
+            self.zstream.write(self._old_distances(rows))
+        self.rows = rows
+        return rows
+
+    def _old_distances(self, rows: int) -> bytes:
+        """The distances of recovered scanlines from the existing -z file (zeros if none)."""
+        size = rows * self.hres * 4
+        pending = self._files[-1]
+        with contextlib.suppress(OSError):
+            with open(pending.target, "rb") as old:
+                data = old.read(size)
+                if len(data) == size:
+                    return data
+        warn(f"no distances to recover in '{pending.target}'; recovered rows are 0")
+        return bytes(size)
+
+    def write(self, rgb: np.ndarray, distance: np.ndarray) -> None:
+        self.picture.write(encode_scanlines(float_to_rgbe(rgb)))
+        self.picture.flush()
+        if self.zstream is not None:
+            self.zstream.write(np.ascontiguousarray(distance, np.float32).tobytes())
+        self.rows += len(rgb)
+
+
+# ---------------------------------------------------------------------------------------------
+# progress (-t) and signals
+class Progress:
+    """Radiance's -t reports, and a progress bar when stderr is a terminal."""
+
+    def __init__(self, interval: int, ctx, vres: int, started: float):
+        self.interval, self.ctx, self.vres, self.started = interval, ctx, vres, started
+        self.last = 0.0
+        self.percent = 0.0
+        self.bar = sys.stderr.isatty()
+
+    def report_start(self, rows: int) -> None:
+        self.percent = 100.0 * rows / self.vres if self.vres else 100.0
+        if self.interval > 0:
+            self._report()
+
+    def update(self, rows: int) -> None:
+        self.percent = 100.0 * rows / self.vres
+        if self.interval > 0 and time.time() >= self.last + self.interval:
+            self._report()
+        elif self.bar:
+            self._draw_bar()
+
+    def finish(self) -> None:
+        self.percent = 100.0
+        self.clear()
+        if self.interval > 0:
+            self._report()
+
+    def clear(self) -> None:
+        if self.bar:
+            sys.stderr.write("\r" + " " * 60 + "\r")
+            sys.stderr.flush()
+
+    def _report(self) -> None:
+        self.last = time.time()
+        times = os.times()
+        self.clear()
+        hours = 1.0 / 3600.0
+        print(f"pyrad rpict: {self.ctx.ray_count} rays, {self.percent:4.2f}% after "
+              f"{times.user * hours:.3f}u {times.system * hours:.3f}s "
+              f"{(self.last - self.started) * hours:.3f}r hours on {socket.gethostname()} "
+              f"(PID {os.getpid()})", file=sys.stderr, flush=True)
+
+    def _draw_bar(self) -> None:
+        filled = int(self.percent / 100.0 * 40)
+        sys.stderr.write(f"\rrpict [{'#' * filled}{'.' * (40 - filled)}] {self.percent:5.1f}%")
+        sys.stderr.flush()
+
+
+class _SignalsAsInterrupts:
+    """SIGTERM and SIGHUP stop the render like Ctrl-C, keeping what is complete."""
+
+    NAMES = {"SIGTERM": "Terminate", "SIGHUP": "Hangup"}
+
+    def __enter__(self):
+        self.saved = {}
+        for name, text in self.NAMES.items():
+            signum = getattr(signal, name, None)
+            if signum is None:
+                continue
+            try:
+                self.saved[signum] = signal.signal(signum, self._handler(text))
+            except ValueError:        # not the main thread: leave signals alone
+                pass
+        return self
+
+    @staticmethod
+    def _handler(text: str):
+        def raise_interrupt(signum, frame):
+            raise RenderInterrupted(text)
+        return raise_interrupt
+
+    def __exit__(self, *exc) -> bool:
+        for signum, handler in self.saved.items():
+            signal.signal(signum, handler)
+        return False
