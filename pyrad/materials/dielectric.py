@@ -83,6 +83,11 @@ def radiance_normal(normal: np.ndarray, pert: np.ndarray, direction: np.ndarray,
     return n, cos, textured
 
 
+def _rows(shading: Shading, rows: np.ndarray) -> Shading:
+    """The shading restricted to rows (itself when that is all of them: no copy)."""
+    return shading if rows.all() else shading.subset(rows)
+
+
 def _check_reals(record, allowed: tuple[int, ...]) -> np.ndarray:
     if len(record.reals) not in allowed:
         raise SceneError(f"{record.type} '{record.name}': bad arguments (needs "
@@ -181,7 +186,7 @@ class Dielectric:
     def _refract(ctx, shading, rows, refl, cos1, cos2, ratio, dnorm, tex_sign, beyond):
         if not rows.any():
             return
-        sub = shading.subset(rows)
+        sub = _rows(shading, rows)
         r, c1, c2 = ratio[rows], cos1[rows], cos2[rows]
         dn, ts = dnorm[rows], tex_sign[rows]
         trans = (1.0 - refl[rows]) * r * r          # solid angle ratio
@@ -200,7 +205,7 @@ class Dielectric:
         rows = (shading.rays.crtype & SHADOW) == 0
         if not rows.any():
             return
-        sub = shading.subset(rows)
+        sub = _rows(shading, rows)
         direction = sub.direction + 2.0 * cos1[rows, None] * dnorm[rows]
         ts = tex_sign[rows]
         # a perturbed normal may send the reflection into the surface: use the true one then
@@ -271,7 +276,7 @@ class Glass:
         d2 = d * d
         refl = (0.5 * r1e * (1 + (1 - 2 * r1e) * d2) / (1 - r1e * r1e * d2)
                 + 0.5 * r1m * (1 + (1 - 2 * r1m) * d2) / (1 - r1m * r1m * d2))
-        sub = shading.subset(keep)
+        sub = _rows(shading, keep)
         direction = sub.direction + 2.0 * pdot[keep, None] * pnorm[keep]
         ctx.spawn(sub, REFLECTED, _normalize(direction), refl[keep])
 
