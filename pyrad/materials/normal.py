@@ -168,11 +168,11 @@ class NormalMaterial:
     def __init__(self, record, ctx):
         self.record = record
         self.is_metal = record.type == "metal"
-        if len(record.reals) != 5 or record.strings or getattr(record, "ints", None):
+        # Radiance checks only the real arguments (strings are tolerated)
+        if len(record.reals) != 5:
             raise SceneError(f"{record.type} '{record.name}': bad number of arguments "
-                             f"(needs 0 strings, 0 integers, 5 reals: red green blue "
-                             f"specularity roughness; got {len(record.reals)} reals)",
-                             record.file, record.line)
+                             f"(needs 5 reals: red green blue specularity roughness; got "
+                             f"{len(record.reals)})", record.file, record.line)
         self.color = np.asarray(record.reals[:3], np.float64)
         self.specularity = float(record.reals[3])
         self.alpha2 = float(record.reals[4]) ** 2
