@@ -94,9 +94,15 @@ def test_header_lines_like_radiance(radiance, pictures):
     def added(data):
         lines = data.split(b"\n\n", 1)[0].decode().splitlines()
         start = next(i for i, ln in enumerate(lines) if ln.startswith("pfilt"))
-        return [ln for ln in lines[start:] if not ln.startswith("FORMAT=")]
+        return lines[start:]
 
+    def format_position(data):
+        lines = data.split(b"\n\n", 1)[0].decode().splitlines()
+        return [i for i, ln in enumerate(lines) if ln.startswith("FORMAT=")]
+
+    # pfilt copies the input header as it is: its FORMAT line stays before pfilt's own lines
     assert added(ours) == added(theirs)
+    assert format_position(ours) == format_position(theirs)
 
 
 @pytest.mark.oracle

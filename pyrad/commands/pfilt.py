@@ -169,6 +169,7 @@ def main(argv: list[str]) -> int:
     if not np.all(np.isfinite(result.pixels)):
         raise PyradError("filtering produced non-finite values (picture values overflow)")
     out_header = header.copy()
+    out_header.format_in_place = True  # pfilt copies its input's header lines as they are
     out_header.add_command(command)
     for line in result.header_lines:
         out_header.add_line(line)

@@ -159,6 +159,7 @@ class Header:
         self.lines: list[str] = list(lines) if lines else [MAGIC]
         self.orientation: str | None = None
         self.resolution: Resolution | None = None
+        self.format_in_place = False  # set_format keeps an existing FORMAT line's position
 
     # --- building -----------------------------------------------------------------------
     def add_line(self, line: str) -> None:
@@ -175,14 +176,25 @@ class Header:
         self.add_line(format_command(argv))
 
     def set_format(self, fmt: str) -> None:
-        """Drop FORMAT= lines and put ``FORMAT=fmt`` at the end (Radiance's fputformat)."""
+        """Drop FORMAT= lines and put ``FORMAT=fmt`` at the end (Radiance's fputformat).
+
+        With ``format_in_place`` set (a filter copying its input's header, as Radiance's pfilt
+        does) the first FORMAT line keeps its place and only its value is set.
+        """
+        first = next((i for i, ln in enumerate(self.lines) if _is_format(ln)), None)
+        line = f"FORMAT={fmt}"
+        if self.format_in_place and first is not None:
+            self.lines = [ln for i, ln in enumerate(self.lines) if i == first or not _is_format(ln)]
+            self.lines[first] = line
+            return
         self.lines = [ln for ln in self.lines if not _is_format(ln)]
-        self.lines.append(f"FORMAT={fmt}")
+        self.lines.append(line)
 
     def copy(self) -> "Header":
         other = Header(self.lines)
         other.orientation = self.orientation
         other.resolution = self.resolution
+        other.format_in_place = self.format_in_place
         return other
 
     def to_bytes(self) -> bytes:
