@@ -68,7 +68,13 @@ class FunctionFrame:
         multiplies by the forward matrix and divides by its scale (a pure rotation remains)."""
         if self.is_identity:
             return vectors
-        return (vectors @ self.forward[:3, :3]) / self.forward_scale
+        return times_matrix(vectors, self.forward[:3, :3]) / self.forward_scale
+
+
+def times_matrix(rows: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """(N,3) row vectors times a 3x3 matrix. Spelled out: numpy's ``@`` on an (N,3) by (3,3)
+    product is several times slower than three scaled rows."""
+    return rows[:, 0:1] * matrix[0] + rows[:, 1:2] * matrix[1] + rows[:, 2:3] * matrix[2]
 
 
 def transform_start(strings: list[str], first: int) -> int:
@@ -107,12 +113,16 @@ def ray_variables(shading, frame: FunctionFrame) -> dict:
     Per-ray quantities are (N,) arrays; the ones that depend only on the transform (S, Tx..,
     Ix.., Lu, Lv) are scalars, which the .cal evaluator broadcasts."""
     m = frame.inverse
-    rot = m[:3, :3]
     scale = frame.scale
-    direction = (shading.rays.direction @ rot) / scale
-    normal = (shading.normal @ rot) / scale
     far = distant_rows(shading.t)
-    point = shading.point @ rot + m[3, :3]
+    if frame.is_identity:
+        direction, normal = shading.rays.direction, shading.normal
+        point = shading.point.copy() if far.any() else shading.point
+    else:
+        rot = m[:3, :3]
+        direction = times_matrix(shading.rays.direction, rot) / scale
+        normal = times_matrix(shading.normal, rot) / scale
+        point = times_matrix(shading.point, rot) + m[3, :3]
     distance = np.where(far, FHUGE, shading.t) * scale
     if far.any():
         point[far] = 0.0
