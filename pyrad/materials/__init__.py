@@ -22,7 +22,10 @@ from typing import Callable, Protocol
 
 import numpy as np
 
+from pyrad.diagnostics import warn
 from pyrad.errors import SceneError
+
+FTINY = 1e-6
 
 
 @dataclass
@@ -59,16 +62,39 @@ class Shading:
 
     def perturbed_normal(self) -> tuple[np.ndarray, np.ndarray]:
         """(normal with texture perturbation, its -cos with the ray): Radiance's raynormal()."""
-        if not self.pert.any():
-            return self.normal, self.rod
-        n = self.normal + self.pert
-        n = n / np.linalg.norm(n, axis=1, keepdims=True)
-        return n, -np.einsum("ij,ij->i", self.rays.direction, n)
+        normal, cos, _ = raynormal(self.normal, self.pert, self.rays.direction, self.rod)
+        return normal, cos
 
     def subset(self, index) -> "Shading":
         return Shading(self.rays.subset(index), self.point[index], self.normal[index],
                        self.t[index], self.surface[index], self.uv[index],
                        self.pcol[index], self.pert[index])
+
+
+def raynormal(normal: np.ndarray, pert: np.ndarray, direction: np.ndarray,
+              rod: np.ndarray, ctx=None, record=None):
+    """Radiance's raynormal(): (normal + perturbation, normalized; its -cos with the ray;
+    which rows are textured).
+
+    A perturbation that would turn the surface around as seen by the ray is mirrored back
+    (raynormal's orientation fix); one that cancels the normal is ignored with a warning."""
+    textured = np.einsum("ij,ij->i", pert, pert) > FTINY * FTINY
+    if not textured.any():
+        return normal, rod, textured
+    n = normal + pert
+    length = np.linalg.norm(n, axis=1)
+    bad = textured & (length == 0.0)
+    if bad.any():
+        what = f" of {record.type} '{record.name}'" if record is not None else ""
+        warn(f"illegal normal perturbation{what}")
+    n = np.where(textured[:, None] & ~bad[:, None], n / np.where(length > 0, length, 1)[:, None],
+                 normal)
+    cos = -np.einsum("ij,ij->i", n, direction)
+    fix = textured & ~bad & ((cos > 0) != (rod > 0))
+    n = np.where(fix[:, None], n + 2.0 * cos[:, None] * direction, n)
+    cos = np.where(fix, -cos, cos)
+    cos = np.where(bad, rod, cos)
+    return n, cos, textured
 
 
 class MaterialModel(Protocol):

@@ -31,7 +31,7 @@ import numpy as np
 
 from pyrad.diagnostics import warn
 from pyrad.errors import SceneError
-from pyrad.materials import Shading, register_material
+from pyrad.materials import Shading, raynormal as radiance_normal, register_material
 from pyrad.render.rays import AMBIENT, REFLECTED, REFRACTED, SHADOW, TRANS, extinction
 
 FTINY = 1e-6
@@ -55,32 +55,6 @@ def extinction_of(transmission: np.ndarray) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         log = np.log(np.where(c > 0, c, 1.0))
     return -np.where(c < 1e-40, -100.0, np.where(c >= 1.0, 0.0, log))
-
-
-def radiance_normal(normal: np.ndarray, pert: np.ndarray, direction: np.ndarray,
-                    rod: np.ndarray, ctx=None, record=None):
-    """Radiance's raynormal(): (normal + perturbation, normalized; its -cos with the ray;
-    which rows are textured).
-
-    A perturbation that would turn the surface around as seen by the ray is mirrored back
-    (raynormal's orientation fix); one that cancels the normal is ignored with a warning."""
-    textured = _dot(pert, pert) > FTINY * FTINY
-    if not textured.any():
-        return normal, rod, textured
-    n = normal + pert
-    length = np.linalg.norm(n, axis=1)
-    bad = textured & (length == 0.0)
-    if bad.any():
-        what = f" of {record.type} '{record.name}'" if record is not None else ""
-        warn(f"illegal normal perturbation{what}")
-    n = np.where(textured[:, None] & ~bad[:, None], n / np.where(length > 0, length, 1)[:, None],
-                 normal)
-    cos = -_dot(n, direction)
-    fix = textured & ~bad & ((cos > 0) != (rod > 0))
-    n = np.where(fix[:, None], n + 2.0 * cos[:, None] * direction, n)
-    cos = np.where(fix, -cos, cos)
-    cos = np.where(bad, rod, cos)
-    return n, cos, textured
 
 
 def _rows(shading: Shading, rows: np.ndarray) -> Shading:
