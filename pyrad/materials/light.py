@@ -79,7 +79,9 @@ class LightMaterial:
         return ~(shadow | self._distant_glow(shading.t))
 
     def _inside_spot(self, shading: Shading) -> np.ndarray:
-        cosines = np.einsum("ij,j->i", shading.rays.direction, self.spot_axis)
+        # Radiance's spotout: the ray travels toward the light, against the emission
+        # direction, so it is inside the cone when -direction is within the cone's angle
+        cosines = -np.einsum("ij,j->i", shading.rays.direction, self.spot_axis)
         return cosines >= self.spot_cos
 
     def _shade_illum(self, ctx, shading: Shading, is_its_shadow_ray: np.ndarray) -> None:

@@ -116,12 +116,36 @@ class RenderContext:
         if len(batch):
             self._pending.append(batch)
 
-    def direct(self, shading: Shading, brdf) -> None:
+    def direct(self, shading: Shading, brdf, known=None) -> None:
         """Source contributions: shadow rays toward every source sample, weighted by brdf.
 
         brdf(shading_rows, light_dir (M,3), omega (M,)) -> (M,3) coefficients (BRDF times
-        cosine times solid angle), see pyrad.render.sources."""
-        self.sources.direct(shading, brdf)
+        cosine times solid angle), see pyrad.render.sources. known (N,3), optional: the
+        value the material has found so far for each ray (the -dt threshold is relative
+        to it, Radiance's r->rcol)."""
+        self.sources.direct(shading, brdf, known)
+
+    def shade_hits(self, shading: Shading) -> np.ndarray:
+        """Value (N,3) of hits found without tracing (a source sample on its own surface,
+        Radiance's srcvalue), shaded now with their surfaces' modifiers, coefficient 1, any
+        child rays traced to completion; nothing reaches the caller's picture."""
+        saved = (self._result, self._pending)
+        try:
+            rays = shading.rays.subset(slice(None))
+            rays.slot = np.arange(len(rays), dtype=np.int64)
+            rays.coef = np.ones((len(rays), 3))
+            fresh = Shading(rays, shading.point, shading.normal, shading.t, shading.surface,
+                            shading.uv, shading.pcol, shading.pert)
+            self._result = np.zeros((len(rays), 3))
+            self._pending = []
+            self._shade_groups(fresh, self.scene.arrays["surface_modifier"][fresh.surface])
+            while self._pending:
+                current = self._pending.pop()
+                for start in range(0, len(current), MAX_BATCH):
+                    self._step(current.subset(slice(start, start + MAX_BATCH)))
+            return self._result
+        finally:
+            self._result, self._pending = saved
 
     def shade_with_modifier(self, shading: Shading, modifier: int) -> None:
         """Shade rays as if the surface had this modifier (illum alternates, mixtures)."""

@@ -1,13 +1,33 @@
 """Light sources: which surfaces are sources, rays that reach distant ones, direct lighting.
 
-Follows Radiance's src/rt/source.c: a surface is a light source when the first material of
-its modifier chain is light, illum, spotlight or glow, its colour is not black, and (for glow
-on anything but a distant `source`) its maximum radius is positive. Glow on a distant source
-is kept but marked SKIP: rays can see it, the direct calculation never samples it.
+Follows Radiance's src/rt/source.c. ``marksources``: a surface is a light source when the first
+material of its modifier chain is light, illum, spotlight or glow, its colour is not black, and
+(for glow on anything but a distant `source`) its radius is positive; a glow's radius limits
+which points it lights (SPROX). Glow on a distant source is kept but marked SKIP: rays can see
+it, the direct calculation never samples it. Spheres, polygons, rings (discs), cylinders and
+distant sources can be sources (pyrad.render.source_shapes: Radiance's setsource per type);
+any other surface type with a light material is an error, as in Radiance. Sources inside
+instances or meshes are not sources (Radiance only looks at the scene's own surfaces).
 
-``direct()`` sends shadow rays toward every sampled source; the ray's coefficient is the
-material's BRDF times cosine times solid angle, and the light material adds the source's
-radiance when the shadow ray arrives at the source it aimed for.
+``direct(shading, brdf)`` is Radiance's direct(): the samples of every source (pyrad.render.
+source_samples, -ds/-dj) get a coefficient from the material's ``brdf`` callback and a potential
+contribution (coefficient times the source's radiance there, the light material shading the
+sample point on the source itself, patterns included: Radiance's srcvalue). Then the shadow
+test strategy (-dt, -dc): per hit point the samples are sorted by potential, tested in that
+order until what remains untested in a window of ncnts^dc samples falls below -dt (divided by
+the ray weight) times the value found so far; the first two are always tested. Untested samples
+are added at their potential times the hit rate estimated from the tested ones and each
+source's running hit statistics. Shadow rays are traced through everything (glass, transparent
+illum) by the integrator: where no test decision needs a result (all samples of a point are
+certainly tested, e.g. -dt 0 or few samples) they are queued and run with the rest of the work
+list; otherwise they are evaluated synchronously with ``ctx.evaluate``.
+
+Differences from Radiance, all in what it does per ray and pyrad per batch: source hit
+statistics (nhits/ntests) are updated per batch of shadow tests, not per ray; Radiance's shadow
+(obstructor) cache, an optimization that can skip sampling a source behind a recently found
+blocker, is not used. -dr and -dp are accepted: Radiance uses them only for virtual sources
+(mirror, prism1, prism2 relays and their pretest); they take effect once pyrad has those
+materials.
 """
 
 from __future__ import annotations
@@ -17,11 +37,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pyrad.diagnostics import warn
 from pyrad.errors import SceneError
+from pyrad.render import source_shapes as shapes
 from pyrad.render.rays import SHADOW, RayBatch
+from pyrad.render.source_samples import FHUGE, SourceTable, sample_sources
+from pyrad.render.source_shapes import DISTANT, FLAT, PROX, SKIP, SPOT
 
 LIGHT_TYPES = ("light", "illum", "spotlight", "glow")
+LIGHT_REALS = {"light": 3, "illum": 3, "spotlight": 7, "glow": 4}
 FTINY = 1e-6
+MIN_SHADOW_TESTS = 2           # Radiance's MINSHADCNT
+MAX_PAIRS = 1 << 20            # (hit, source) pairs sampled at once: bounds memory
+# Radiance's bright(): luminance weights of its default RGB primaries
+BRIGHT = np.array([0.265074126, 0.670114631, 0.064811243])
+
+
+def bright(color: np.ndarray) -> np.ndarray:
+    return color @ BRIGHT
 
 
 @dataclass
@@ -29,10 +62,12 @@ class Source:
     surface: int            # surface index in the scene
     material: int           # modifier index of its light material
     kind: str               # surface type: "source" (distant), "sphere", "polygon", "ring", ...
-    skip: bool              # visible but never sampled (glow on a distant source)
+    skip: bool              # visible but never sampled (glow on a distant source, bad spot)
+    shape: shapes.SourceShape | None = None
     # distant sources
     direction: np.ndarray | None = None
     solid_angle: float = 0.0
+    transparent_illum: bool = False   # illum with no alternate material (Radiance's transillum)
 
 
 class SourceSet:
@@ -43,12 +78,21 @@ class SourceSet:
         self.sources: list[Source] = []
         self._surface_to_source: dict[int, int] = {}
         self._find_sources()
+        self._lookup = np.full(len(ctx.scene.arrays["surface_type"]), -1, np.int64)
+        for s, i in self._surface_to_source.items():
+            self._lookup[s] = i
+        self.table = self._build_table()
+        # Radiance starts every source at a 50% hit probability (newsource)
+        self.tests = np.full(len(self.sources), 2.0)
+        self.hits = np.full(len(self.sources), 1.0)
         distant = [i for i, s in enumerate(self.sources) if s.kind == "source"]
         self._distant_index = np.array(distant, np.int64)
         if distant:
             self._distant_dir = np.array([self.sources[i].direction for i in distant])
             self._distant_omega = np.array([self.sources[i].solid_angle for i in distant])
             self._distant_skip = np.array([self.sources[i].skip for i in distant])
+            self._distant_trans = np.array([self.sources[i].transparent_illum
+                                            for i in distant])
             self._distant_surface = np.array([self.sources[i].surface for i in distant])
 
     # ----- building the table ---------------------------------------------------------------
@@ -58,28 +102,48 @@ class SourceSet:
         from pyrad.scene.compiled import SURFACE_TYPES
         types = scene.arrays["surface_type"]
         mods = scene.arrays["surface_modifier"]
-        distant_rows = {int(s): k for k, s in enumerate(scene.arrays["source_surface"])}
-        for surface in range(len(types)):
-            material = self._first_material(int(mods[surface]))
-            if material < 0:
-                continue
-            record = scene.modifiers[material]
-            if record.type not in LIGHT_TYPES:
-                continue
-            if max(record.reals[:3]) <= FTINY:
-                continue
+        light_material = self._light_material_of_modifiers()
+        candidates = np.flatnonzero((mods >= 0) & (light_material[np.maximum(mods, 0)] >= 0))
+        rng = self.ctx.rng if self.ctx.params.uncorrelated else None
+        found, weak = 0, 0
+        polygons = self._polygon_vertex_ranges(
+            [int(s) for s in candidates if SURFACE_TYPES[int(types[s])] == "polygon"])
+        for surface in candidates.tolist():
             kind = SURFACE_TYPES[int(types[surface])]
-            is_distant = kind == "source"
-            if record.type == "glow" and not is_distant and record.reals[3] <= FTINY:
+            if kind in ("instance", "mesh"):
                 continue
-            source = Source(surface, material, kind, skip=record.type == "glow" and is_distant)
-            if is_distant:
-                row = distant_rows[surface]
-                source.direction = np.asarray(scene.arrays["source_direction"][row], np.float64)
-                half = math.radians(float(scene.arrays["source_angle"][row])) / 2
-                source.solid_angle = 2 * math.pi * (1 - math.cos(half))
+            material = int(light_material[mods[surface]])
+            record = scene.modifiers[material]
+            if record.type == "glow" and kind != "source" and record.reals[3] <= FTINY:
+                weak += 1            # a glow with no radius lights only through -ab
+                continue
+            source = self._make_source(surface, kind, material, record, rng, polygons)
             self._surface_to_source[surface] = len(self.sources)
             self.sources.append(source)
+            found += not source.skip
+            weak += source.skip and record.type == "glow"
+        if not found and not (weak and self.ctx.params.ambient_bounces > 0):
+            warn("no light sources found")
+
+    def _light_material_of_modifiers(self) -> np.ndarray:
+        """For each modifier: its first material's index if that is an emitting material with
+        a non-black colour (checking its argument count, as marksources does), else -1."""
+        mods = self.ctx.scene.modifiers
+        result = np.full(max(len(mods), 1), -1, np.int64)
+        for index in range(len(mods)):
+            material = self._first_material(index)
+            if material < 0:
+                continue
+            record = mods[material]
+            if record.type not in LIGHT_TYPES:
+                continue
+            if len(record.reals) != LIGHT_REALS[record.type]:
+                raise SceneError(f"{record.type} '{record.name}': bad # arguments",
+                                 record.file, record.line)
+            if max(record.reals[:3]) <= FTINY:
+                continue
+            result[index] = material
+        return result
 
     def _first_material(self, index: int) -> int:
         mods = self.ctx.scene.modifiers
@@ -87,12 +151,120 @@ class SourceSet:
             index = mods[index].modifier
         return index
 
+    def _polygon_vertex_ranges(self, surfaces: list[int]) -> dict[int, np.ndarray]:
+        """Vertex lists of polygon surfaces: compile keeps each polygon's vertices together,
+        in order, and its triangles use exactly those."""
+        if not surfaces:
+            return {}
+        a = self.ctx.scene.arrays
+        tri_surface = np.asarray(a["triangle_surface"])
+        wanted = np.isin(tri_surface, surfaces)
+        rows = np.flatnonzero(wanted)
+        tris = np.asarray(a["triangles"])[rows]
+        owner = tri_surface[rows]
+        order = np.argsort(owner, kind="stable")
+        owner, tris = owner[order], tris[order]
+        bounds = np.flatnonzero(np.diff(owner)) + 1
+        vertices = np.asarray(a["vertices"], np.float64)
+        result = {}
+        for group in np.split(np.arange(len(owner)), bounds):
+            if len(group):
+                lo, hi = int(tris[group].min()), int(tris[group].max())
+                result[int(owner[group[0]])] = vertices[lo:hi + 1]
+        return result
+
+    def _make_source(self, surface, kind, material, record, rng, polygons) -> Source:
+        scene = self.ctx.scene
+        where = (f"{kind} '{scene.surface_name(surface)}'", *self._file_line(surface))
+        a = scene.arrays
+        if kind == "source":
+            row = _row_of(a["source_surface"], surface)
+            shape = shapes.distant_source(a["source_direction"][row],
+                                          float(a["source_angle"][row]), where, rng)
+        elif kind == "sphere":
+            row = _row_of(a["sphere_surface"], surface)
+            shape = shapes.sphere_source(a["sphere_center"][row], float(a["sphere_radius"][row]),
+                                         where)
+        elif kind == "polygon":
+            if surface not in polygons:
+                raise SceneError(f"{where[0]}: zero source area", *where[1:])
+            shape = shapes.polygon_source(polygons[surface], where, rng)
+        elif kind == "ring":
+            row = _row_of(a["ring_surface"], surface)
+            shape = shapes.ring_source(a["ring_center"][row], a["ring_normal"][row],
+                                       float(a["ring_r0"][row]), float(a["ring_r1"][row]),
+                                       where, rng)
+        elif kind == "cylinder":
+            row = _row_of(a["cone_surface"], surface)
+            shape = shapes.cylinder_source(a["cone_p0"][row], a["cone_p1"][row],
+                                           float(a["cone_r0"][row]), where, rng, warn)
+        else:
+            raise SceneError(f"{where[0]}: illegal material '{record.name}' (a {kind} cannot "
+                             "be a light source)", *where[1:])
+        source = Source(surface, material, kind, skip=False, shape=shape)
+        if record.type == "glow":
+            shape.flags |= PROX
+            if kind == "source":
+                shape.flags |= SKIP
+        elif record.type == "spotlight":
+            self._make_spot(source, record, where)
+        if record.type == "illum":
+            alternate = record.strings[0] if record.strings else "void"
+            source.transparent_illum = alternate == "void"
+        if kind == "source":
+            source.direction = shape.sloc
+            source.solid_angle = shape.ss2
+        source.skip = bool(shape.flags & SKIP)
+        return source
+
+    def _make_spot(self, source: Source, record, where) -> None:
+        """makespot/checkspot: the cone's solid angle, axis and focus distance."""
+        shape = source.shape
+        if source.kind == "source":
+            warn(f"{where[0]}: distant source is a spotlight")
+        if record.reals[3] <= FTINY:
+            raise SceneError(f"spotlight '{record.name}': zero angle", record.file, record.line)
+        aim = np.asarray(record.reals[4:7], np.float64)
+        flen = float(np.linalg.norm(aim))
+        if flen == 0.0:
+            raise SceneError(f"spotlight '{record.name}': zero focus vector", record.file,
+                             record.line)
+        size = 2 * math.pi * (1 - math.cos(math.radians(record.reals[3]) / 2))
+        shape.flags |= SPOT
+        shape.geometry["spot"] = (aim / flen, size, flen)
+        if shape.flags & FLAT:
+            d = float(np.dot(aim / flen, shape.snorm))
+            edge = 1 - size / (2 * math.pi)
+            if not (d > FTINY or 1 - FTINY - d * d < edge * edge):
+                warn(f"{where[0]}: invalid spotlight direction")
+                shape.flags |= SKIP
+
+    def _file_line(self, surface: int):
+        a = self.ctx.scene.arrays
+        f = int(a["surface_file"][surface])
+        line = int(a["surface_line"][surface])
+        return (self.ctx.scene.files[f] if f >= 0 else None, line if line >= 0 else None)
+
+    def _build_table(self) -> SourceTable:
+        s = len(self.sources)
+        table = SourceTable(np.zeros((s, 3)), np.zeros((s, 3, 3)), np.zeros(s), np.zeros(s),
+                            np.zeros(s, np.int64), np.full(s, np.inf), np.zeros((s, 3)),
+                            np.zeros(s), np.zeros(s), np.zeros(s, bool))
+        for i, source in enumerate(self.sources):
+            shape = source.shape
+            table.sloc[i], table.ss[i] = shape.sloc, shape.ss
+            table.ss2[i], table.srad[i], table.flags[i] = shape.ss2, shape.srad, shape.flags
+            if shape.flags & PROX:
+                table.prox[i] = self.ctx.scene.modifiers[source.material].reals[3]
+            if shape.flags & SPOT:
+                table.spot_aim[i], table.spot_size[i], table.spot_flen[i] = \
+                    shape.geometry["spot"]
+            table.sampled[i] = not source.skip
+        return table
+
     def source_of_surface(self, surface: np.ndarray) -> np.ndarray:
         """Source index of each surface (-1 where the surface is no source)."""
-        lookup = np.full(len(self.ctx.scene.arrays["surface_type"]), -1, np.int64)
-        for s, i in self._surface_to_source.items():
-            lookup[s] = i
-        return lookup[surface]
+        return self._lookup[surface]
 
     # ----- rays that hit nothing ------------------------------------------------------------
 
@@ -100,8 +272,8 @@ class SourceSet:
         """Surface index of the distant source each ray sees (-1: none); Radiance's sourcehit.
 
         A ray aimed at a source (shadow ray) checks only that source. Otherwise the first
-        distant source whose solid angle contains the ray wins, glow ones (SKIP) only as a
-        fallback."""
+        distant source whose solid angle contains the ray wins; glows (SKIP) serve only as
+        a fallback, and a transparent illum (no alternate) is seen by no such ray."""
         n = len(rays)
         result = np.full(n, -1, np.int64)
         if not len(self._distant_index) or n == 0:
@@ -110,16 +282,17 @@ class SourceSet:
         inside = 2 * np.pi * (1 - cosines) <= self._distant_omega          # (n, k)
         aimed = rays.source >= 0
         if aimed.any():
-            k_of_source = {int(i): k for k, i in enumerate(self._distant_index)}
-            for src in np.unique(rays.source[aimed]):
-                rows = np.flatnonzero(rays.source == src)
-                k = k_of_source.get(int(src))
-                if k is not None:
-                    ok = rows[inside[rows, k]]
-                    result[ok] = self._distant_surface[k]
+            k_of_source = np.full(len(self.sources), -1, np.int64)
+            k_of_source[self._distant_index] = np.arange(len(self._distant_index))
+            rows = np.flatnonzero(aimed)
+            k = k_of_source[rays.source[rows]]
+            ok = k >= 0
+            rows, k = rows[ok], k[ok]
+            seen = inside[rows, k]
+            result[rows[seen]] = self._distant_surface[k[seen]]
         free = np.flatnonzero(~aimed)
         if len(free):
-            usable = inside[free] & ~self._distant_skip
+            usable = inside[free] & ~self._distant_skip & ~self._distant_trans
             first = np.where(usable.any(axis=1), usable.argmax(axis=1), -1)
             glow = inside[free] & self._distant_skip
             fallback = np.where(glow.any(axis=1), glow.argmax(axis=1), -1)
@@ -130,26 +303,247 @@ class SourceSet:
 
     # ----- direct lighting ------------------------------------------------------------------
 
-    def direct(self, shading, brdf) -> None:
-        """Shadow rays from every hit toward every sampled source, coefficient from brdf."""
-        for index, source in enumerate(self.sources):
-            if source.skip:
-                continue
-            if source.kind != "source":
-                raise SceneError(f"{self.ctx.scene.surface_where(source.surface)}: light "
-                                 f"sources on {source.kind} surfaces are not supported by "
-                                 "pyrad's renderer yet")
-            self._direct_distant(shading, index, source, brdf)
+    def direct(self, shading, brdf, known: np.ndarray | None = None) -> None:
+        """Add the sources' light reflected by the hits (Radiance's direct()).
 
-    def _direct_distant(self, shading, index: int, source: Source, brdf) -> None:
+        brdf(rows, ldir (M,3), omega (M,)) -> (M,3): the material's BRDF times cosine times
+        solid angle toward each sample (rows index ``shading``). ``known`` (N,3), optional, is
+        the value the material has already found for each ray (Radiance's r->rcol when
+        direct() is called); the -dt threshold is relative to it."""
+        found = self._direct(shading, brdf, known, synchronous=False)
+        rows = np.flatnonzero(np.abs(found).max(axis=1) > 0.0) if len(found) else found
+        if len(rows):
+            self.ctx.add(shading.subset(rows), found[rows])
+
+    def direct_now(self, shading, brdf, known: np.ndarray | None = None) -> np.ndarray:
+        """The same as ``direct`` but every shadow ray is traced now and the direct value of
+        each row (N,3, before the rays' coefficients) is returned instead of added."""
+        return self._direct(shading, brdf, known, synchronous=True)
+
+    def _direct(self, shading, brdf, known, synchronous: bool) -> np.ndarray:
         n = len(shading)
-        ldir = np.broadcast_to(source.direction, (n, 3))
-        omega = np.full(n, source.solid_angle)
-        coef = brdf(np.arange(n), ldir, omega)
-        useful = np.max(coef, axis=1) > 0
-        if not useful.any():
+        found = np.zeros((n, 3))
+        if n == 0 or not self.table.sampled.any():
+            return found
+        per_row = max(1, int(self.table.sampled.sum()))
+        step = max(1, MAX_PAIRS // per_row)
+        for start in range(0, n, step):
+            stop = min(n, start + step)
+            self._direct_rows(shading, brdf, known, start, stop, synchronous, found)
+        return found
+
+    def _direct_rows(self, shading, brdf, known, start, stop, synchronous, found) -> None:
+        params = self.ctx.params
+        rays = shading.rays
+        samples = sample_sources(self.table, shading.point[start:stop],
+                                 rays.weight[start:stop], params.direct_sampling,
+                                 params.direct_jitter, self.ctx.rng)
+        if not len(samples):
             return
-        sub = shading.subset(useful)
-        self.ctx.spawn(sub, SHADOW, np.ascontiguousarray(ldir[useful]), coef[useful],
-                       tmax=np.full(len(sub), np.inf),
-                       source=np.full(len(sub), index, np.int32))
+        samples.row = samples.row + start
+        coef = np.asarray(brdf(samples.row, samples.direction, samples.omega), np.float64)
+        useful = np.flatnonzero(coef.max(axis=1) > 0.0)
+        if not len(useful):
+            return
+        row, src = samples.row[useful], samples.source[useful]
+        coef = coef[useful]
+        batch = self._shadow_rays(shading, row, src, samples.direction[useful], coef)
+        potential = self._potential(batch, src) * coef
+        worth = np.flatnonzero(bright(potential) > 0.0)
+        if not len(worth):
+            return
+        self._test_shadows(shading, known, row[worth], src[worth], coef[worth],
+                           potential[worth], batch.subset(worth), synchronous, found)
+
+    def _shadow_rays(self, shading, row, src, direction, coef) -> RayBatch:
+        """Shadow rays (Radiance's rayorigin(SHADOW)): from the hit toward each sample."""
+        parent = shading.rays
+        rw = np.minimum(coef.max(axis=1), 1.0)
+        return RayBatch(np.ascontiguousarray(shading.point[row]),
+                        np.ascontiguousarray(direction), np.full(len(row), np.inf),
+                        parent.coef[row] * coef, parent.weight[row] * rw,
+                        (parent.depth[row] + 1).astype(np.int16),
+                        np.full(len(row), SHADOW, np.uint8), parent.crtype[row] | np.uint8(SHADOW),
+                        parent.slot[row], src.astype(np.int32))
+
+    def _potential(self, batch: RayBatch, src: np.ndarray) -> np.ndarray:
+        """Each shadow ray's value if nothing is in the way (Radiance's srcvalue): the ray
+        meets its source's surface (and only it), which is shaded by its own modifiers."""
+        from pyrad.materials import Shading
+        value = np.zeros((len(batch), 3))
+        pieces = []
+        order = np.argsort(src, kind="stable")
+        bounds = np.flatnonzero(np.diff(src[order])) + 1
+        for group in np.split(order, bounds):
+            if not len(group):
+                continue
+            source = self.sources[int(src[group[0]])]
+            hit, t, point, normal = shapes.aim(source.shape, batch.origin[group],
+                                               batch.direction[group])
+            if hit.any():
+                pieces.append((group[hit], t[hit], point[hit], normal[hit], source.surface))
+        if not pieces:
+            return value
+        index = np.concatenate([p[0] for p in pieces])
+        surface = np.concatenate([np.full(len(p[0]), p[4]) for p in pieces])
+        shading = Shading(batch.subset(index), np.concatenate([p[2] for p in pieces]),
+                          np.concatenate([p[3] for p in pieces]),
+                          np.concatenate([p[1] for p in pieces]), surface,
+                          np.zeros((len(index), 2)))
+        value[index] = self.ctx.shade_hits(shading)
+        return value
+
+    # ----- the shadow testing strategy (-dt, -dc) --------------------------------------------
+
+    def _test_shadows(self, shading, known, row, src, coef, potential, batch, synchronous,
+                      found) -> None:
+        params = self.ctx.params
+        order = np.lexsort((-bright(potential), row))
+        row, src, coef, potential = row[order], src[order], coef[order], potential[order]
+        batch = batch.subset(order)
+        plan = _TestPlan(row, bright(potential), params.direct_certainty,
+                         params.direct_threshold / shading.rays.weight,
+                         np.zeros(len(shading)) if known is None else bright(known))
+        certain = plan.all_certainly_tested()
+        if certain.any():
+            if synchronous:
+                idx = np.flatnonzero(certain)
+                value = self._shadow_values(batch.subset(idx), src[idx], coef[idx])
+                np.add.at(found, row[idx], value)
+            else:       # nothing to decide: run them with the rest of the work list
+                self.ctx.queue(batch if certain.all() else batch.subset(certain))
+        if not certain.all():
+            found += self._run_tests(plan, ~certain, src, coef, potential, batch)
+
+    def _shadow_values(self, batch, src, coef) -> np.ndarray:
+        """Trace shadow rays now (through glass, illum...): their values times coefficients;
+        keeps the sources' hit statistics."""
+        value = self.ctx.evaluate(batch) * coef
+        got = bright(value) > FTINY
+        np.add.at(self.tests, src, 1.0)
+        np.add.at(self.hits, src[got], 1.0)
+        return np.where(got[:, None], value, 0.0)
+
+    def _run_tests(self, plan: "_TestPlan", selected, src, coef, potential,
+                   batch) -> np.ndarray:
+        """Test shadows of the selected samples' rows in Radiance's order; returns the direct
+        value found for every shading row (tested hits plus estimated untested samples)."""
+        n_rows = len(plan.base)
+        found = np.zeros((n_rows, 3))
+        value = np.zeros((len(src), 3))
+        tested = np.zeros(len(src), bool)
+        hit = np.zeros(len(src), bool)
+        hits_so_far = plan.base.copy()
+        active = selected.copy()                 # samples of rows still being tested
+        while active.any():
+            todo = plan.next_tests(active, hits_so_far)
+            if not todo.any():
+                break
+            idx = np.flatnonzero(todo)
+            result = self._shadow_values(batch.subset(idx), src[idx], coef[idx])
+            got = bright(result) > FTINY
+            value[idx] = result
+            tested[idx] = True
+            hit[idx] = got
+            np.add.at(hits_so_far, plan.row[idx[got]], bright(result[got]))
+            active &= ~plan.stopped_rows(active, todo)
+        rows = plan.row
+        ratio = self.hits / self.tests
+        np.add.at(found, rows[tested & hit], value[tested & hit])
+        hit_weight = np.zeros(n_rows)
+        np.add.at(hit_weight, rows[tested], ratio[src[tested]])
+        row_hits = np.bincount(rows[tested & hit], minlength=n_rows)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rate = np.where(hit_weight > FTINY, row_hits / np.where(hit_weight > FTINY,
+                                                                     hit_weight, 1), 0.5)
+        untested = selected & ~tested
+        prob = np.minimum(rate[rows[untested]] * ratio[src[untested]], 1.0)
+        np.add.at(found, rows[untested], potential[untested] * prob[:, None])
+        return found
+
+
+class _TestPlan:
+    """The samples of many hit points, sorted per point by potential (descending), with what
+    Radiance's test loop needs: rank, count, window sums (tail of nshadcheck samples)."""
+
+    def __init__(self, row, brt, certainty, threshold_per_row, base):
+        self.row = row
+        self.brt = brt
+        m = len(row)
+        starts = np.flatnonzero(np.r_[True, row[1:] != row[:-1]]) if m else np.zeros(0, int)
+        lengths = np.diff(np.r_[starts, m])
+        first = np.repeat(starts, lengths)
+        self.rank = np.arange(m) - first
+        self.count = np.repeat(lengths, lengths)
+        check = np.floor(self.count.astype(np.float64) ** certainty + 0.5).astype(np.int64)
+        cum = np.cumsum(brt)
+        seg_total = np.repeat(cum[starts + lengths - 1], lengths)
+        tail = seg_total - cum + brt                        # sum of brt from here to the end
+        ahead = np.arange(m) + check
+        has_ahead = self.rank + check < self.count
+        tail_ahead = np.where(has_ahead, tail[np.minimum(ahead, m - 1)], 0.0)
+        self.window = tail - tail_ahead
+        self.before = cum - brt - np.repeat(np.r_[0.0, cum][starts], lengths)
+        self.threshold = threshold_per_row[row]
+        self.base = base
+        self.tested_upto = np.zeros(m, bool)
+
+    def stop_here(self, hits_before: np.ndarray) -> np.ndarray:
+        return (self.rank >= MIN_SHADOW_TESTS) & \
+            (self.window < self.threshold * hits_before)
+
+    def all_certainly_tested(self) -> np.ndarray:
+        """Samples of rows whose every sample is tested whatever the shadow results: even if
+        all earlier tests hit, the untested remainder never falls below the threshold."""
+        could_stop = self.stop_here(self.base[self.row] + self.before)
+        row_could = np.bincount(self.row[could_stop], minlength=len(self.base)) > 0
+        return ~row_could[self.row]
+
+    def next_tests(self, active: np.ndarray, hits_so_far: np.ndarray) -> np.ndarray:
+        """The samples certainly tested next, given the results so far: from each active
+        row's first untested sample up to where stopping becomes possible."""
+        pending = active & ~self.tested_upto
+        if not pending.any():
+            return pending
+        # upper bound of the value found before each pending sample: all pending ones hit
+        idx = np.flatnonzero(pending)
+        first_pending = self._first_of_row(idx)
+        upper = hits_so_far[self.row[idx]] + self.before[idx] - self.before[first_pending]
+        could = self.stop_here_at(idx, upper)
+        # a row stops at its first sample that could stop; testing goes up to there, and
+        # when that is the first pending sample the stop is certain (exact hits before it)
+        blocked = np.zeros(len(idx), bool)
+        if could.any():
+            rows_c = self.row[idx[could]]
+            first_stop = np.full(len(self.base), np.iinfo(np.int64).max)
+            np.minimum.at(first_stop, rows_c, self.rank[idx[could]])
+            blocked = self.rank[idx] >= first_stop[self.row[idx]]
+        todo = np.zeros(len(self.row), bool)
+        todo[idx[~blocked]] = True
+        self._stopping = np.zeros(len(self.base), bool)
+        stop_now = blocked & (idx == first_pending)
+        self._stopping[self.row[idx[stop_now]]] = True
+        self.tested_upto |= todo
+        return todo
+
+    def stopped_rows(self, active: np.ndarray, todo: np.ndarray) -> np.ndarray:
+        """Samples of rows that are finished: stopped by the threshold or fully tested."""
+        done_row = self._stopping.copy()
+        remaining = np.bincount(self.row[active & ~self.tested_upto], minlength=len(self.base))
+        done_row |= remaining == 0
+        return done_row[self.row]
+
+    def stop_here_at(self, idx, hits_before):
+        return (self.rank[idx] >= MIN_SHADOW_TESTS) & \
+            (self.window[idx] < self.threshold[idx] * hits_before)
+
+    def _first_of_row(self, idx: np.ndarray) -> np.ndarray:
+        """For each index (sorted), the first index of its row within ``idx``."""
+        rows = self.row[idx]
+        starts = np.r_[True, rows[1:] != rows[:-1]]
+        return np.maximum.accumulate(np.where(starts, idx, 0))
+
+
+def _row_of(column: np.ndarray, surface: int) -> int:
+    rows = np.flatnonzero(np.asarray(column) == surface)
+    return int(rows[0])
