@@ -143,12 +143,25 @@ _math_erf = np.frompyfunc(math.erf, 1, 1)
 _math_erfc = np.frompyfunc(math.erfc, 1, 1)
 
 
+def _c_library(name: str, python_ufunc, x):
+    """The C library's erf/erfc of every element: compiled for large batches (noise_jit),
+    element by element in Python for small ones (the same libm function either way)."""
+    x = np.asarray(x, dtype=np.float64)
+    kernels = noise.compiled_kernels(x.size)
+    if kernels is None:
+        return np.asarray(python_ufunc(x), dtype=np.float64)
+    flat = np.ascontiguousarray(x.ravel())
+    out = np.empty(flat.size)
+    getattr(kernels, name)(flat, out)
+    return out.reshape(x.shape)
+
+
 def _erf(env, x):
-    return finite_or_zero(np.asarray(_math_erf(x), dtype=np.float64))
+    return finite_or_zero(_c_library("erf", _math_erf, x))
 
 
 def _erfc(env, x):
-    return finite_or_zero(np.asarray(_math_erfc(x), dtype=np.float64))
+    return finite_or_zero(_c_library("erfc", _math_erfc, x))
 
 
 def _noise(function):

@@ -127,8 +127,54 @@ def _frand3(vx, vy, vz):
     return _frand(17 * vx + 23 * vy + 29 * vz)
 
 
+COMPILED_MIN_SIZE = 4096  # batches at least this large use noise_jit's kernel
+_use_compiled = True
+
+
+def use_compiled(enabled: bool) -> bool:
+    """Select noise_jit's kernels for large batches (default) or numpy only; old setting."""
+    global _use_compiled
+    previous, _use_compiled = _use_compiled, bool(enabled)
+    return previous
+
+
+def compiled_kernels(size: int):
+    """noise_jit (importing numba) when a batch of ``size`` is worth compiling, else None."""
+    if not _use_compiled or size < COMPILED_MIN_SIZE:
+        return None
+    from pyrad.cal import noise_jit
+
+    return noise_jit
+
+
 def fnoise3(x, y, z):
-    """Fractal noise by cube subdivision, every element following its own branch."""
+    """Fractal noise by cube subdivision: compiled for large batches, else :func:`fnoise3_numpy`.
+
+    Both give identical values; non-finite coordinates always take the numpy path.
+    """
+    coords = np.broadcast_arrays(*(np.asarray(c, dtype=np.float64) for c in (x, y, z)))
+    kernels = compiled_kernels(coords[0].size)
+    if kernels is None:
+        return fnoise3_numpy(*coords)
+    shape = coords[0].shape
+    flat = [np.ascontiguousarray(c.ravel()) for c in coords]
+    finite = np.isfinite(flat[0]) & np.isfinite(flat[1]) & np.isfinite(flat[2])
+    out = np.empty(finite.size)
+    if finite.all():
+        kernels.fnoise3(flat[0], flat[1], flat[2], out)
+    else:
+        good = np.flatnonzero(finite)
+        part = np.empty(good.size)
+        kernels.fnoise3(flat[0][good], flat[1][good], flat[2][good], part)
+        out[good] = part
+        bad = np.flatnonzero(~finite)
+        out[bad] = fnoise3_numpy(flat[0][bad], flat[1][bad], flat[2][bad])
+    return out.reshape(shape)
+
+
+def fnoise3_numpy(x, y, z):
+    """Fractal noise by cube subdivision, every element following its own branch; each level
+    is done for all elements at once (the reference of noise_jit.fnoise3)."""
     coords = np.broadcast_arrays(*(np.asarray(c, dtype=np.float64) for c in (x, y, z)))
     shape = coords[0].shape
     coords = [c.ravel() for c in coords]
