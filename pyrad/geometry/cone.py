@@ -19,7 +19,7 @@ import numpy as np
 
 from pyrad.diagnostics import warn
 from pyrad.errors import SceneError
-from pyrad.geometry.quadratic import FTINY, half_quadratic_roots
+from pyrad.geometry.quadratic import FTINY, dot3, half_quadratic_roots, norm3
 
 CONE_TYPES = ("cone", "cup", "cylinder", "tube")
 INWARD_TYPES = ("cup", "tube")
@@ -72,6 +72,10 @@ class Cones:
     def __len__(self) -> int:
         return len(self.length)
 
+    def kernel_rows(self):
+        """One float64 row per primitive for the numba kernels (quadric_numba's layout)."""
+        return np.column_stack([self.p0, self.axis, self.length, self.r0, self.r1])
+
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned box of the two end discs (a disc of radius r, unit normal a, reaches
         r sqrt(1 - a_k^2) along world axis k)."""
@@ -91,15 +95,15 @@ class Cones:
         a_ax = self.axis[rows]
         slope = (self.r1[rows] - self.r0[rows]) / self.length[rows]
         w = origins - self.p0[rows]
-        wz = np.einsum("ij,ij->i", w, a_ax)
-        dz = np.einsum("ij,ij->i", dirs, a_ax)
+        wz = dot3(w, a_ax)
+        dz = dot3(dirs, a_ax)
         wr = w - wz[:, None] * a_ax
         dr = dirs - dz[:, None] * a_ax
         big_a = self.r0[rows] + slope * wz
         big_b = slope * dz
-        qa = np.einsum("ij,ij->i", dr, dr) - big_b * big_b
-        qh = np.einsum("ij,ij->i", wr, dr) - big_a * big_b
-        qc = np.einsum("ij,ij->i", wr, wr) - big_a * big_a
+        qa = dot3(dr, dr) - big_b * big_b
+        qh = dot3(wr, dr) - big_a * big_b
+        qc = dot3(wr, wr) - big_a * big_a
         near, far, real = half_quadratic_roots(qa, qh, qc)
         length = self.length[rows]
         with np.errstate(invalid="ignore"):
@@ -115,14 +119,14 @@ class Cones:
         a_ax = self.axis[rows]
         slope = (self.r1[rows] - self.r0[rows]) / self.length[rows]
         w = points - self.p0[rows]
-        radial = w - np.einsum("ij,ij->i", w, a_ax)[:, None] * a_ax
-        rlen = np.linalg.norm(radial, axis=1)
+        radial = w - dot3(w, a_ax)[:, None] * a_ax
+        rlen = norm3(radial)
         with np.errstate(invalid="ignore", divide="ignore"):
             unit_radial = radial / rlen[:, None]
         # At a cone's apex the side has no tangent plane; point the normal back along the axis.
         unit_radial = np.where((rlen > 0)[:, None], unit_radial, 0.0)
         n = unit_radial - slope[:, None] * a_ax
-        n /= np.linalg.norm(n, axis=1)[:, None]
+        n /= norm3(n)[:, None]
         return np.where(self.inward[rows][:, None], -n, n)
 
 

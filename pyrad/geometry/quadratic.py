@@ -14,6 +14,19 @@ FTINY = 1e-6
 """Radiance's FTINY (double build): hits at t <= FTINY are rejected as self-intersections."""
 
 
+def dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot product of (N, 3) arrays, summed in the fixed order (x + y) + z.
+
+    np.einsum's summation order depends on numpy's SIMD paths (numpy 2.4 adds x + z first);
+    the numba kernels must reproduce the reference bit for bit, so both spell it out."""
+    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
+
+
+def norm3(a: np.ndarray) -> np.ndarray:
+    """Row-wise length of an (N, 3) array (same order as dot3)."""
+    return np.sqrt(dot3(a, a))
+
+
 def half_quadratic_roots(a: np.ndarray, h: np.ndarray, c: np.ndarray,
                          discriminant: np.ndarray | None = None):
     """Roots of ``a t^2 + 2 h t + c = 0``, as (near, far, real) with near <= far.

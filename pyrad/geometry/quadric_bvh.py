@@ -8,6 +8,10 @@ tests all live pairs' boxes in one vectorized slab test, drops pairs whose box i
 beyond the ray's best hit so far, intersects the leaves' primitives family by family, and
 replaces interior nodes by their two children.  The number of rounds is the tree depth; the work
 per ray is the handful of boxes along its path, not the primitive count.
+
+That numpy traversal is the reference.  ``nearest_compiled`` runs the same query through the
+numba kernels of pyrad.geometry.quadric_numba (one ray at a time, depth first, GIL released),
+which give bit-identical answers several times faster; numba is imported on its first call.
 """
 
 from __future__ import annotations
@@ -53,11 +57,13 @@ class QuadricIndex:
     def _build(self, lo: np.ndarray, hi: np.ndarray) -> None:
         node_lo, node_hi, left, right, first, count = [], [], [], [], [], []
         order = np.arange(len(lo))
+        self.depth = 0
         centroid = 0.5 * (lo + hi)
         if len(lo):
-            stack = [(0, len(lo), None, False)]   # (start, end, parent, is_right_child)
+            stack = [(0, len(lo), None, False, 1)]   # (start, end, parent, is_right, depth)
             while stack:
-                start, end, parent, is_right = stack.pop()
+                start, end, parent, is_right, depth = stack.pop()
+                self.depth = max(self.depth, depth)
                 idx = order[start:end]
                 node = len(node_lo)
                 node_lo.append(lo[idx].min(axis=0))
@@ -72,8 +78,8 @@ class QuadricIndex:
                 order[start:end] = idx[np.argsort(centroid[idx, axis], kind="stable")]
                 mid = (start + end) // 2
                 count[node] = 0   # interior
-                stack.append((mid, end, node, True))
-                stack.append((start, mid, node, False))
+                stack.append((mid, end, node, True, depth + 1))
+                stack.append((start, mid, node, False, depth + 1))
         # Boxes are tested in float32 (half the memory traffic of the traversal's gathers);
         # the padding above dwarfs float32 rounding, so the test stays conservative.
         self.node_lo = np.array(node_lo, np.float32).reshape(-1, 3)
@@ -83,6 +89,10 @@ class QuadricIndex:
         self.node_first = np.array(first, dtype=np.int64)
         self.node_count = np.array(count, dtype=np.int64)
         self.order = order
+        # the compiled traversal tests the same padded boxes in float64
+        self.node_lo64 = np.array(node_lo, np.float64).reshape(-1, 3)
+        self.node_hi64 = np.array(node_hi, np.float64).reshape(-1, 3)
+        self._kernel_args = None
 
     # ---- queries ------------------------------------------------------------------------
     def nearest(self, origins, dirs, tmin, tmax) -> QuadricHits:
@@ -114,6 +124,47 @@ class QuadricIndex:
             inner_ray, inner_node = ray[~leaf], node[~leaf]
             ray = np.concatenate([inner_ray, inner_ray])
             node = np.concatenate([self.node_left[inner_node], self.node_right[inner_node]])
+        return QuadricHits(best_t, family, row)
+
+    def kernel_arguments(self):
+        """The tree and the primitives in leaf order, as quadric_numba's kernels take them:
+        (box (nodes, 6), left, right, first, count, leaf_data (prims, 9), family, row,
+        inward, surface).  The families must be (Spheres, Cones, Rings), as the Tracer's."""
+        if self._kernel_args is None:
+            from pyrad.geometry.quadric_numba import LEAF_COLUMNS, STACK_SIZE
+            if self.depth >= STACK_SIZE:
+                raise ValueError(f"quadric BVH depth {self.depth} exceeds the kernel stack")
+            data = np.zeros((len(self), LEAF_COLUMNS))
+            inward = np.zeros(len(self), bool)
+            surface = np.zeros(len(self), np.int32)
+            for k, table in enumerate(self.families):
+                sel = self.prim_family == k
+                rows = table.kernel_rows()
+                data[sel, :rows.shape[1]] = rows
+                inward[sel] = getattr(table, "inward", np.zeros(len(table), bool))
+                surface[sel] = table.surface
+            order = self.order
+            c = np.ascontiguousarray
+            self._kernel_args = (
+                c(np.hstack([self.node_lo64, self.node_hi64])), c(self.node_left),
+                c(self.node_right), c(self.node_first), c(self.node_count), c(data[order]),
+                c(self.prim_family[order]), c(self.prim_row[order]), c(inward[order]),
+                c(surface[order]))
+        return self._kernel_args
+
+    def nearest_compiled(self, origins, dirs, tmin, tmax, any_hit: bool = False) -> QuadricHits:
+        """``nearest`` through the numba kernels (identical answers); with any_hit, stops at
+        the first hit found (some hit in range, not necessarily the nearest)."""
+        from pyrad.geometry.quadric_numba import nearest_quadrics
+        n = len(origins)
+        best_t = np.full(n, np.inf)
+        family = np.full(n, -1, np.int8)
+        row = np.full(n, -1, np.int64)
+        tmin = np.ascontiguousarray(np.broadcast_to(np.asarray(tmin, np.float64), (n,)))
+        tmax = np.ascontiguousarray(np.broadcast_to(np.asarray(tmax, np.float64), (n,)))
+        nearest_quadrics(self.kernel_arguments(), np.ascontiguousarray(origins, np.float64),
+                         np.ascontiguousarray(dirs, np.float64), tmin, tmax, any_hit,
+                         best_t, family, row)
         return QuadricHits(best_t, family, row)
 
     def _intersect_leaves(self, ray, node, origins, dirs, tmin, limit, best_t, family, row):

@@ -14,7 +14,7 @@ import numpy as np
 
 from pyrad.diagnostics import warn
 from pyrad.errors import SceneError
-from pyrad.geometry.quadratic import FTINY
+from pyrad.geometry.quadratic import FTINY, dot3
 
 
 @dataclass(frozen=True)
@@ -51,6 +51,10 @@ class Rings:
     def __len__(self) -> int:
         return len(self.r0)
 
+    def kernel_rows(self):
+        """One float64 row per primitive for the numba kernels (quadric_numba's layout)."""
+        return np.column_stack([self.center, self.normal, self.r0, self.r1])
+
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         reach = np.sqrt(np.clip(1.0 - self.normal ** 2, 0.0, 1.0)) * self.r1[:, None]
         return self.center - reach, self.center + reach
@@ -61,12 +65,12 @@ class Rings:
         A ray within FTINY of parallel to the plane misses (Radiance's test on the normal
         component of the unit direction)."""
         n = self.normal[rows]
-        dn = np.einsum("ij,ij->i", dirs, n)
+        dn = dot3(dirs, n)
         w = self.center[rows] - origins
         with np.errstate(invalid="ignore", divide="ignore"):
-            t = np.einsum("ij,ij->i", w, n) / dn
+            t = dot3(w, n) / dn
             offset = origins + t[:, None] * dirs - self.center[rows]
-            rr = np.einsum("ij,ij->i", offset, offset)
+            rr = dot3(offset, offset)
             ok = ((np.abs(dn) > FTINY) & (t > tmin) & (t <= tmax)
                   & (rr >= self.r0[rows] ** 2) & (rr <= self.r1[rows] ** 2))
         return np.where(ok, t, np.inf)

@@ -13,7 +13,7 @@ import numpy as np
 
 from pyrad.diagnostics import warn
 from pyrad.errors import SceneError
-from pyrad.geometry.quadratic import FTINY, half_quadratic_roots
+from pyrad.geometry.quadratic import FTINY, dot3, half_quadratic_roots, norm3
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,10 @@ class Spheres:
     def __len__(self) -> int:
         return len(self.radius)
 
+    def kernel_rows(self):
+        """One float64 row per primitive for the numba kernels (quadric_numba's layout)."""
+        return np.column_stack([self.center, self.radius])
+
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         r = self.radius[:, None]
         return self.center - r, self.center + r
@@ -62,11 +66,11 @@ class Spheres:
         """
         oc = origins - self.center[rows]
         r = self.radius[rows]
-        a = np.einsum("ij,ij->i", dirs, dirs)
-        h = np.einsum("ij,ij->i", dirs, oc)
-        c = np.einsum("ij,ij->i", oc, oc) - r * r
+        a = dot3(dirs, dirs)
+        h = dot3(dirs, oc)
+        c = dot3(oc, oc) - r * r
         q = oc - (h / a)[:, None] * dirs
-        qlen = np.sqrt(np.einsum("ij,ij->i", q, q))
+        qlen = np.sqrt(dot3(q, q))
         disc = a * (r - qlen) * (r + qlen)
         near, far, real = half_quadratic_roots(a, h, c, discriminant=disc)
         return first_root_in_range(near, far, real, tmin, tmax)
@@ -74,7 +78,7 @@ class Spheres:
     def normals(self, rows, points) -> np.ndarray:
         """Unit surface normal at points on sphere rows (outward; inward for bubbles)."""
         n = (points - self.center[rows]) / self.radius[rows][:, None]
-        n /= np.linalg.norm(n, axis=1)[:, None]
+        n /= norm3(n)[:, None]
         return np.where(self.inward[rows][:, None], -n, n)
 
 

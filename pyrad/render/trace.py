@@ -20,18 +20,26 @@ and obey that rule directly.  Embree works in float32, so its answer is only a c
     triangle closer than that push is lost only on those retraced rays.
 The float64 re-intersection makes triangle distances agree with Radiance to about float32
 vertex rounding (1e-7 relative), far inside 1e-5.
+
+Two backends compute the same answers bit for bit: ``backend="numba"`` (the default) runs the
+per-chunk work after Embree in compiled kernels (pyrad.render.trace_kernels, quadric BVH in
+pyrad.geometry.quadric_numba) that release the GIL, so the worker threads scale;
+``backend="numpy"`` is the vectorized reference the tests compare it with.  numba is imported
+on the first query, not with pyrad, and each kernel compiles on its first call (once per
+machine: the machine code is cached under __pycache__).
 """
 
 from __future__ import annotations
 
 import concurrent.futures
+import threading
 from dataclasses import dataclass
 
 import numpy as np
 
 from pyrad.errors import PyradError
 from pyrad.geometry.cone import Cones
-from pyrad.geometry.quadratic import FTINY
+from pyrad.geometry.quadratic import FTINY, dot3
 from pyrad.geometry.quadric_bvh import QuadricIndex
 from pyrad.geometry.ring import Rings
 from pyrad.geometry.sphere import Spheres
@@ -39,6 +47,7 @@ from pyrad.geometry.sphere import Spheres
 MISS, TRIANGLE, SPHERE, CONE, RING = -1, 0, 1, 2, 3
 RETRY_PUSH = (1e-6, 1e-5, 1e-4)
 CHUNK = 1 << 12   # rays per work item: bounds memory and stays in cache (measured best)
+BACKENDS = ("numba", "numpy")
 EMBREE_FAR = np.float32(3e38)
 
 
@@ -80,7 +89,8 @@ class Tracer:
 
     def __init__(self, vertices=None, indices=None, triangle_surface=None, *,
                  spheres: Spheres | None = None, cones: Cones | None = None,
-                 rings: Rings | None = None, triangle_normal=None, threads: int = 2):
+                 rings: Rings | None = None, triangle_normal=None, threads: int = 2,
+                 backend: str = "numba"):
         self.vertices = np.zeros((0, 3), np.float32) if vertices is None else \
             np.ascontiguousarray(vertices, np.float32).reshape(-1, 3)
         self.indices = np.zeros((0, 3), np.int32) if indices is None else \
@@ -97,6 +107,9 @@ class Tracer:
         self.cones = cones if cones is not None else Cones.empty()
         self.rings = rings if rings is not None else Rings.empty()
         self.threads = max(1, int(threads))
+        if backend not in BACKENDS:
+            raise PyradError(f"Tracer: unknown backend {backend!r} (use one of {BACKENDS})")
+        self.backend = backend
         self._prepare_triangles(triangle_normal)
         # family k of the index is kind k + 1 (SPHERE, CONE, RING)
         self.quadrics = QuadricIndex([self.spheres, self.cones, self.rings])
@@ -146,8 +159,8 @@ class Tracer:
         """Nearest hit of each ray with FTINY < t <= tmax (tmax None or inf: unlimited)."""
         origins, dirs, tmax = self._check_rays(origins, dirs, tmax)
         hits = Hits.allocate(len(origins))
-        self._run_chunks(lambda s: self._nearest_chunk(origins[s], dirs[s], tmax[s], hits, s),
-                         len(origins))
+        chunk = self._nearest_chunk if self.backend == "numpy" else self._nearest_chunk_compiled
+        self._run_chunks(lambda s: chunk(origins[s], dirs[s], tmax[s], hits, s), len(origins))
         return hits
 
     def occluded(self, origins, dirs, tmax) -> np.ndarray:
@@ -158,7 +171,12 @@ class Tracer:
         def work(s):
             t = self._nearest_t(origins[s], dirs[s], tmax[s])[0]
             result[s] = t < tmax[s]
-        self._run_chunks(work, len(origins))
+
+        def work_compiled(s):
+            t_tri = self._triangles_compiled(origins[s], dirs[s], tmax[s])[0]
+            self._kernels().finish_occluded(origins[s], dirs[s], tmax[s], t_tri,
+                                            self.quadrics.kernel_arguments(), result[s])
+        self._run_chunks(work if self.backend == "numpy" else work_compiled, len(origins))
         return result
 
     # ---- internals ----------------------------------------------------------------------
@@ -181,8 +199,7 @@ class Tracer:
             for s in slices:
                 work(s)
             return
-        with concurrent.futures.ThreadPoolExecutor(self.threads) as pool:
-            list(pool.map(work, slices))
+        list(_pool(self.threads).map(work, slices))
 
     def _nearest_t(self, origins, dirs, tmax):
         """(t, kind, primitive) of the nearest hit of each ray of one chunk."""
@@ -238,8 +255,7 @@ class Tracer:
             t_exact = np.full(len(todo), np.inf)
             nrm = self.tri_normal[prim[hit]]
             with np.errstate(invalid="ignore", divide="ignore"):
-                t_exact[hit] = (self.tri_offset[prim[hit]] - np.einsum("ij,ij->i", nrm, o[hit])) \
-                    / np.einsum("ij,ij->i", nrm, d[hit])
+                t_exact[hit] = (self.tri_offset[prim[hit]] - dot3(nrm, o[hit])) / dot3(nrm, d[hit])
             good = hit & (t_exact > FTINY) & (t_exact <= tmax[todo])
             t_best[todo[good]] = t_exact[good]
             tri_best[todo[good]] = prim[good]
@@ -250,16 +266,71 @@ class Tracer:
             push[todo] = FTINY + RETRY_PUSH[attempt] * scale[todo]
         return t_best, tri_best
 
+    # ---- the compiled backend (same answers; pyrad.render.trace_kernels) -----------------
+    @staticmethod
+    def _kernels():
+        from pyrad.render import trace_kernels   # imports numba: only when first needed
+        return trace_kernels
+
+    def _triangle_arguments(self):
+        if getattr(self, "_tri_args", None) is None:
+            c = np.ascontiguousarray
+            self._tri_args = (self.vertices, self.indices, c(self.report_normal, np.float64),
+                              c(self.triangle_surface))
+        return self._tri_args
+
+    def _nearest_chunk_compiled(self, origins, dirs, tmax, hits: Hits, s: slice) -> None:
+        t_tri, tri = self._triangles_compiled(origins, dirs, tmax)
+        self._kernels().finish_nearest(
+            origins, dirs, tmax, t_tri, tri, self.quadrics.kernel_arguments(),
+            self._triangle_arguments(), hits.kind[s], hits.primitive[s], hits.surface[s],
+            hits.t[s], hits.point[s], hits.normal[s], hits.uv[s])
+
+    def _triangles_compiled(self, origins, dirs, tmax):
+        """_triangles with the ray preparation and float64 re-intersection compiled; the rare
+        retried rays (see the module docstring) go round again in numpy-sized subsets."""
+        n = len(origins)
+        if self.embree is None or n == 0:
+            return np.full(n, np.inf), np.full(n, -1, np.int64)
+        k = self._kernels()
+        start, dir32, far = k.embree_rays(origins, dirs, np.full(n, FTINY), tmax)
+        prim = self.embree.run(start, dir32, dists=far, query="INTERSECT")
+        t_best, tri_best, retry = k.exact_triangles(prim, origins, dirs, tmax, self.tri_normal,
+                                                    self.tri_offset)
+        todo = np.flatnonzero(retry)
+        for push in RETRY_PUSH:
+            if not todo.size:
+                break
+            o, d, tm = origins[todo], dirs[todo], tmax[todo]
+            scale = 1.0 + np.abs(o).max(axis=1)
+            start, dir32, far = k.embree_rays(o, d, FTINY + push * scale, tm)
+            prim = self.embree.run(start, dir32, dists=far, query="INTERSECT")
+            t, tri, retry = k.exact_triangles(prim, o, d, tm, self.tri_normal, self.tri_offset)
+            t_best[todo], tri_best[todo] = t, tri
+            todo = todo[retry]
+        return t_best, tri_best
+
+
+_POOLS: dict[int, concurrent.futures.ThreadPoolExecutor] = {}
+_POOLS_LOCK = threading.Lock()
+
+
+def _pool(threads: int) -> concurrent.futures.ThreadPoolExecutor:
+    """One long-lived worker pool per thread count (starting threads per query costs more
+    than a small batch's whole trace)."""
+    with _POOLS_LOCK:
+        if threads not in _POOLS:
+            _POOLS[threads] = concurrent.futures.ThreadPoolExecutor(
+                threads, thread_name_prefix="pyrad-trace")
+        return _POOLS[threads]
+
 
 def _barycentric(vertices, indices, tri, points):
     """(u, v) weights of vertices 1 and 2 at points in their triangles (float64)."""
     v = vertices.astype(np.float64)[indices[tri]]
     e1, e2, w = v[:, 1] - v[:, 0], v[:, 2] - v[:, 0], points - v[:, 0]
-    d11 = np.einsum("ij,ij->i", e1, e1)
-    d12 = np.einsum("ij,ij->i", e1, e2)
-    d22 = np.einsum("ij,ij->i", e2, e2)
-    w1 = np.einsum("ij,ij->i", w, e1)
-    w2 = np.einsum("ij,ij->i", w, e2)
+    d11, d12, d22 = dot3(e1, e1), dot3(e1, e2), dot3(e2, e2)
+    w1, w2 = dot3(w, e1), dot3(w, e2)
     det = d11 * d22 - d12 * d12
     with np.errstate(invalid="ignore", divide="ignore"):
         u = (d22 * w1 - d12 * w2) / det
