@@ -482,9 +482,9 @@ def test_non_finite_values_leave_the_pattern_out_with_one_warning(tmp_path, monk
 
 def test_pattern_families_registered():
     load_plugins()
-    for name in ("brightfunc", "colorfunc", "texfunc", "colorpict"):
+    for name in ("brightfunc", "colorfunc", "texfunc", "colorpict", "brightdata", "colordata"):
         assert name in PATTERNS
-    for name in ("colordata", "brightdata", "texdata"):
+    for name in ("texdata", "colortext", "brighttext"):
         assert name not in PATTERNS
     assert math.isfinite(FHUGE)
 
@@ -540,3 +540,83 @@ def test_texfunc_and_colorfunc_on_plastic(radiance, tmp_path, monkeypatch, trans
                                 spec=spec, rough=rough)
     origins, directions = _texture_rays()
     print(compare_with_rtrace(radiance, tmp_path, monkeypatch, text, origins, directions))
+
+
+DATA_SCENE = """
+void brightdata bd
+5 noop ramp.dat . Px+Py .3{transform}
+0
+0
+
+void colordata cd
+9 red half blue r.dat g.dat b.dat grid.cal gx gy{transform}
+0
+1 1.5
+
+bd glow bd_glow
+0
+0
+4 1 1 1 0
+
+cd glow cd_glow
+0
+0
+4 1 2 3 0
+
+bd_glow polygon wall
+0
+0
+12  -3 -3 0   3 -3 0   3 3 0   -3 3 0
+
+cd_glow sphere ball
+0
+0
+4 0 0 2 1
+"""
+
+GRID_CAL = """
+gx = Px * arg(1);
+gy = Py - .2;
+half(r, g, b) = (r + g) / 2;
+"""
+
+
+def _grid_file(values_seed, uneven):
+    rng = np.random.default_rng(values_seed)
+    lines = ["# a 2-D grid", "2"]
+    lines.append("0 0 4  -1 -.2 .5 1.4" if uneven else "-1.2 1.1 5")
+    lines.append("1 -1 3")                      # decreasing, evenly spaced
+    count = 4 if uneven else 5
+    values = 0.5 + rng.random((count, 3))
+    lines += [" ".join(f"{v:.6f}" for v in row) + "  # row" for row in values]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("transform", ["", " -rz 30 -s 1.5"])
+def test_brightdata_and_colordata(radiance, tmp_path, monkeypatch, transform):
+    """1-D (3 dims of expressions: Px+Py and a constant, i.e. 2-D file) and 2-D data files,
+    evenly and unevenly spaced, increasing and decreasing, with extrapolation."""
+    (tmp_path / "ramp.dat").write_text("2\n-2 2 5\n0 0 3 0 .25 1\n"
+                                       + " ".join(str(1 + .1 * k) for k in range(15)) + "\n")
+    (tmp_path / "r.dat").write_text(_grid_file(1, uneven=True))
+    (tmp_path / "g.dat").write_text(_grid_file(2, uneven=True))
+    (tmp_path / "b.dat").write_text(_grid_file(3, uneven=True))
+    (tmp_path / "grid.cal").write_text(GRID_CAL)
+    words = len(transform.split())
+    text = DATA_SCENE.format(transform=transform).replace("\n5 noop", f"\n{5 + words} noop")
+    text = text.replace("\n9 red", f"\n{9 + words} red")
+    origins, directions = _texture_rays()
+    origins[:, 2] += 2
+    print(compare_with_rtrace(radiance, tmp_path, monkeypatch, text, origins, directions))
+
+
+def test_data_file_interpolation_uneven_and_decreasing():
+    from pyrad.patterns.data import parse_data_file
+    data = parse_data_file("1\n0 0 4  3 2 0 -1\n10 20 40 50 # comment\n", "t.dat")
+    got = data.lookup([np.array([3.0, 2.5, 1.0, -0.5, 0.0])])
+    assert np.allclose(got, [10, 15, 30, 45, 40])
+    with pytest.raises(SceneError, match="unexpected EOF"):
+        parse_data_file("1\n0 1 3\n1 2\n", "t.dat")
+    with pytest.raises(SceneError, match="not monotonic"):
+        parse_data_file("1\n0 0 3 0 2 1\n1 2 3\n", "t.dat")

@@ -4,10 +4,11 @@ surface normal (pert) before it shades a hit.
 One module per family of the scene language:
   func.py     brightfunc, colorfunc, texfunc   (procedural, .cal expressions)
   picture.py  colorpict                         (a Radiance picture, .cal coordinates)
+  data.py     brightdata, colordata             (Radiance data files, .cal coordinates)
   calenv.py   the ray variables the .cal functions see (Radiance's func.c)
 
-colordata, brightdata, texdata, mixtures and text patterns are not implemented: the renderer
+texdata, mixtures and text patterns are not implemented: the renderer
 reports them as "not supported by pyrad's renderer yet" (they are not registered).
 """
 
-from pyrad.patterns import func, picture  # noqa: F401  (they register their types)
+from pyrad.patterns import data, func, picture  # noqa: F401  (they register their types)
