@@ -28,7 +28,7 @@ TIME = "/usr/bin/time"  # GNU time: a small parent, so %M is the command's own p
 CASES = [
     "-x 1000 -y 1000 -r 0.6",
     "-x /4 -y /4",
-    "-x 999 -y 999 -r 0.6",  # no exact ratio: pyrad's per-pixel-weight Gaussian path
+    "-x 999 -y 999 -r 0.6",  # no exact ratio: per-pixel Gaussian weights
 ]
 
 

@@ -125,13 +125,9 @@ def test_pyrad_compiler_on_pyrad_file_after_rayinit(radiance, sky):
                  rel=1e-6)
 
 
-# Radiance's file reads A5..A7 inside select() branches an overcast sky never takes; calcomp
-# evaluates only the chosen branch, pyrad's compiler (so far) all of them and stops at the
-# missing argument. Strict: these turn red once pyrad.cal is fixed, and the mark must go.
-_EAGER_SELECT = pytest.mark.xfail(strict=True, reason="pyrad.cal evaluates every select() "
-                                  "branch: Radiance's skybright.cal asks for arg(5) of 3")
-_RADIANCE_FILE_SKIES = [pytest.param(name, marks=_EAGER_SELECT) if len(args) == 3 else name
-                        for name, args in SKIES.items()]
+# Radiance's file reads A5..A7 inside select() branches an overcast or uniform sky (three
+# arguments) never takes; calcomp evaluates only the chosen branch, and so must pyrad.
+_RADIANCE_FILE_SKIES = list(SKIES)
 
 
 @pytest.mark.oracle

@@ -18,8 +18,9 @@ constant expression".
 Conditionals: calcomp evaluates function arguments lazily, which is what lets a recursive
 function such as rayinit.cal's turbulence() stop. Here both branches of if()/select() are
 computed for all elements (cheap, and errors are already harmless), except where a branch can
-reach the function being defined again: that branch is computed only on the elements that chose
-it (``lazy_choice``), so recursion ends where calcomp's does.
+reach the function being defined again or can call arg(): that branch is computed only on the
+elements that chose it (``lazy_choice``), so recursion ends where calcomp's does, and a missing
+real argument is an error only where a chosen branch asks for it, as in calcomp.
 """
 
 from __future__ import annotations
@@ -137,7 +138,10 @@ def lazy_choice(env, choice, branches, local_values):
     if np.ndim(choice) == 0:
         k = int(choice)
         return 0.0 if k < 0 else run(branches[k], env, local_values)
-    present = np.unique(choice)
+    if choice.size == 0 or choice.min() == choice.max():
+        present = choice.ravel()[:1]   # one branch for all: no sort, no subsets
+    else:
+        present = np.unique(choice)
     if len(present) == 1:
         k = int(present[0])
         return 0.0 if k < 0 else run(branches[k], env, local_values)
@@ -457,11 +461,54 @@ class Linker:
     # -- recursion analysis --------------------------------------------------------------------
 
     def _needs_lazy(self, branches, scope: Definition) -> bool:
-        """Whether any branch can lead back to the definition being compiled."""
+        """Whether a branch must be computed only where it is chosen: when it can lead back
+        to the definition being compiled (recursion), or can ask for a real argument (arg(n)
+        may name an argument the primitive lacks, an error only where that branch is taken:
+        Radiance's skybright.cal reads the sun direction A5..A7 in branches an overcast sky
+        with three arguments never takes)."""
         for branch in branches:
+            if self._calls_arg(branch, scope):
+                return True
             for target in self._referenced(branch, scope):
                 if target is scope or self._reaches(target, scope):
                     return True
+        return False
+
+    def _calls_arg(self, node, scope: Definition) -> bool:
+        """Whether evaluating ``node`` in ``scope`` can call the library's arg()."""
+        if self._direct_arg_call(node, scope):
+            return True
+        seen = set()
+        stack = list(self._referenced(node, scope))
+        while stack:
+            current = stack.pop()
+            if id(current) in seen:
+                continue
+            seen.add(id(current))
+            if self._arg_in_body(current):
+                return True
+            stack.extend(self._dependencies(current))
+        return False
+
+    def _arg_in_body(self, definition: Definition) -> bool:
+        key = ("arg", id(definition))
+        if key not in self._deps:
+            self._deps[key] = self._direct_arg_call(definition.body, definition)
+        return self._deps[key]
+
+    def _direct_arg_call(self, node, scope) -> bool:
+        stack = [node]
+        while stack:
+            n = stack.pop()
+            if isinstance(n, Call):
+                if (n.name == "arg" and self._param_index("arg", scope) is None
+                        and self.lookup("arg") is None):
+                    return True
+                stack.extend(n.args)
+            elif isinstance(n, Bin):
+                stack.extend([n.left, n.right])
+            elif isinstance(n, Neg):
+                stack.append(n.operand)
         return False
 
     def _referenced(self, node, scope):
