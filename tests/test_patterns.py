@@ -109,8 +109,8 @@ def test_colorpict_light_probe_on_a_source(radiance, tmp_path, monkeypatch, tran
     make_picture(tmp_path / "probe.hdr", 16, 16)
     directions = unit_directions(3000)
     origins = np.zeros_like(directions)
-    print(compare_with_rtrace(radiance, tmp_path, monkeypatch,
-                              PROBE.format(transform=transform, n=7 + len(transform.split())), origins, directions))
+    text = PROBE.format(transform=transform, n=7 + len(transform.split()))
+    print(compare_with_rtrace(radiance, tmp_path, monkeypatch, text, origins, directions))
 
 
 POLYGON = """
@@ -253,9 +253,9 @@ def test_colorfunc_and_brightfunc_ray_variables(radiance, tmp_path, monkeypatch,
                                rng.uniform(-2, 1, n)])
     directions = targets - origins
     directions /= np.linalg.norm(directions, axis=1, keepdims=True)
-    print(compare_with_rtrace(radiance, tmp_path, monkeypatch,
-                              FUNCS_SCENE.format(transform=transform, n4=4 + len(transform.split()),
-                                                 n2=2 + len(transform.split())), origins, directions))
+    words = len(transform.split())
+    text = FUNCS_SCENE.format(transform=transform, n4=4 + words, n2=2 + words)
+    print(compare_with_rtrace(radiance, tmp_path, monkeypatch, text, origins, directions))
 
 
 DISTANT_SCENE = """
