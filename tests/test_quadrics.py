@@ -307,3 +307,49 @@ def test_ring_rules():
                                prim("ring", 0, 0, 0, 0, 0, 1, 1, 1)], [0, 1])
     assert list(r.surface) == [0] and r.r0[0] == 1 and r.r1[0] == 3
     assert np.allclose(r.normal[0], [0, 0, 1])
+
+
+# ---- the compiled (numba) traversal against the numpy reference ----------------------------
+def random_crowd(rng, ns=40, nc=30, nr=10):
+    spheres = Spheres.from_arrays(rng.uniform(-10, 10, (ns, 3)), rng.uniform(0.2, 1.5, ns),
+                                  rng.random(ns) < 0.3, np.arange(ns))
+    p0 = rng.uniform(-10, 10, (nc, 3))
+    r0 = rng.uniform(0, 1, nc)
+    r1 = np.where(rng.random(nc) < 0.5, r0, rng.uniform(0.1, 1.5, nc))
+    cones = Cones.from_arrays(p0, p0 + rng.uniform(-3, 3, (nc, 3)), r0, r1, rng.random(nc) < 0.3,
+                              np.arange(nc))
+    rings = Rings.from_arrays(rng.uniform(-10, 10, (nr, 3)), rng.normal(size=(nr, 3)),
+                              rng.uniform(0, 0.5, nr), rng.uniform(0.6, 2, nr), np.arange(nr))
+    return spheres, cones, rings
+
+
+@settings(max_examples=25, deadline=None)
+@given(s=seed, ns=st.integers(0, 60), nc=st.integers(0, 60), nr=st.integers(0, 20))
+def test_compiled_traversal_is_identical_to_numpy(s, ns, nc, nr):
+    rng = np.random.default_rng(s)
+    index = QuadricIndex(random_crowd(rng, ns, nc, nr))
+    o, d = rays_toward(rng, np.zeros(3), 10, n=400, distance=25)
+    o[:100] = rng.uniform(-10, 10, (100, 3))
+    d[:10] = [0, 0, 1.0]                         # axis-parallel: infinite slab inverses
+    tmin = np.full(len(o), FTINY)
+    tmax = np.where(rng.random(len(o)) < 0.3, rng.uniform(0, 30, len(o)), np.inf)
+    ref = index.nearest(o, d, tmin, tmax)
+    got = index.nearest_compiled(o, d, tmin, tmax)
+    assert np.array_equal(ref.t, got.t)
+    assert np.array_equal(ref.family, got.family) and np.array_equal(ref.row, got.row)
+    # any-hit: hit exactly where the nearest query hits, on a genuine hit in range
+    anyhit = index.nearest_compiled(o, d, tmin, tmax, any_hit=True)
+    assert np.array_equal(anyhit.family >= 0, ref.family >= 0)
+    hit = np.flatnonzero(anyhit.family >= 0)
+    assert np.all((anyhit.t[hit] >= ref.t[hit]) & (anyhit.t[hit] <= tmax[hit]))
+    for k in hit:
+        table = index.families[anyhit.family[k]]
+        again = table.intersect(anyhit.row[k:k + 1], o[k:k + 1], d[k:k + 1], tmin[k:k + 1],
+                                anyhit.t[k:k + 1])
+        assert again[0] == anyhit.t[k]
+
+
+def test_compiled_traversal_of_an_empty_index():
+    index = QuadricIndex([Spheres.empty(), Cones.empty(), Rings.empty()])
+    got = index.nearest_compiled(np.zeros((3, 3)), np.eye(3), FTINY, np.inf)
+    assert np.all(np.isinf(got.t)) and np.all(got.family == -1) and np.all(got.row == -1)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from pyrad.errors import PyradError
 from pyrad.geometry.cone import CONE_TYPES, Cones
@@ -234,3 +235,78 @@ def test_bad_rays_are_one_clear_error():
         tracer.nearest(np.zeros((2, 3)), np.zeros((3, 3)))
     with pytest.raises(PyradError, match="out of range"):
         Tracer(np.zeros((3, 3), np.float32), [[0, 1, 5]], [0])
+
+
+# ---- the numba backend against the numpy reference ----------------------------------------
+def random_scene(rng, backend, n_boxes=6, ns=25, nc=20, nr=8):
+    """Random axis-aligned boxes (triangles, some far from the origin so float32 rounds them)
+    and a crowd of spheres, cones and rings."""
+    verts, tris = [], []
+    corners = np.array([[(k >> a) & 1 for a in range(3)] for k in range(8)], float)
+    faces = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]
+    for b in range(n_boxes):
+        lo = rng.uniform(-8, 8, 3)
+        verts.append(lo + corners * rng.uniform(0.2, 6, 3))
+        tris += [(8 * b + f[0], 8 * b + f[i], 8 * b + f[i + 1]) for f in faces for i in (1, 2)]
+    surf = np.repeat(np.arange(n_boxes), 12)
+    p0 = rng.uniform(-8, 8, (nc, 3))
+    r0 = rng.uniform(0, 1, nc)
+    if not n_boxes:
+        verts, tris, surf = None, None, None
+    else:
+        verts, tris = np.vstack(verts), np.array(tris)
+    return Tracer(verts, tris, surf, backend=backend,
+                  spheres=Spheres.from_arrays(rng.uniform(-8, 8, (ns, 3)), rng.uniform(0.2, 1.5, ns),
+                                              rng.random(ns) < 0.3, 100 + np.arange(ns)),
+                  cones=Cones.from_arrays(p0, p0 + rng.uniform(-3, 3, (nc, 3)), r0,
+                                          np.where(rng.random(nc) < 0.5, r0,
+                                                   rng.uniform(0.1, 1.5, nc)),
+                                          rng.random(nc) < 0.3, 200 + np.arange(nc)),
+                  rings=Rings.from_arrays(rng.uniform(-8, 8, (nr, 3)), rng.normal(size=(nr, 3)),
+                                          rng.uniform(0, 0.5, nr), rng.uniform(0.6, 2, nr),
+                                          300 + np.arange(nr)))
+
+
+def assert_same_hits(a, b):
+    for field in ("kind", "primitive", "surface", "t", "point", "normal", "uv"):
+        assert np.array_equal(getattr(a, field), getattr(b, field)), field
+
+
+@settings(max_examples=12, deadline=None)
+@given(s=st.integers(0, 2**32 - 1), boxes=st.integers(0, 6), ns=st.integers(0, 25),
+       nc=st.integers(0, 20), nr=st.integers(0, 8))
+def test_numba_backend_gives_identical_hits(s, boxes, ns, nc, nr):
+    rng = np.random.default_rng(s)
+    fast = random_scene(np.random.default_rng(s), "numba", boxes, ns, nc, nr)
+    ref = random_scene(np.random.default_rng(s), "numpy", boxes, ns, nc, nr)
+    o = rng.uniform(-12, 12, (6000, 3))
+    d = rng.normal(size=(6000, 3))
+    d[:50] = [1.0, 0, 0]                          # axis-parallel rays
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    tmax = np.where(rng.random(6000) < 0.3, rng.uniform(0, 20, 6000), np.inf)
+    first = fast.nearest(o, d, tmax)
+    assert_same_hits(first, ref.nearest(o, d, tmax))
+    # secondary rays from the hit points (the self-intersection and retry rules at work)
+    bounce = rng.normal(size=(6000, 3))
+    bounce /= np.linalg.norm(bounce, axis=1)[:, None]
+    second = fast.nearest(first.point, bounce)
+    assert_same_hits(second, ref.nearest(first.point, bounce))
+    assert np.array_equal(fast.occluded(first.point, bounce, tmax),
+                          ref.occluded(first.point, bounce, tmax))
+    assert np.array_equal(fast.occluded(o, d, tmax), ref.occluded(o, d, tmax))
+    if boxes + ns + nc + nr:
+        assert first.hit.any()
+
+
+def test_unknown_backend_is_a_clear_error():
+    with pytest.raises(PyradError, match="backend"):
+        Tracer(backend="cuda")
+
+
+def test_importing_the_tracer_does_not_load_numba():
+    """numba (and its compilation) waits for the first query."""
+    import subprocess
+    import sys
+    code = ("import sys, pyrad, pyrad.render.trace, pyrad.geometry.quadric_bvh;"
+            "assert 'numba' not in sys.modules, 'numba imported'")
+    subprocess.run([sys.executable, "-c", code], check=True)
