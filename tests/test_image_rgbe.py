@@ -259,3 +259,14 @@ def test_compiled_decoder_rejects_damage_like_reference(reference_coder, damage,
         reference_coder(compiled)
         with pytest.raises(PyradError, match=message):
             ScanlineDecoder(data, 0, 40, 3, "bad").read(3)
+
+
+def test_compiled_decode_to_float_matches_numpy(reference_coder):
+    rng = np.random.default_rng(9)
+    colrs = rng.integers(0, 256, (300, 300, 4)).astype(np.uint8)
+    colrs[::7, :, 3] = 0
+    colrs[1, :, 3] = 1  # denormal scale
+    reference_coder(True)
+    fast = rgbe_to_float(colrs)
+    reference_coder(False)
+    assert np.array_equal(fast, rgbe_to_float(colrs))

@@ -85,6 +85,12 @@ def float_to_rgbe(values: np.ndarray) -> np.ndarray:
 def rgbe_to_float(colr: np.ndarray) -> np.ndarray:
     """(..., 4) uint8 -> (..., 3) float32 as Radiance's colr_color ((m + 0.5) * 2**(E-136))."""
     colr = np.asarray(colr, dtype=np.uint8)
+    kernels = _jit() if colr.ndim == 3 and colr.size >= (1 << 18) else None
+    if kernels is not None:  # large pictures: compiled, the same float32 arithmetic
+        out = np.empty(colr.shape[:-1] + (3,), dtype=np.float32)
+        kernels.colrs_to_float(np.ascontiguousarray(colr), kernels.mantissa_steps(),
+                               np.ones(3, dtype=np.float32), out)
+        return out
     exp = colr[..., 3].astype(np.int32)
     scale = np.ldexp(np.float32(1.0), exp - (COLXS + 8)).astype(np.float32)
     scale = np.where(exp == 0, np.float32(0.0), scale)
