@@ -41,7 +41,9 @@ class Radiance:
 
     def env(self, cwd: Path | None = None) -> dict[str, str]:
         env = dict(os.environ)
-        env["RAYPATH"] = os.pathsep.join([".", str(CAL), str(self.libdir)])
+        # Radiance's own library first, so the oracle runs its own rayinit.cal and
+        # skybright.cal; pyrad's cal/ after it only supplies files Radiance lacks (angmap.cal).
+        env["RAYPATH"] = os.pathsep.join([".", str(self.libdir), str(CAL)])
         env["PATH"] = str(self.bindir) + os.pathsep + env.get("PATH", "")
         return env
 
