@@ -143,6 +143,8 @@ def _split_parts(ro, cent, u, v, du2, dv2, split):
 
     Returns (pair, centre, size) of the leaf parts, sorted by pair then depth-first order."""
     k = len(ro)
+    if k == 0:
+        return np.zeros(0, np.int64), np.zeros((0, 3), np.int64), np.zeros((0, 3), np.int64)
     pair = np.arange(k)
     center = np.zeros((k, 3), np.int64)
     size = np.full((k, 3), MAXSPART, np.int64)

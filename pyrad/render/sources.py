@@ -48,6 +48,7 @@ LIGHT_TYPES = ("light", "illum", "spotlight", "glow")
 LIGHT_REALS = {"light": 3, "illum": 3, "spotlight": 7, "glow": 4}
 FTINY = 1e-6
 MIN_SHADOW_TESTS = 2           # Radiance's MINSHADCNT
+AIM_REQUIRED = 100             # Radiance's AIMREQT
 MAX_PAIRS = 1 << 20            # (hit, source) pairs sampled at once: bounds memory
 # Radiance's bright(): luminance weights of its default RGB primaries
 BRIGHT = np.array([0.265074126, 0.670114631, 0.064811243])
@@ -85,6 +86,10 @@ class SourceSet:
         # Radiance starts every source at a 50% hit probability (newsource)
         self.tests = np.full(len(self.sources), 2.0)
         self.hits = np.full(len(self.sources), 1.0)
+        # aiming credit (Radiance's sa.success): the second failure is reported (fourth for
+        # cylinders)
+        self.aim_credit = np.array([(4 if s.kind == "cylinder" else 2) * AIM_REQUIRED - 1
+                                    for s in self.sources], np.int64)
         distant = [i for i, s in enumerate(self.sources) if s.kind == "source"]
         self._distant_index = np.array(distant, np.int64)
         if distant:
@@ -380,6 +385,7 @@ class SourceSet:
             source = self.sources[int(src[group[0]])]
             hit, t, point, normal = shapes.aim(source.shape, batch.origin[group],
                                                batch.direction[group])
+            self._count_aims(int(src[group[0]]), hit)
             if hit.any():
                 pieces.append((group[hit], t[hit], point[hit], normal[hit], source.surface))
         if not pieces:
@@ -392,6 +398,22 @@ class SourceSet:
                           np.zeros((len(index), 2)))
         value[index] = self.ctx.shade_hits(shading)
         return value
+
+    def _count_aims(self, index: int, hit: np.ndarray) -> None:
+        """srcvalue's aiming check: each hit earns one credit, each miss costs AIMREQT; the
+        source is reported once when its credit runs out (samples outside a concave polygon
+        or off a source's edge)."""
+        credit = self.aim_credit[index]
+        if credit < 0 or hit.all():
+            if credit >= 0:
+                self.aim_credit[index] = credit + len(hit)
+            return
+        running = credit + np.cumsum(np.where(hit, 1, -AIM_REQUIRED))
+        if running.min() < 0:
+            warn(f"aiming failure for light source \"{self.ctx.scene.surface_name(self.sources[index].surface)}\"")
+            self.aim_credit[index] = -1
+        else:
+            self.aim_credit[index] = int(running[-1])
 
     # ----- the shadow testing strategy (-dt, -dc) --------------------------------------------
 
@@ -408,21 +430,31 @@ class SourceSet:
         if certain.any():
             if synchronous:
                 idx = np.flatnonzero(certain)
-                value = self._shadow_values(batch.subset(idx), src[idx], coef[idx])
+                value, _ = self._shadow_values(batch.subset(idx), src[idx], coef[idx])
                 np.add.at(found, row[idx], value)
             else:       # nothing to decide: run them with the rest of the work list
                 self.ctx.queue(batch if certain.all() else batch.subset(certain))
         if not certain.all():
             found += self._run_tests(plan, ~certain, src, coef, potential, batch)
 
-    def _shadow_values(self, batch, src, coef) -> np.ndarray:
-        """Trace shadow rays now (through glass, illum...): their values times coefficients;
-        keeps the sources' hit statistics."""
+    def _shadow_values(self, batch, src, coef):
+        """Trace shadow rays now (through glass, illum...): (their values times coefficients,
+        each source's hit ratio right after each test). Keeps the sources' hit statistics,
+        updated in the order of the tests as Radiance does one test after another."""
         value = self.ctx.evaluate(batch) * coef
         got = bright(value) > FTINY
+        order = np.argsort(src, kind="stable")
+        s, g = src[order], got[order].astype(np.float64)
+        starts = np.flatnonzero(np.r_[True, s[1:] != s[:-1]])
+        lengths = np.diff(np.r_[starts, len(s)])
+        rank = np.arange(len(s)) - np.repeat(starts, lengths)
+        cum_hits = np.cumsum(g)
+        hits_in_group = cum_hits - np.repeat(np.r_[0.0, cum_hits][starts], lengths)
+        ratio = np.empty(len(src))
+        ratio[order] = (self.hits[s] + hits_in_group) / (self.tests[s] + rank + 1)
         np.add.at(self.tests, src, 1.0)
         np.add.at(self.hits, src[got], 1.0)
-        return np.where(got[:, None], value, 0.0)
+        return np.where(got[:, None], value, 0.0), ratio
 
     def _run_tests(self, plan: "_TestPlan", selected, src, coef, potential,
                    batch) -> np.ndarray:
@@ -434,24 +466,25 @@ class SourceSet:
         tested = np.zeros(len(src), bool)
         hit = np.zeros(len(src), bool)
         hits_so_far = plan.base.copy()
+        hit_weight = np.zeros(n_rows)
         active = selected.copy()                 # samples of rows still being tested
         while active.any():
             todo = plan.next_tests(active, hits_so_far)
             if not todo.any():
                 break
             idx = np.flatnonzero(todo)
-            result = self._shadow_values(batch.subset(idx), src[idx], coef[idx])
+            result, ratio_after = self._shadow_values(batch.subset(idx), src[idx], coef[idx])
             got = bright(result) > FTINY
             value[idx] = result
             tested[idx] = True
             hit[idx] = got
+            # Radiance's hwt: the hit ratio of each tested sample's source after its test
+            np.add.at(hit_weight, plan.row[idx], ratio_after)
             np.add.at(hits_so_far, plan.row[idx[got]], bright(result[got]))
             active &= ~plan.stopped_rows(active, todo)
         rows = plan.row
         ratio = self.hits / self.tests
         np.add.at(found, rows[tested & hit], value[tested & hit])
-        hit_weight = np.zeros(n_rows)
-        np.add.at(hit_weight, rows[tested], ratio[src[tested]])
         row_hits = np.bincount(rows[tested & hit], minlength=n_rows)
         with np.errstate(divide="ignore", invalid="ignore"):
             rate = np.where(hit_weight > FTINY, row_hits / np.where(hit_weight > FTINY,

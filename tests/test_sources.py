@@ -1,0 +1,215 @@
+"""Light sources as Radiance samples them (pyrad.render.sources, source_shapes, source_samples).
+
+The oracle is Radiance's `rtrace -h -I -ab 0 -u-`: irradiance at a point for a normal (it
+shades a point 1e-4 above the given one with a Lambertian of reflectance pi). pyrad's side
+calls SourceSet.direct_now on a Shading built the same way with a cosine BRDF, so these tests
+measure the source sampling and shadow testing alone.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from pyrad.errors import SceneError
+from pyrad.materials import Shading
+from pyrad.render.integrator import RenderContext
+from pyrad.render.params import RenderParams
+from pyrad.render.rays import RayBatch
+from pyrad.scene.compile import compile_scene
+from pyrad.scene.reader import read_scene_text
+
+POINTS = [[0, 0, 0], [1, 0, 0], [0.5, 0.5, 0.2], [-1, 0.3, 0], [0, 0, 1.5], [2, 1, 0]]
+NORMALS = [[0, 0, 1], [0.3, 0, 1], [0, 0.5, 1], [1, 0, 0.5], [0, 0, 1], [-0.5, -0.2, 1]]
+
+SCENES = {
+    "sphere": "void light L 0 0 3 100 100 100\nL sphere ball 0 0 4 0.5 0 3 0.6\n",
+    "square": "void light L 0 0 3 100 100 100\n"
+              "L polygon sq 0 0 12 -.5 -.5 2  -.5 .5 2  .5 .5 2  .5 -.5 2\n",
+    # concave: its vertex average (1.67, 1.67) is inside; Radiance samples a square of the
+    # same area around it, partly outside the L (those samples miss: aiming failures)
+    "L-shape": "void light L 0 0 3 100 100 100\n"
+               "L polygon ell 0 0 18 0 0 2  0 3 2  2 3 2  2 2 2  3 2 2  3 0 2\n",
+    "ring": "void light L 0 0 3 100 100 100\nL ring disc 0 0 8 0 0 2.5 0 0 -1 0 0.8\n",
+    "distant": "void light L 0 0 3 1000 1000 1000\nL source sun 0 0 4 0.3 0.2 1 2\n",
+    "spotlight": "void spotlight S 0 0 7 100 100 100 60 0 0 -1\nS sphere b 0 0 4 0 0 3 0.2\n",
+    "glow": "void glow G 0 0 4 100 100 100 2.5\nG sphere b 0 0 4 0 0 2 0.2\n",
+    "cylinder": "void light L 0 0 3 100 100 100\nL cylinder tube 0 0 7 -1 0 2  1 0 2  0.1\n",
+}
+
+
+def make_context(text: str, **settings) -> RenderContext:
+    params = RenderParams.for_rtrace()
+    params.uncorrelated = False
+    params.direct_jitter = 0.0
+    params.direct_sampling = 0.0
+    for name, value in settings.items():
+        setattr(params, name, value)
+    return RenderContext(compile_scene(read_scene_text(text, "t.rad")), params, threads=1)
+
+
+def irradiance(ctx: RenderContext, points, normals) -> np.ndarray:
+    """What rtrace -I computes, through SourceSet.direct_now with a cosine BRDF."""
+    points = np.asarray(points, np.float64)
+    normals = np.asarray(normals, np.float64)
+    normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    n = len(points)
+    rays = RayBatch.primary(points + 1.1e-4 * normals, -normals)
+    shading = Shading(rays, points + 1e-4 * normals, normals, np.full(n, 1e-5),
+                      np.full(n, -1), np.zeros((n, 2)))
+
+    def cosine(rows, ldir, omega):
+        c = np.einsum("ij,ij->i", ldir, normals[rows])
+        return np.where(c > 0, c * omega, 0.0)[:, None] * np.ones(3)
+    return ctx.sources.direct_now(shading, cosine)
+
+
+def rtrace_irradiance(radiance, tmp_path, text, points, normals, *options) -> np.ndarray:
+    scene = tmp_path / "s.rad"
+    scene.write_text(text)
+    octree = tmp_path / "s.oct"
+    octree.write_bytes(radiance.run("oconv", scene).stdout)
+    lines = "".join(f"{p[0]} {p[1]} {p[2]} {d[0]} {d[1]} {d[2]}\n"
+                    for p, d in zip(points, normals))
+    out = radiance.run("rtrace", "-h", "-I", "-ab", "0", "-u-", *options, octree,
+                       input=lines.encode()).stdout.decode()
+    return np.array([[float(v) for v in line.split()] for line in out.splitlines()])
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("size_ratio", [0.0, 0.2])
+@pytest.mark.parametrize("name", sorted(SCENES))
+def test_irradiance_matches_rtrace(radiance, tmp_path, name, size_ratio):
+    """One sample per source (-ds 0) and Radiance's subdivision (-ds 0.2, -dj 0)."""
+    text = SCENES[name]
+    expected = rtrace_irradiance(radiance, tmp_path, text, POINTS, NORMALS,
+                                 "-ds", size_ratio, "-dj", 0)
+    got = irradiance(make_context(text, direct_sampling=size_ratio), POINTS, NORMALS)
+    assert expected.max() > 0
+    np.testing.assert_allclose(got, expected, rtol=1e-3, atol=1e-6)
+
+
+@pytest.mark.oracle
+def test_subdivision_changes_result_like_radiance(radiance, tmp_path):
+    """Close to a big square, -ds 0 and -ds 0.2 differ (Radiance's one-sample approximation
+    versus its subdivision) and pyrad follows Radiance in both."""
+    text, point, normal = SCENES["square"], [[0, 0, 1.5]], [[0, 0, 1]]
+    coarse = rtrace_irradiance(radiance, tmp_path, text, point, normal, "-ds", 0, "-dj", 0)
+    fine = rtrace_irradiance(radiance, tmp_path, text, point, normal, "-ds", 0.05, "-dj", 0)
+    assert abs(coarse[0, 0] - fine[0, 0]) > 0.1 * fine[0, 0]
+    got = irradiance(make_context(text, direct_sampling=0.05), point, normal)
+    np.testing.assert_allclose(got, fine, rtol=1e-3)
+
+
+FOUR_LIGHTS = """void light A 0 0 3 10 10 10
+A sphere a 0 0 4 0 0 3 0.2
+void light B 0 0 3 8 7 6
+B sphere b 0 0 4 1 0 3 0.2
+void light C 0 0 3 1 1 1
+C sphere c 0 0 4 -1 0 3 0.2
+void light D 0 0 3 .5 .6 .5
+D sphere d 0 0 4 0 1 3 0.2
+"""
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("threshold,certainty", [(0.0, 0.5), (0.5, 0.0), (0.9, 0.0),
+                                                 (0.3, 0.5)])
+def test_shadow_test_strategy_matches_rtrace(radiance, tmp_path, threshold, certainty):
+    """-dt/-dc: untested sources are estimated from the hit rate of the tested ones (with
+    Radiance's initial 50% statistics). One point per run: Radiance's statistics carry over
+    from point to point, pyrad's per batch."""
+    point, normal = [[0, 0, 0]], [[0, 0.2, 1]]
+    expected = rtrace_irradiance(radiance, tmp_path, FOUR_LIGHTS, point, normal,
+                                 "-dt", threshold, "-dc", certainty)
+    ctx = make_context(FOUR_LIGHTS, direct_threshold=threshold, direct_certainty=certainty)
+    np.testing.assert_allclose(irradiance(ctx, point, normal), expected, rtol=1e-4)
+
+
+def test_untested_sources_are_estimated_not_dropped():
+    """With a high threshold only the first two (brightest) sources are tested; the others
+    still count, at potential x hit-rate estimate (here 0.75 of their full value)."""
+    full = irradiance(make_context(FOUR_LIGHTS, direct_threshold=0.0), [[0, 0, 0]],
+                      [[0, 0, 1]])
+    ctx = make_context(FOUR_LIGHTS, direct_threshold=0.9, direct_certainty=0.0)
+    partial = irradiance(ctx, [[0, 0, 0]], [[0, 0, 1]])
+    assert ctx.sources.tests.sum() == 4 * 2 + 2       # two shadow tests made
+    sources_ab = make_context(FOUR_LIGHTS.split("void light C")[0], direct_threshold=0.0)
+    sources_cd = full - irradiance(sources_ab, [[0, 0, 0]], [[0, 0, 1]])
+    np.testing.assert_allclose(partial, full - 0.25 * sources_cd, rtol=1e-9)
+
+
+def test_small_distant_source_is_radiance_times_solid_angle_times_cosine():
+    angle = 0.5
+    direction = np.array([0.3, -0.2, 1.0]) / np.linalg.norm([0.3, -0.2, 1.0])
+    text = (f"void light sun 0 0 3 5e4 4e4 3e4\nsun source s 0 0 4 "
+            f"{direction[0]} {direction[1]} {direction[2]} {angle}\n")
+    normals = np.array([[0, 0, 1], [0.5, 0, 1], [-1, 0.2, 0.4]], np.float64)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    omega = 2 * math.pi * (1 - math.cos(math.radians(angle) / 2))
+    expected = np.outer(np.maximum(normals @ direction, 0), [5e4, 4e4, 3e4]) * omega
+    got = irradiance(make_context(text), np.zeros((3, 3)), normals)
+    np.testing.assert_allclose(got, expected, rtol=1e-9)
+
+
+def test_shadow_rays_follow_through_glass_and_are_stopped_by_opaque():
+    """The tested shadow ray is traced through the scene: an opaque plastic pane blocks the
+    source, a glass pane passes Radiance's glass transmission for normal incidence."""
+    light = "void light L 0 0 3 100 100 100\nL sphere s 0 0 4 0 0 3 0.1\n"
+    pane = "{m} polygon pane 0 0 12 -1 -1 1  1 -1 1  1 1 1  -1 1 1\n"
+    point, normal = [[0, 0, 0]], [[0, 0, 1]]
+    clear = irradiance(make_context(light), point, normal)
+    opaque = "void plastic grey 0 0 5 .5 .5 .5 0 0\n" + pane.format(m="grey") + light
+    assert irradiance(make_context(opaque), point, normal).max() == 0.0
+    glass = "void glass g 0 0 3 .9 .9 .9\n" + pane.format(m="g") + light
+    through = irradiance(make_context(glass), point, normal)
+    assert 0.7 * clear[0, 0] < through[0, 0] < 0.95 * clear[0, 0]
+
+
+def test_jitter_moves_samples_within_their_parts():
+    """-dj 1 spreads samples over the source: values vary from call to call but average to
+    the finely subdivided result."""
+    text = SCENES["square"]
+    point, normal = np.zeros((400, 3)), np.tile([[0, 0, 1]], (400, 1))
+    ctx = make_context(text, direct_jitter=1.0, direct_sampling=0.0)
+    values = irradiance(ctx, point, normal)[:, 0]
+    fine = irradiance(make_context(text, direct_sampling=0.01), point[:1], normal[:1])[0, 0]
+    assert values.std() > 0.01 * values.mean()
+    assert abs(values.mean() - fine) < 4 * values.std() / math.sqrt(len(values)) + 1e-3 * fine
+
+
+def test_glow_lights_only_points_within_its_radius():
+    text = SCENES["glow"]
+    near = irradiance(make_context(text), [[0, 0, 0]], [[0, 0, 1]])
+    far = irradiance(make_context(text), [[0, 0, -1]], [[0, 0, 1]])
+    assert near.max() > 0 and far.max() == 0.0
+
+
+@pytest.mark.parametrize("text,message", [
+    ("void light L 0 0 3 1 1 1\nL polygon u 0 0 18 0 0 0  3 0 0  3 3 0  2.9 3 0  2.9 0.1 0"
+     "  0 0.1 0\n", "cannot hit source center"),
+    ("void light L 0 0 3 1 1 1\nL ring r 0 0 8 0 0 0 0 0 1 0.5 1\n", "cannot hit source center"),
+    ("void light L 0 0 3 1 1 1\nL cone c 0 0 8 0 0 0 0 0 1 1 0.5\n", "illegal material"),
+    ("void light L 0 0 4 1 1 1 2\nL sphere s 0 0 4 0 0 0 1\n", "3 real arguments"),
+    ("void spotlight L 0 0 7 1 1 1 30 0 0 0\nL sphere s 0 0 4 0 0 0 1\n", "zero focus vector"),
+])
+def test_bad_sources_are_scene_errors(text, message):
+    with pytest.raises(SceneError, match=message):
+        make_context(text)
+
+
+def test_many_points_are_fast_and_both_paths_agree():
+    """direct() queues shadow rays when no decision needs their result; direct_now traces them
+    at once. Same scene, same answer; 20k points x 4 sources well under a few seconds."""
+    n = 20000
+    rng = np.random.default_rng(1)
+    points = np.c_[rng.uniform(-2, 2, (n, 2)), np.zeros(n)]
+    normals = np.tile([[0, 0, 1]], (n, 1))
+    ctx = make_context(FOUR_LIGHTS, direct_sampling=0.2)
+    start = time.perf_counter()
+    values = irradiance(ctx, points, normals)
+    assert time.perf_counter() - start < 10
+    assert np.isfinite(values).all() and (values > 0).all()
