@@ -498,3 +498,17 @@ def test_standard_output_and_scene_from_standard_input(scenes):
     assert result.stdout.startswith(b"#?RADIANCE")
     # tan(27.5)/tan(35) * 16 + .5 -> 12 scanlines
     assert b"\n\n-Y       12 +X       16\n" in result.stdout
+
+
+def test_failed_recovery_puts_the_picture_back(scenes, tmp_path, capsys):
+    poct, _ = scenes["glow"]
+    args = [*VIEWS["v"].split(), "-x", "40", "-y", "30", "-pj", "0", "-ps", "1"]
+    pyrad_rpict(*args, poct, output=tmp_path / "full.hdr")
+    partial = tmp_path / "partial.hdr"
+    data = (tmp_path / "full.hdr").read_bytes()
+    broken = data[:len(data) // 2].replace(b"-vh 70", b"-vh 190")   # an impossible view
+    partial.write_bytes(broken)
+    assert run_command("rpict", [*args, "-ro", str(partial), str(poct)]) == 1
+    assert "illegal horizontal view size" in capsys.readouterr().err
+    assert partial.read_bytes() == broken
+    assert not list(tmp_path.glob("rf*")) and not list(tmp_path.glob("*.part"))

@@ -129,13 +129,22 @@ class Rpict:
 
     def run(self) -> int:
         opts = self.opts
+        from pyrad.scene.compiled import load
+        scene = load(opts.scene if opts.scene is not None else "-")
         recover = _prepare_recovery(opts)
+        try:
+            return self._render(scene, recover)
+        except BaseException:
+            if recover is not None:
+                recover.restore()     # -ro: put the picture being recovered back
+            raise
+
+    def _render(self, scene, recover: "Recovery | None") -> int:
+        opts = self.opts
         if opts.output is not None and Path(opts.output).exists():
             raise PyradError(f"cannot open output file '{opts.output}': it exists (rpict never "
                              f"overwrites a picture; remove it or recover it with -ro)")
         view, hres, vres, pixel_aspect = self._picture_geometry(recover)
-        from pyrad.scene.compiled import load
-        scene = load(opts.scene if opts.scene is not None else "-")
         from pyrad.render.integrator import RenderContext
         started = time.time()
         ctx = RenderContext(scene, opts.params.copy())
@@ -204,8 +213,9 @@ class Rpict:
 class Recovery:
     """An interrupted picture to continue: its view, size and complete scanlines."""
 
-    def __init__(self, path: Path, remove_after: bool):
+    def __init__(self, path: Path, remove_after: bool, original: Path | None = None):
         self.path = path
+        self.original = original      # -ro: where the picture was before we renamed it
         self.remove_after = remove_after
         self.view: View | None = None
         self.width = self.height = 0
@@ -240,6 +250,13 @@ class Recovery:
         if self.remove_after:
             with contextlib.suppress(OSError):
                 self.path.unlink()
+        self.original = None
+
+    def restore(self) -> None:
+        """Undo -ro's rename when the run fails before a new picture is in place."""
+        if self.original is not None and not self.original.exists():
+            with contextlib.suppress(OSError):
+                os.replace(self.path, self.original)
 
 
 def _prepare_recovery(opts: RpictOptions) -> Recovery | None:
@@ -253,7 +270,7 @@ def _prepare_recovery(opts: RpictOptions) -> Recovery | None:
         fd, name = tempfile.mkstemp(prefix="rf", dir=str(source.parent or "."))
         os.close(fd)
         os.replace(source, name)       # never write over what we are recovering from
-        return Recovery(Path(name), remove_after=True)
+        return Recovery(Path(name), remove_after=True, original=source)
     if not source.exists():
         warn(f"cannot open recover file '{source}'")
         return None
