@@ -364,14 +364,11 @@ class BatchTracer:
         """The output of one batch of input records (m, 6)."""
         m = len(rays)
         direction = rays[:, 3:]
-        # Radiance's normalize(): sqrt of the dot product, then times its reciprocal
-        length = np.sqrt(direction[:, 0] * direction[:, 0] + direction[:, 1] * direction[:, 1]
-                         + direction[:, 2] * direction[:, 2])
+        length, unit = radiance_normalize(direction)
         flush = length == 0.0
         live = np.flatnonzero(~flush)
         origin_in = rays[live, :3]
-        scale = np.where(length[live] == 1.0, 1.0, 1.0 / np.where(flush, 1.0, length)[live])
-        unit = direction[live] * scale[:, None]
+        unit = unit[live]
         tmax = length[live] if self.opts.limit_distance else np.full(len(live), np.inf)
         if self.opts.immediate_irradiance:
             ray_origin, ray_dir, values, hit = self._irradiance(origin_in, unit)
@@ -441,7 +438,7 @@ class BatchTracer:
             return C(direction)
         if letter in "vV":
             column = np.zeros((m, 3))
-            column[live] = values
+            column[live] = values.astype(np.float32)     # Radiance's colours are floats
             return C(column)
         if letter == "w":
             return C(np.ones((m, 1)))
@@ -484,6 +481,20 @@ class BatchTracer:
         if fmt == "c":
             return out.encode_rgbe(columns[0].values)
         return out.encode_binary(columns, m, np.float32 if fmt == "f" else np.float64)
+
+
+def radiance_normalize(vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lengths, unit vectors) computed as Radiance's normalize() does, bit for bit: the
+    squared length left to right; within 1e-6 of 1 a first-order approximation."""
+    v = np.asarray(vectors, np.float64)
+    square = v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2]
+    near_one = (square <= 1.0 + 1e-6) & (square >= 1.0 - 1e-6)
+    with np.errstate(divide="ignore"):
+        root = np.sqrt(square)
+        length = np.where(near_one, 0.5 + 0.5 * square, root)
+        factor = np.where(near_one, 2.0 - length, 1.0 / np.where(square == 0, 1.0, root))
+    length[square == 0] = 0.0
+    return length, v * factor[:, None]
 
 
 def immediate_irradiance(ctx, ray_origin: np.ndarray, ray_dir: np.ndarray) -> np.ndarray:
