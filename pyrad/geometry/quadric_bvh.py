@@ -2,8 +2,8 @@
 whole batches of rays at once.
 
 Testing every ray against every quadric costs rays x quadrics; genworm alone makes hundreds of
-spheres and cones.  The hierarchy is built once (median splits of box centroids along the widest
-axis, a few primitives per leaf) and traversed breadth first over (ray, node) pairs: each round
+spheres and cones.  The hierarchy is built once (surface area heuristic splits of the box centroids,
+a few primitives per leaf) and traversed breadth first over (ray, node) pairs: each round
 tests all live pairs' boxes in one vectorized slab test, drops pairs whose box is missed or lies
 beyond the ray's best hit so far, intersects the leaves' primitives family by family, and
 replaces interior nodes by their two children.  The number of rounds is the tree depth; the work
@@ -20,7 +20,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-LEAF_SIZE = 4
+LEAF_SIZE = 4        # a node this small is always a leaf
+MAX_LEAF_SIZE = 8    # ... and one larger never is
+SAH_MAX_DEPTH = 48   # deeper nodes split at the median: the tree depth stays bounded
+TRAVERSE_COST = 1.0  # surface area heuristic: a box test ...
+INTERSECT_COST = 2.0  # ... against an exact quadric test (measured ratio, compiled kernels)
 BOX_PAD = 1e-5   # relative padding: box tests run in float32, and must never lose a hit
 
 
@@ -71,12 +75,10 @@ class QuadricIndex:
                 left.append(-1), right.append(-1), first.append(start), count.append(end - start)
                 if parent is not None:
                     (right if is_right else left)[parent] = node
-                if end - start <= LEAF_SIZE:
+                split = _split(idx, lo, hi, centroid, depth)
+                if split is None:
                     continue
-                spread = centroid[idx].max(axis=0) - centroid[idx].min(axis=0)
-                axis = int(np.argmax(spread))
-                order[start:end] = idx[np.argsort(centroid[idx, axis], kind="stable")]
-                mid = (start + end) // 2
+                order[start:end], mid = split[0], start + split[1]
                 count[node] = 0   # interior
                 stack.append((mid, end, node, True, depth + 1))
                 stack.append((start, mid, node, False, depth + 1))
@@ -189,6 +191,45 @@ class QuadricIndex:
             family[r[win]] = k
             row[r[win]] = rows[win]
             limit[r[win]] = t[win]
+
+
+def _split(idx, lo, hi, centroid, depth):
+    """(idx reordered, count on the left) to split a node, or None to keep it a leaf.
+
+    Surface area heuristic over every split of the centroids sorted along each axis: the
+    expected cost of a ray that enters the node is TRAVERSE_COST plus INTERSECT_COST times
+    the children's counts weighted by their box areas relative to the parent's.  Deep nodes
+    and degenerate sets (all centroids equal) fall back to the median of the widest axis."""
+    n = len(idx)
+    if n <= LEAF_SIZE:
+        return None
+    c = centroid[idx]
+    if depth >= SAH_MAX_DEPTH or np.all(c.max(axis=0) == c.min(axis=0)):
+        axis = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
+        return idx[np.argsort(c[:, axis], kind="stable")], n // 2
+    parent_area = _area(lo[idx].min(axis=0), hi[idx].max(axis=0))
+    best = (np.inf, 0, 0, None)
+    for axis in range(3):
+        by_axis = idx[np.argsort(c[:, axis], kind="stable")]
+        l_lo, l_hi = lo[by_axis], hi[by_axis]
+        left_area = _area(np.minimum.accumulate(l_lo)[:-1], np.maximum.accumulate(l_hi)[:-1])
+        right_area = _area(np.minimum.accumulate(l_lo[::-1])[::-1][1:],
+                           np.maximum.accumulate(l_hi[::-1])[::-1][1:])
+        n_left = np.arange(1, n)
+        cost = left_area * n_left + right_area * (n - n_left)
+        k = int(np.argmin(cost))
+        if cost[k] < best[0]:
+            best = (cost[k], axis, k + 1, by_axis)
+    split_cost = TRAVERSE_COST + INTERSECT_COST * best[0] / max(parent_area, 1e-300)
+    if n <= MAX_LEAF_SIZE and INTERSECT_COST * n <= split_cost:
+        return None
+    return best[3], best[2]
+
+
+def _area(lo, hi):
+    """Half the surface area of boxes (the constant factor cancels in the heuristic)."""
+    e = hi - lo
+    return e[..., 0] * e[..., 1] + e[..., 1] * e[..., 2] + e[..., 2] * e[..., 0]
 
 
 def _slab(lo, hi, origin, inv_dir):
