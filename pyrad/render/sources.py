@@ -347,18 +347,21 @@ class SourceSet:
             return
         samples.row = samples.row + start
         coef = np.asarray(brdf(samples.row, samples.direction, samples.omega), np.float64)
-        useful = np.flatnonzero(coef.max(axis=1) > 0.0)
-        if not len(useful):
+        useful = coef.max(axis=1) > 0.0
+        if not useful.any():
             return
-        row, src = samples.row[useful], samples.source[useful]
-        coef = coef[useful]
-        batch = self._shadow_rays(shading, row, src, samples.direction[useful], coef)
+        row, src, direction = samples.row, samples.source, samples.direction
+        if not useful.all():
+            row, src, direction, coef = row[useful], src[useful], direction[useful], coef[useful]
+        batch = self._shadow_rays(shading, row, src, direction, coef)
         potential = self._potential(batch, src) * coef
-        worth = np.flatnonzero(bright(potential) > 0.0)
-        if not len(worth):
+        worth = bright(potential) > 0.0
+        if not worth.any():
             return
-        self._test_shadows(shading, known, row[worth], src[worth], coef[worth],
-                           potential[worth], batch.subset(worth), synchronous, found)
+        if not worth.all():
+            row, src, coef, potential = row[worth], src[worth], coef[worth], potential[worth]
+            batch = batch.subset(worth)
+        self._test_shadows(shading, known, row, src, coef, potential, batch, synchronous, found)
 
     def _shadow_rays(self, shading, row, src, direction, coef) -> RayBatch:
         """Shadow rays (Radiance's rayorigin(SHADOW)): from the hit toward each sample."""
@@ -375,27 +378,27 @@ class SourceSet:
         """Each shadow ray's value if nothing is in the way (Radiance's srcvalue): the ray
         meets its source's surface (and only it), which is shaded by its own modifiers."""
         from pyrad.materials import Shading
-        value = np.zeros((len(batch), 3))
-        pieces = []
-        order = np.argsort(src, kind="stable")
-        bounds = np.flatnonzero(np.diff(src[order])) + 1
-        for group in np.split(order, bounds):
-            if not len(group):
-                continue
-            source = self.sources[int(src[group[0]])]
-            hit, t, point, normal = shapes.aim(source.shape, batch.origin[group],
-                                               batch.direction[group])
-            self._count_aims(int(src[group[0]]), hit)
-            if hit.any():
-                pieces.append((group[hit], t[hit], point[hit], normal[hit], source.surface))
-        if not pieces:
+        m = len(batch)
+        hit = np.zeros(m, bool)
+        t = np.zeros(m)
+        point = np.zeros((m, 3))
+        normal = np.zeros((m, 3))
+        for index in np.unique(src).tolist():
+            group = np.flatnonzero(src == index) if len(self.sources) > 1 else np.arange(m)
+            source = self.sources[index]
+            h, tt, p, nn = shapes.aim(source.shape, batch.origin[group], batch.direction[group])
+            hit[group], t[group], point[group], normal[group] = h, tt, p, nn
+            self._count_aims(index, h)
+        value = np.zeros((m, 3))
+        if not hit.any():
             return value
-        index = np.concatenate([p[0] for p in pieces])
-        surface = np.concatenate([np.full(len(p[0]), p[4]) for p in pieces])
-        shading = Shading(batch.subset(index), np.concatenate([p[2] for p in pieces]),
-                          np.concatenate([p[3] for p in pieces]),
-                          np.concatenate([p[1] for p in pieces]), surface,
-                          np.zeros((len(index), 2)))
+        surface = np.array([s.surface for s in self.sources], np.int64)[src]
+        if hit.all():
+            shading = Shading(batch, point, normal, t, surface, np.zeros((m, 2)))
+            return self.ctx.shade_hits(shading)
+        index = np.flatnonzero(hit)
+        shading = Shading(batch.subset(index), point[index], normal[index], t[index],
+                          surface[index], np.zeros((len(index), 2)))
         value[index] = self.ctx.shade_hits(shading)
         return value
 
@@ -422,18 +425,21 @@ class SourceSet:
         params = self.ctx.params
         order = np.lexsort((-bright(potential), row))
         row, src, coef, potential = row[order], src[order], coef[order], potential[order]
-        batch = batch.subset(order)
         plan = _TestPlan(row, bright(potential), params.direct_certainty,
                          params.direct_threshold / shading.rays.weight,
                          np.zeros(len(shading)) if known is None else bright(known))
         certain = plan.all_certainly_tested()
+        if certain.all() and not synchronous:
+            self.ctx.queue(batch)   # nothing to decide: run them with the rest of the work list
+            return
+        batch = batch.subset(order)
         if certain.any():
             if synchronous:
                 idx = np.flatnonzero(certain)
                 value, _ = self._shadow_values(batch.subset(idx), src[idx], coef[idx])
                 np.add.at(found, row[idx], value)
-            else:       # nothing to decide: run them with the rest of the work list
-                self.ctx.queue(batch if certain.all() else batch.subset(certain))
+            else:
+                self.ctx.queue(batch.subset(certain))
         if not certain.all():
             found += self._run_tests(plan, ~certain, src, coef, potential, batch)
 
