@@ -293,20 +293,18 @@ def test_bad_input_is_one_clear_error(tmp_path):
     scene.write_text(LIGHT_SCENE)
     octree = tmp_path / "s.oct"
     octree.write_bytes(run_pyrad("oconv", scene, check=True).stdout)
-    cases = [
-        (["-h-"], b"0 0 5 0 0 -1\n0 0 5 0 0\n", b"input ends inside ray 2"),
-        (["-h-"], b"0 0 5 0 0 -1\n0 0 x 0 0 -1\n", b"ray 2: 'x' is not a number"),
-        (["-h-"], b"0 0 5 0 0 nan\n", b"ray 1: 'nan' is not a number"),
-        (["-h-", "-fdd"], np.zeros(9).tobytes(), b"input ends inside ray 2"),
+    cases = [   # (options, input, message, what the rays before the bad one produced)
+        (["-h-"], b"0 0 5 0 0 -1\n0 0 5 0 0\n", b"input ends inside ray 2", 1),
+        (["-h-"], b"0 0 5 0 0 -1\n0 0 x 0 0 -1\n", b"ray 2: 'x' is not a number", 1),
+        (["-h-"], b"0 0 5 0 0 nan\n", b"ray 1: 'nan' is not a number", 0),
+        (["-h-", "-fdd"], np.zeros(9).tobytes(), b"input ends inside ray 2", 24),
     ]
-    for args, data, message in cases:
+    for args, data, message, produced in cases:
         result = run_pyrad("rtrace", *args, octree, input=data)
         assert result.returncode == 1, result.stderr
         assert message in result.stderr and b"Traceback" not in result.stderr, result.stderr
-        # the rays before the bad one were still answered
-        assert len(result.stdout.splitlines()) == (1 if b"ray 2" in message and
-                                                   "-fdd" not in args else
-                                                   len(result.stdout.splitlines()))
+        size = len(result.stdout) if "-fdd" in args else len(result.stdout.splitlines())
+        assert size == produced, result.stdout
     usage = [(["-oq"], b"unrecognized output option 'q'"), (["-ovt"], b"'t'"),
              (["-or"], b"'r'"), (["-o"], b"empty output"), (["-fx"], b"bad format"),
              (["-fac", "-ovL"], b"only with -ov"), (["-I", "-oN"], b"require some value"),
@@ -396,3 +394,51 @@ def test_large_input_streams_in_batches(tmp_path, monkeypatch):
     result = np.frombuffer(sink.getvalue(), np.float64).reshape(-1, 4)
     assert len(result) == 20000 and np.isfinite(result).all()
     del os
+
+
+PLASTIC_SCENE = """\
+void plastic pl 0 0 5 .5 .4 .3 0 0
+pl sphere ps 0 0 4 0 0 0 1
+pl polygon floor 0 0 12 -5 -5 -3  5 -5 -3  5 5 -3  -5 5 -3
+void light sunlight 0 0 3 10 10 10
+sunlight source sun 0 0 4 0.3 0.2 1 5
+"""
+
+
+@pytest.mark.oracle
+def test_plastic_back_side_normal_and_irradiance_hack(radiance, tmp_path):
+    """-on shows plastic's flip for back-side hits (-oN does not); -i sees white Lambertian."""
+    scenes = compile_both(radiance, tmp_path, PLASTIC_SCENE)
+    rays = random_rays(300, 9)
+    rays[:60, :3] = np.random.default_rng(1).uniform(-0.5, 0.5, (60, 3))   # inside the ball
+    data = ascii_rays(rays)
+    results = {}
+    for args in (["-h-", "-ab", "0", "-onNlv"], ["-h-", "-ab", "0", "-i", "-ovn"]):
+        theirs, ours = (parse_records(x) for x in both(radiance, tmp_path, scenes, args, data))
+        assert len(compare_records(theirs, ours, rtol=1e-5)) <= 1, args
+        results[args[-1]] = np.array([[float(x) for x in rec] for rec in theirs])
+    inside = results["-onNlv"][:60]
+    assert np.allclose(inside[:, :3], -inside[:, 3:6])        # n flipped, N not
+    assert (results["-ovn"][:, :3] > 0).any()                  # -i lit something
+
+
+def test_lambertian_fallback_matches_plastic_lambertian():
+    """-I without the plastic model: the written-out Lambertian gives the same irradiance."""
+    from pyrad.commands import rtrace
+    from pyrad.materials import Shading
+    from pyrad.render.rays import RayBatch
+    from pyrad.scene.compile import compile_scene
+    from pyrad.scene.reader import read_scene_text
+    scene = compile_scene(read_scene_text(SUN_ONLY, "sun.rad"))
+    opts = rtrace.parse_options(["-I", "-av", ".1", ".2", ".3", "sun.oct"])
+    ctx = rtrace.make_context(opts, scene)
+    rng = np.random.default_rng(3)
+    normal = rng.normal(size=(200, 3))
+    normal /= np.linalg.norm(normal, axis=1)[:, None]
+    origin = np.column_stack([rng.uniform(-2, 4, (200, 2)), np.zeros(200)]) + 1.1e-4 * normal
+    expected = rtrace.immediate_irradiance(ctx, origin, -normal)
+    shading = Shading(RayBatch.primary(origin, -normal), origin - 1e-5 * normal, normal,
+                      np.full(200, 1e-5), np.full(200, -1), np.zeros((200, 2)))
+    fallback = rtrace._shade_synthetic(ctx, shading, rtrace._lambertian_direct, 200)
+    assert np.allclose(fallback, expected, rtol=1e-6, atol=1e-9)
+    assert np.allclose(fallback.min(axis=0), np.pi * np.array([.1, .2, .3]), rtol=1e-6)
