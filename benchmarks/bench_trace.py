@@ -1,11 +1,12 @@
-"""Rays per second of pyrad's nearest-hit query on a tutorial-like scene, 1 vs 2 threads.
+"""Rays per second of pyrad's nearest-hit and shadow queries on a tutorial-like scene:
+the numba backend and the numpy reference, 1 vs 2 threads, and the first call's JIT time.
 
 Scene: a room (floor, walls, ceiling as boxes), a table and two boxes, three balls, and a
 genworm-like chain of 200 spheres joined by 200 cones (radius varying along a helix), all
 built here with numpy so the benchmark needs nothing but pyrad.  Rays: a 1000 x 1000 pinhole
 view looking into the room (1M primary rays).
 
-    python benchmarks/bench_trace.py [--rays N] [--repeat K]
+    python benchmarks/bench_trace.py [--rays N] [--repeat K] [--no-reference]
 """
 
 from __future__ import annotations
@@ -79,28 +80,83 @@ def timed(fn, repeat):
     return best, result
 
 
+FIRST_CALL = """
+import time, numpy as np, sys
+sys.path.insert(0, {here!r})
+from bench_trace import tutorial_like_scene, primary_rays
+o, d = primary_rays(100)
+tracer = tutorial_like_scene(1)
+start = time.perf_counter()
+tracer.nearest(o, d)
+tracer.occluded(o, d, np.full(len(o), 3.0))
+print(time.perf_counter() - start)
+"""
+
+
+def first_call_seconds() -> tuple[float, float]:
+    """(compile, cached) seconds of the first nearest + occluded call in a fresh process:
+    with an empty numba cache (JIT compilation), then again with the cache it wrote."""
+    import os
+    import pathlib
+    import subprocess
+    import sys
+    import tempfile
+    here = str(pathlib.Path(__file__).resolve().parent)
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        runs = [float(subprocess.run([sys.executable, "-c", FIRST_CALL.format(here=here)],
+                                     env=env, check=True, capture_output=True,
+                                     text=True).stdout) for _ in range(2)]
+    return runs[0], runs[1]
+
+
+def report(label, tracer, origins, dirs, repeat):
+    n = len(origins)
+    seconds, hits = timed(lambda: tracer.nearest(origins, dirs), repeat)
+    kinds = np.bincount(hits.kind + 1, minlength=5)
+    print(f"{label} nearest:  {seconds:6.2f} s  {n / seconds / 1e6:5.2f} Mrays/s"
+          f"  (miss {kinds[0]}, triangle {kinds[1]}, sphere {kinds[2]}, cone {kinds[3]})")
+    seconds, _ = timed(lambda: tracer.occluded(origins, dirs, np.full(n, 3.0)), repeat)
+    print(f"{label} occluded: {seconds:6.2f} s  {n / seconds / 1e6:5.2f} Mrays/s")
+    return hits
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rays", type=int, default=1_000_000)
-    parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--no-reference", action="store_true",
+                        help="skip the (slow) numpy reference backend")
     args = parser.parse_args()
     origins, dirs = primary_rays(args.rays)
     n = len(origins)
     print(f"{n} primary rays; 120 box triangles, 203 spheres, 199 cones")
+    compile_s, cached_s = first_call_seconds()
+    print(f"first call in a new process: {compile_s:5.2f} s with an empty numba cache "
+          f"(JIT compilation), {cached_s:5.2f} s once cached")
+    fast = None
     for threads in (1, 2):
         tracer = tutorial_like_scene(threads)
-        seconds, hits = timed(lambda: tracer.nearest(origins, dirs), args.repeat)
-        kinds = np.bincount(hits.kind + 1, minlength=5)
-        print(f"nearest, {threads} thread(s): {seconds:6.2f} s  {n / seconds / 1e6:5.2f} Mrays/s"
-              f"  (miss {kinds[0]}, triangle {kinds[1]}, sphere {kinds[2]}, cone {kinds[3]})")
-        seconds, _ = timed(lambda: tracer.occluded(origins, dirs, np.full(n, 3.0)), args.repeat)
-        print(f"occluded, {threads} thread(s): {seconds:6.2f} s  {n / seconds / 1e6:5.2f} Mrays/s")
+        tracer.nearest(origins[:100], dirs[:100])                 # load the compiled kernels
+        tracer.occluded(origins[:100], dirs[:100], np.full(100, 3.0))
+        fast = report(f"numba, {threads} thread(s),", tracer, origins, dirs, args.repeat)
+    if not args.no_reference:
+        for threads in (1, 2):
+            tracer = tutorial_like_scene(threads)
+            tracer.backend = "numpy"
+            ref = report(f"numpy, {threads} thread(s),", tracer, origins, dirs, 1)
+            same = all(np.array_equal(getattr(ref, f), getattr(fast, f))
+                       for f in ("kind", "primitive", "surface", "t", "point", "normal", "uv"))
+            print(f"  numba and numpy hits identical: {same}")
     tracer = tutorial_like_scene(1)
-    seconds, _ = timed(lambda: tracer._triangles(origins, dirs, np.full(n, np.inf)), 1)
-    print(f"  of which triangles (Embree + float64 re-intersection): {seconds:6.2f} s")
-    seconds, _ = timed(lambda: tracer.quadrics.nearest(origins, dirs, np.full(n, 1e-6),
-                                                       np.full(n, np.inf)), 1)
-    print(f"  of which quadric BVH (whole batch at once):           {seconds:6.2f} s")
+    tmax = np.full(n, np.inf)
+    seconds, (t_tri, _) = timed(lambda: tracer._triangles_compiled(origins, dirs, tmax), 1)
+    print(f"  of which (numba, 1 thread) triangles, Embree + float64 re-intersection: "
+          f"{seconds:5.2f} s")
+    limit = np.where(np.isfinite(t_tri), np.nextafter(t_tri, -np.inf), tmax)
+    seconds, _ = timed(lambda: tracer.quadrics.nearest_compiled(origins, dirs, 1e-6, limit), 1)
+    print(f"  of which (numba, 1 thread) quadric BVH up to the triangle:              "
+          f"{seconds:5.2f} s")
 
 
 if __name__ == "__main__":

@@ -195,7 +195,10 @@ class Tracer:
 
     def _run_chunks(self, work, n: int) -> None:
         slices = [slice(i, min(i + CHUNK, n)) for i in range(0, n, CHUNK)]
-        if self.threads == 1 or len(slices) <= 1:
+        # a query made from inside a worker (a callback tracing more rays) runs inline: waiting
+        # on the shared pool from one of its own threads could deadlock it
+        inside_worker = threading.current_thread().name.startswith(POOL_PREFIX)
+        if self.threads == 1 or len(slices) <= 1 or inside_worker:
             for s in slices:
                 work(s)
             return
@@ -313,6 +316,7 @@ class Tracer:
 
 _POOLS: dict[int, concurrent.futures.ThreadPoolExecutor] = {}
 _POOLS_LOCK = threading.Lock()
+POOL_PREFIX = "pyrad-trace"
 
 
 def _pool(threads: int) -> concurrent.futures.ThreadPoolExecutor:
@@ -321,7 +325,7 @@ def _pool(threads: int) -> concurrent.futures.ThreadPoolExecutor:
     with _POOLS_LOCK:
         if threads not in _POOLS:
             _POOLS[threads] = concurrent.futures.ThreadPoolExecutor(
-                threads, thread_name_prefix="pyrad-trace")
+                threads, thread_name_prefix=POOL_PREFIX)
         return _POOLS[threads]
 
 
