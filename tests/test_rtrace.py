@@ -167,8 +167,6 @@ def test_limit_distance_matches_rtrace(radiance, tmp_path):
 
 
 @pytest.mark.oracle
-@pytest.mark.xfail(strict=True, reason="integrator: a ray with a distance limit must not see "
-                   "distant sources (Radiance's aft clipping plane); reported")
 def test_limited_ray_value_misses_distant_source(radiance, tmp_path):
     scenes = compile_both(radiance, tmp_path, LIGHT_SCENE)
     theirs, ours = both(radiance, tmp_path, scenes, ["-h-", "-ld", "-ov"],
@@ -420,25 +418,3 @@ def test_plastic_back_side_normal_and_irradiance_hack(radiance, tmp_path):
     inside = results["-onNlv"][:60]
     assert np.allclose(inside[:, :3], -inside[:, 3:6])        # n flipped, N not
     assert (results["-ovn"][:, :3] > 0).any()                  # -i lit something
-
-
-def test_lambertian_fallback_matches_plastic_lambertian():
-    """-I without the plastic model: the written-out Lambertian gives the same irradiance."""
-    from pyrad.commands import rtrace
-    from pyrad.materials import Shading
-    from pyrad.render.rays import RayBatch
-    from pyrad.scene.compile import compile_scene
-    from pyrad.scene.reader import read_scene_text
-    scene = compile_scene(read_scene_text(SUN_ONLY, "sun.rad"))
-    opts = rtrace.parse_options(["-I", "-av", ".1", ".2", ".3", "sun.oct"])
-    ctx = rtrace.make_context(opts, scene)
-    rng = np.random.default_rng(3)
-    normal = rng.normal(size=(200, 3))
-    normal /= np.linalg.norm(normal, axis=1)[:, None]
-    origin = np.column_stack([rng.uniform(-2, 4, (200, 2)), np.zeros(200)]) + 1.1e-4 * normal
-    expected = rtrace.immediate_irradiance(ctx, origin, -normal)
-    shading = Shading(RayBatch.primary(origin, -normal), origin - 1e-5 * normal, normal,
-                      np.full(200, 1e-5), np.full(200, -1), np.zeros((200, 2)))
-    fallback = rtrace._shade_synthetic(ctx, shading, rtrace._lambertian_direct, 200)
-    assert np.allclose(fallback, expected, rtol=1e-6, atol=1e-9)
-    assert np.allclose(fallback.min(axis=0), np.pi * np.array([.1, .2, .3]), rtol=1e-6)

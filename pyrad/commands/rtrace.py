@@ -498,58 +498,18 @@ def radiance_normalize(vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def immediate_irradiance(ctx, ray_origin: np.ndarray, ray_dir: np.ndarray) -> np.ndarray:
-    """Irradiance at ray_origin + 1e-5 ray_dir on a surface facing -ray_dir (rtrace -I).
-
-    Shaded with the integrator's white Lambertian (Radiance's Lamb, plastic with reflectance
-    pi) when the plastic model is present; otherwise with the same Lambertian written out:
-    the direct light from the sources (cosine times solid angle) and pi times -av."""
-    from pyrad.materials import MATERIALS, Shading
+    """Irradiance at ray_origin + 1e-5 ray_dir on a surface facing -ray_dir (rtrace -I),
+    shaded with the integrator's white Lambertian (Radiance's Lamb: plastic, reflectance pi)."""
+    from pyrad.materials import Shading
     from pyrad.render.rays import RayBatch
 
     n = len(ray_origin)
     if n == 0:
         return np.zeros((0, 3))
     batch = RayBatch.primary(ray_origin, ray_dir)
-    normal = -ray_dir
-    shading = Shading(batch, ray_origin + 1e-5 * ray_dir, normal.copy(), np.full(n, 1e-5),
+    shading = Shading(batch, ray_origin + 1e-5 * ray_dir, -ray_dir, np.full(n, 1e-5),
                       np.full(n, -1, np.int64), np.zeros((n, 2)))
-    if "plastic" in MATERIALS:
-        model = ctx._lambertian()
-        return _shade_synthetic(ctx, shading, model.shade, n)
-    if ctx.params.ambient_bounces > 0:
-        raise PyradError("-I with -ab > 0 needs the plastic material model (not available)")
-    return _shade_synthetic(ctx, shading, _lambertian_direct, n)
-
-
-def _lambertian_direct(ctx, shading) -> None:
-    normal = shading.normal
-
-    def brdf(rows, ldir, omega):
-        cosine = np.maximum(np.einsum("ij,ij->i", normal[rows], ldir), 0.0)
-        return np.repeat((cosine * omega)[:, None], 3, axis=1)
-
-    ctx.add(shading, np.pi * ctx.ambient_value(shading))
-    ctx.direct(shading, brdf)
-
-
-def _shade_synthetic(ctx, shading, shade, slots: int) -> np.ndarray:
-    """Shade made-up hits and trace what the shading spawns to completion.
-
-    Uses the integrator's work list directly (its trace() only starts from rays); a public
-    RenderContext method for this would be cleaner."""
-    from pyrad.render.integrator import MAX_BATCH
-    saved = (ctx._result, ctx._pending)
-    ctx._result = np.zeros((slots, 3))
-    ctx._pending = []
-    try:
-        shade(ctx, shading)
-        while ctx._pending:
-            current = ctx._pending.pop()
-            for start in range(0, len(current), MAX_BATCH):
-                ctx._step(current.subset(slice(start, start + MAX_BATCH)))
-        return ctx._result
-    finally:
-        ctx._result, ctx._pending = saved
+    return ctx.shade_hits(shading, ctx.lambertian().shade)
 
 
 # ----- the command ---------------------------------------------------------------------------

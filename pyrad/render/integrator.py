@@ -66,30 +66,36 @@ class RenderContext:
     def trace(self, batch: RayBatch, slots: int | None = None) -> np.ndarray:
         """Trace primary rays to completion; returns (slots, 3) summed values."""
         slots = int(batch.slot.max()) + 1 if slots is None and len(batch) else (slots or 0)
+        return self.run_isolated(lambda: self.queue(batch), slots)
+
+    def run_isolated(self, start, slots: int) -> np.ndarray:
+        """Run ``start()`` (which queues rays or shades made-up hits) in a fresh work list,
+        trace everything it starts to completion and return the (slots, 3) sums.
+
+        The caller's own work list and sums are left untouched, so this nests: shadow tests
+        with -dt/-dc, ambient records and rtrace -I all use it."""
+        saved = (self._result, self._pending)
         self._result = np.zeros((slots, 3))
-        self._pending = [batch]
-        while self._pending:
-            current = self._pending.pop()
-            for start in range(0, len(current), MAX_BATCH):
-                self._step(current.subset(slice(start, start + MAX_BATCH)))
-        result, self._result = self._result, None
-        return result
+        self._pending = []
+        try:
+            start()
+            while self._pending:
+                current = self._pending.pop()
+                for first in range(0, len(current), MAX_BATCH):
+                    self._step(current.subset(slice(first, first + MAX_BATCH)))
+            return self._result
+        finally:
+            self._result, self._pending = saved
 
     def evaluate(self, batch: RayBatch) -> np.ndarray:
         """The value of each ray of ``batch`` (N,3), traced to completion now.
 
-        For calculations that need ray values before going on (shadow tests with -dt/-dc,
-        ambient records): the batch's slots are replaced by its row numbers and its
-        coefficients by ones, and the rays run in a nested work list, so nothing reaches the
-        caller's picture until the caller adds it."""
-        saved = (self._result, self._pending)
-        try:
-            fresh = batch.subset(slice(None))
-            fresh.slot = np.arange(len(batch), dtype=np.int64)
-            fresh.coef = np.ones((len(batch), 3))
-            return self.trace(fresh, slots=len(batch))
-        finally:
-            self._result, self._pending = saved
+        The batch's slots are replaced by its row numbers and its coefficients by ones, so
+        nothing reaches the caller's picture until the caller adds it."""
+        fresh = batch.subset(slice(None))
+        fresh.slot = np.arange(len(batch), dtype=np.int64)
+        fresh.coef = np.ones((len(batch), 3))
+        return self.trace(fresh, slots=len(batch))
 
     # ----- what materials call --------------------------------------------------------------
 
@@ -125,27 +131,23 @@ class RenderContext:
         to it, Radiance's r->rcol)."""
         self.sources.direct(shading, brdf, known)
 
-    def shade_hits(self, shading: Shading) -> np.ndarray:
+    def shade_hits(self, shading: Shading, shade=None) -> np.ndarray:
         """Value (N,3) of hits found without tracing (a source sample on its own surface,
-        Radiance's srcvalue), shaded now with their surfaces' modifiers, coefficient 1, any
-        child rays traced to completion; nothing reaches the caller's picture."""
-        saved = (self._result, self._pending)
-        try:
-            rays = shading.rays.subset(slice(None))
-            rays.slot = np.arange(len(rays), dtype=np.int64)
-            rays.coef = np.ones((len(rays), 3))
-            fresh = Shading(rays, shading.point, shading.normal, shading.t, shading.surface,
-                            shading.uv, shading.pcol, shading.pert)
-            self._result = np.zeros((len(rays), 3))
-            self._pending = []
-            self._shade_groups(fresh, self.scene.arrays["surface_modifier"][fresh.surface])
-            while self._pending:
-                current = self._pending.pop()
-                for start in range(0, len(current), MAX_BATCH):
-                    self._step(current.subset(slice(start, start + MAX_BATCH)))
-            return self._result
-        finally:
-            self._result, self._pending = saved
+        Radiance's srcvalue; rtrace -I's made-up surface), shaded now with coefficient 1 by
+        ``shade(ctx, shading)`` (default: their surfaces' modifiers), any child rays traced to
+        completion; nothing reaches the caller's picture."""
+        rays = shading.rays.subset(slice(None))
+        rays.slot = np.arange(len(rays), dtype=np.int64)
+        rays.coef = np.ones((len(rays), 3))
+        fresh = Shading(rays, shading.point, shading.normal, shading.t, shading.surface,
+                        shading.uv, shading.pcol, shading.pert)
+        if shade is None:
+            def start():
+                self._shade_groups(fresh, self.scene.arrays["surface_modifier"][fresh.surface])
+        else:
+            def start():
+                shade(self, fresh)
+        return self.run_isolated(start, len(rays))
 
     def shade_with_modifier(self, shading: Shading, modifier: int) -> None:
         """Shade rays as if the surface had this modifier (illum alternates, mixtures)."""
@@ -174,7 +176,11 @@ class RenderContext:
             self._shade_groups(shading, modifiers)
 
     def _shade_misses(self, rays: RayBatch) -> None:
-        """Rays that hit no surface may still see a distant source (Radiance's sourcehit)."""
+        """Rays that hit no surface may still see a distant source (Radiance's sourcehit).
+
+        A ray with a distance limit (rtrace -ld, view -va) ends at Radiance's aft clipping
+        plane instead and sees nothing."""
+        rays = rays.subset(np.isinf(rays.tmax))
         surface = self.sources.distant_hit(rays)
         seen = surface >= 0
         if not seen.any():
@@ -222,7 +228,7 @@ class RenderContext:
             self.spawn(shading.subset(eligible), TRANS, shading.rays.direction[eligible],
                        np.ones((int(eligible.sum()), 3)))
         else:
-            self._lambertian().shade(self, shading.subset(eligible))
+            self.lambertian().shade(self, shading.subset(eligible))
         rest = ~eligible
         if rest.any():
             sub = shading.subset(rest)
@@ -232,7 +238,8 @@ class RenderContext:
         del record
         return True
 
-    def _lambertian(self):
+    def lambertian(self):
+        """Radiance's white Lambertian "Lamb" (plastic, reflectance PI): -i and rtrace -I."""
         if self._irradiance_model is None:
             from pyrad.scene.compiled import ModifierRecord
             kind, reals = IRRADIANCE_MATERIAL
