@@ -39,7 +39,7 @@ from pyrad.render.view import PreparedView
 
 FTINY = 1e-6
 FHUGE = 1e10                  # Radiance's distance for rays that hit nothing
-BAND_PIXELS = 1 << 18         # pixels of the picture held per band (bounds memory)
+BAND_PIXELS = 1 << 16         # pixels of the picture held per band (bounds memory)
 
 SampleFunction = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
