@@ -188,6 +188,9 @@ class Tracer:
             raise PyradError(f"Tracer: {len(origins)} origins but {len(dirs)} directions")
         if not (np.isfinite(origins).all() and np.isfinite(dirs).all()):
             raise PyradError("Tracer: ray origins and directions must be finite")
+        # read-only input would make numba compile (and cache) a second copy of each kernel
+        origins = origins if origins.flags.writeable else origins.copy()
+        dirs = dirs if dirs.flags.writeable else dirs.copy()
         tmax = np.full(len(origins), np.inf) if tmax is None else \
             np.broadcast_to(np.asarray(tmax, np.float64), (len(origins),)).copy()
         tmax[np.isnan(tmax)] = np.inf
