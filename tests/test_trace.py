@@ -282,6 +282,7 @@ def test_numba_backend_gives_identical_hits(s, boxes, ns, nc, nr):
     o = rng.uniform(-12, 12, (6000, 3))
     d = rng.normal(size=(6000, 3))
     d[:50] = [1.0, 0, 0]                          # axis-parallel rays
+    d[50:100, 1] *= 1e-200                        # ... and nearly so (huge slab inverses)
     d /= np.linalg.norm(d, axis=1)[:, None]
     tmax = np.where(rng.random(6000) < 0.3, rng.uniform(0, 20, 6000), np.inf)
     first = fast.nearest(o, d, tmax)
