@@ -353,3 +353,24 @@ def test_compiled_traversal_of_an_empty_index():
     index = QuadricIndex([Spheres.empty(), Cones.empty(), Rings.empty()])
     got = index.nearest_compiled(np.zeros((3, 3)), np.eye(3), FTINY, np.inf)
     assert np.all(np.isinf(got.t)) and np.all(got.family == -1) and np.all(got.row == -1)
+
+
+def test_coincident_surfaces_go_to_the_first_listed_in_both_traversals():
+    """Every primitive twice (same arguments): a tie at exactly the same t, in any visiting
+    order, goes to the first copy."""
+    rng = np.random.default_rng(11)
+    doubled = []
+    for table in random_crowd(rng, 30, 30, 10):
+        rows = np.tile(np.arange(len(table)), 2)
+        fields = {name: getattr(table, name)[rows] for name in table.__dataclass_fields__}
+        doubled.append(type(table)(**fields))
+    index = QuadricIndex(doubled)
+    o, d = rays_toward(rng, np.zeros(3), 10, n=3000, distance=25)
+    tmin, tmax = np.full(len(o), FTINY), np.full(len(o), np.inf)
+    ref = index.nearest(o, d, tmin, tmax)
+    got = index.nearest_compiled(o, d, tmin, tmax)
+    hit = ref.family >= 0
+    assert hit.sum() > 500
+    assert np.all(ref.row[hit] < 30 - 20 * (ref.family[hit] == 2))   # the first copies
+    assert np.array_equal(ref.family, got.family) and np.array_equal(ref.row, got.row)
+    assert np.array_equal(ref.t, got.t)

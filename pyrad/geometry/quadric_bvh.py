@@ -98,13 +98,14 @@ class QuadricIndex:
 
     # ---- queries ------------------------------------------------------------------------
     def nearest(self, origins, dirs, tmin, tmax) -> QuadricHits:
-        """Nearest quadric hit of each ray with t in (tmin, tmax] (per-ray arrays)."""
+        """Nearest quadric hit of each ray with t in (tmin, tmax] (per-ray arrays).  Among
+        hits at exactly the same t (coincident surfaces) the primitive listed first wins:
+        families in order, then rows, whatever the order the tree visits them in."""
         n = len(origins)
         best_t = np.full(n, np.inf)
-        family = np.full(n, -1, np.int8)
-        row = np.full(n, -1, np.int64)
+        best_prim = np.full(n, -1, np.int64)
         if len(self.node_lo) == 0 or n == 0:
-            return QuadricHits(best_t, family, row)
+            return QuadricHits(best_t, np.full(n, -1, np.int8), best_prim)
         limit = np.array(tmax, np.float64, copy=True)   # shrinks to the best hit so far
         origins32 = origins.astype(np.float32)
         with np.errstate(divide="ignore", over="ignore"):
@@ -122,11 +123,13 @@ class QuadricIndex:
             ray, node = ray[live], node[live]
             leaf = self.node_count[node] > 0
             self._intersect_leaves(ray[leaf], node[leaf], origins, dirs, tmin, limit,
-                                   best_t, family, row)
+                                   best_t, best_prim)
             inner_ray, inner_node = ray[~leaf], node[~leaf]
             ray = np.concatenate([inner_ray, inner_ray])
             node = np.concatenate([self.node_left[inner_node], self.node_right[inner_node]])
-        return QuadricHits(best_t, family, row)
+        hit = best_prim >= 0
+        family = np.where(hit, self.prim_family[best_prim], -1).astype(np.int8)
+        return QuadricHits(best_t, family, np.where(hit, self.prim_row[best_prim], -1))
 
     def kernel_arguments(self):
         """The tree and the primitives in leaf order, as quadric_numba's kernels take them:
@@ -169,7 +172,7 @@ class QuadricIndex:
                          best_t, family, row)
         return QuadricHits(best_t, family, row)
 
-    def _intersect_leaves(self, ray, node, origins, dirs, tmin, limit, best_t, family, row):
+    def _intersect_leaves(self, ray, node, origins, dirs, tmin, limit, best_t, best_prim):
         if ray.size == 0:
             return
         counts = self.node_count[node]
@@ -177,20 +180,28 @@ class QuadricIndex:
         starts = np.repeat(self.node_first[node] - np.cumsum(counts) + counts, counts)
         prim = self.order[starts + np.arange(pair_ray.size)]
         fam_of = self.prim_family[prim]
+        found_ray, found_t, found_prim = [], [], []
         for k, table in enumerate(self.families):
             sel = fam_of == k
             if not sel.any():
                 continue
             r = pair_ray[sel]
-            rows = self.prim_row[prim[sel]]
-            t = table.intersect(rows, origins[r], dirs[r], tmin[r], limit[r])
+            t = table.intersect(self.prim_row[prim[sel]], origins[r], dirs[r], tmin[r], limit[r])
             hit = np.isfinite(t)
-            r, rows, t = r[hit], rows[hit], t[hit]
-            np.minimum.at(best_t, r, t)
-            win = t == best_t[r]
-            family[r[win]] = k
-            row[r[win]] = rows[win]
-            limit[r[win]] = t[win]
+            found_ray.append(r[hit]), found_t.append(t[hit]), found_prim.append(prim[sel][hit])
+        if not found_ray:
+            return
+        r, t, p = (np.concatenate(x) for x in (found_ray, found_t, found_prim))
+        # each ray's nearest candidate, the first-listed primitive among equal t ...
+        first = np.lexsort((p, t, r))
+        r, t, p = r[first], t[first], p[first]
+        keep = np.ones(len(r), bool)
+        keep[1:] = r[1:] != r[:-1]
+        r, t, p = r[keep], t[keep], p[keep]
+        # ... replaces the ray's best so far when nearer, or as near and listed first
+        better = (t < best_t[r]) | ((t == best_t[r]) & (p < best_prim[r]))
+        r, t, p = r[better], t[better], p[better]
+        best_t[r], best_prim[r], limit[r] = t, p, t
 
 
 def _split(idx, lo, hi, centroid, depth):

@@ -8,8 +8,9 @@ time, depth first, nearer child first, stopping a box as soon as it lies beyond 
 so far, without the numpy version's temporary arrays; and the GIL is released (nogil), so the
 Tracer's worker threads run these kernels in parallel.
 
-Tie rule: when two primitives give exactly the same t, the first one visited wins here and the
-last one in the numpy reference; that needs coincident surfaces and is left unspecified.
+Tie rule (both backends): when primitives give exactly the same t (coincident surfaces), the
+one listed first wins (spheres before cones before rings, then by row), whatever the visiting
+order.
 
 Importing this module imports numba but compiles nothing: each kernel compiles on its first
 call (cache=True stores the machine code under __pycache__, so that happens once per machine).
@@ -173,8 +174,8 @@ def _box_entry(box, o0, o1, o2, i0, i1, i2, tmin, limit):
 
 
 @njit(**JIT)
-def traverse(box, left, right, first, count, data, family, o0, o1, o2, d0, d1, d2, tmin,
-             limit, any_hit, stack, stack_t):
+def traverse(box, left, right, first, count, data, family, row, o0, o1, o2, d0, d1, d2,
+             tmin, limit, any_hit, stack, stack_t):
     """(t, j) of the nearest quadric hit with t in (tmin, limit] (with any_hit: the first hit
     found), j its position in leaf order; (inf, -1) for none.  stack, stack_t: scratch
     arrays of STACK_SIZE."""
@@ -200,7 +201,8 @@ def traverse(box, left, right, first, count, data, family, o0, o1, o2, d0, d1, d
                     t = cone_t(data[j], o0, o1, o2, d0, d1, d2, tmin, limit)
                 else:
                     t = ring_t(data[j], o0, o1, o2, d0, d1, d2, tmin, limit)
-                if t < best_t:
+                if t < best_t or (best >= 0 and t == best_t and (
+                        kind < family[best] or (kind == family[best] and row[j] < row[best]))):
                     best_t, best, limit = t, j, t
                     if any_hit:
                         return best_t, best
@@ -226,7 +228,7 @@ def nearest_quadrics(tree, origins, dirs, tmin, limit, any_hit, out_t, out_famil
     stack = np.empty(STACK_SIZE, np.int64)
     stack_t = np.empty(STACK_SIZE, np.float64)
     for i in range(origins.shape[0]):
-        t, j = traverse(box, left, right, first, count, data, family, origins[i, 0],
+        t, j = traverse(box, left, right, first, count, data, family, row, origins[i, 0],
                         origins[i, 1], origins[i, 2], dirs[i, 0], dirs[i, 1], dirs[i, 2],
                         tmin[i], limit[i], any_hit, stack, stack_t)
         out_t[i] = t

@@ -100,8 +100,8 @@ def finish_nearest(origins, dirs, tmax, t_tri, tri, tree, triangles,
         o0, o1, o2 = origins[i, 0], origins[i, 1], origins[i, 2]
         d0, d1, d2 = dirs[i, 0], dirs[i, 1], dirs[i, 2]
         limit = np.nextafter(t_tri[i], -np.inf) if np.isfinite(t_tri[i]) else tmax[i]
-        tq, j = traverse(box, left, right, first, count, data, family, o0, o1, o2, d0, d1, d2,
-                         FTINY, limit, False, stack, stack_t)
+        tq, j = traverse(box, left, right, first, count, data, family, row, o0, o1, o2, d0, d1,
+                         d2, FTINY, limit, False, stack, stack_t)
         k = tri[i]
         t = tq if j >= 0 else t_tri[i]
         t_out[i] = t
@@ -125,14 +125,14 @@ def finish_nearest(origins, dirs, tmax, t_tri, tri, tree, triangles,
 @njit(**JIT)
 def finish_occluded(origins, dirs, tmax, t_tri, tree, result):
     """True where a triangle (t_tri) or any quadric lies at FTINY < t < tmax."""
-    box, left, right, first, count, data, family = tree[:7]
+    box, left, right, first, count, data, family, row = tree[:8]
     stack = np.empty(STACK_SIZE, np.int64)
     stack_t = np.empty(STACK_SIZE, np.float64)
     for i in range(origins.shape[0]):
         if t_tri[i] < tmax[i]:
             result[i] = True
             continue
-        tq, j = traverse(box, left, right, first, count, data, family, origins[i, 0],
+        tq, j = traverse(box, left, right, first, count, data, family, row, origins[i, 0],
                          origins[i, 1], origins[i, 2], dirs[i, 0], dirs[i, 1], dirs[i, 2],
                          FTINY, np.nextafter(tmax[i], -np.inf), True, stack, stack_t)
         result[i] = j >= 0
