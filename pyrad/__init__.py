@@ -19,4 +19,48 @@ def write_picture(path, rgb, header=None):
     return _write(path, rgb, header)
 
 
-__all__ = ["read_picture", "write_picture", "__version__"]
+def load_scene(paths, *, allow_commands=False):
+    """Read and compile Radiance scene files (``pyrad oconv``): see pyrad.api.load_scene."""
+    from pyrad import api
+
+    return api.load_scene(paths, allow_commands=allow_commands)
+
+
+def filter_picture(picture, header=None, *, passes=2, **options):
+    """Filter, resize and expose a picture (``pyrad pfilt``): see pyrad.api.filter_picture."""
+    from pyrad import api
+
+    return api.filter_picture(picture, header, passes=passes, **options)
+
+
+def _make_render_callable() -> None:
+    """``pyrad.render`` is both the renderer's package (pyrad/render/) and the function
+    ``pyrad.render(scene, view, **options)``: calling the package calls pyrad.api.render, so
+    ``pyrad.render.view`` and every import of the package keep working."""
+    import types
+
+    import pyrad.render as package
+
+    class _CallableRenderPackage(types.ModuleType):
+        def __call__(self, scene, view=None, **options):
+            from pyrad import api
+
+            return api.render(scene, view, **options)
+
+    _CallableRenderPackage.__call__.__doc__ = "Render a picture: see pyrad.api.render."
+    package.__class__ = _CallableRenderPackage
+
+
+_make_render_callable()
+
+
+def __getattr__(name):
+    if name == "View":
+        from pyrad.render.view import View
+
+        return View
+    raise AttributeError(f"module 'pyrad' has no attribute {name!r}")
+
+
+__all__ = ["read_picture", "write_picture", "load_scene", "render", "filter_picture", "View",
+           "__version__"]

@@ -1,0 +1,197 @@
+"""pyrad from Python: load a scene, render it, filter the picture — no files in between.
+
+The three functions are the commands ``pyrad oconv``, ``pyrad rpict`` and ``pyrad pfilt`` as
+functions. Their keyword options are the commands' options without the dash, so what works on
+the command line works here with the same meaning and the same defaults::
+
+    scene = pyrad.load_scene(["scene.rad"])
+    rgb, header = pyrad.render(scene, "-vf camera.vp", x=400, y=400, ab=1, ps=1)
+    small, header = pyrad.filter_picture(rgb, header, x="/2", y="/2", r=0.6)
+
+Keyword values are written as they would be typed: numbers, strings ("/3", "+2", "a" for
+``vt``), 3-sequences for vectors and colours (``vp=(8, 2.5, -1.5)``, ``av=(.1, .1, .1)``) and
+True/False for Radiance's boolean switches (``i=True`` is ``-i+``). ``as`` is a Python keyword:
+write ``as_=64`` (a trailing underscore is dropped from every name). Options that name output
+files (rpict's -o -z -r -ro -e) have no meaning for a function and are refused, as is anything
+the command itself refuses, with the same message.
+
+Pictures are float32 arrays (rows, columns, 3), row 0 the top of the picture, RGB radiance in
+Radiance's units; ``header`` is a pyrad.image.Header with the lines the command would write.
+"""
+
+from __future__ import annotations
+
+import os
+import shlex
+from collections.abc import Iterable, Sequence
+from typing import Union
+
+import numpy as np
+
+from pyrad.errors import PyradError, UsageError
+from pyrad.image.header import Header
+from pyrad.render.view import View
+from pyrad.scene.compiled import Scene
+
+PathLike = Union[str, os.PathLike]
+ViewSpec = Union[str, View, os.PathLike, None]
+
+# rpict options that only make sense for a process writing files.
+_FILE_OPTIONS = {"o": "-o (output file)", "z": "-z (distance file)", "r": "-r (recover)",
+                 "ro": "-ro (recover in place)", "e": "-e (error file)"}
+
+
+# ---------------------------------------------------------------------------------------------
+def load_scene(paths: PathLike | Iterable[PathLike], *, allow_commands: bool = False) -> Scene:
+    """Read Radiance scene files (.rad) and compile them, as ``pyrad oconv FILES`` does.
+
+    ``paths`` is one path or a list of them, read in order; a single compiled scene (the output
+    of ``pyrad oconv``) is loaded as it is. Files the scene names (.cal files, pictures) are
+    looked up as oconv looks them up: current directory, beside the scene file, RAYPATH.
+    ``allow_commands`` lets inline ``!commands`` that are not pyrad generators run as programs
+    (oconv's --allow-commands). Errors raise pyrad.errors.SceneError with file and line.
+    """
+    from pyrad.scene.compile import compile_scene
+    from pyrad.scene.compiled import is_compiled_scene, load
+    from pyrad.scene.reader import read_scene_files
+
+    names = [os.fspath(paths)] if isinstance(paths, (str, os.PathLike)) else \
+        [os.fspath(p) for p in paths]
+    if not names:
+        raise UsageError("load_scene() needs at least one scene file")
+    if len(names) == 1 and is_compiled_scene(names[0]):
+        return load(names[0])
+    primitives = read_scene_files(names, allow_commands=allow_commands)
+    return compile_scene(primitives, info={"command": "oconv " + " ".join(names)})
+
+
+# ---------------------------------------------------------------------------------------------
+def option_words(options: dict[str, object], prefix: str = "-") -> list[str]:
+    """Keyword options -> command-line words: ``x=400`` -> ['-x', '400'], ``i=True`` -> ['-i+'],
+    ``vp=(1, 2, 3)`` -> ['-vp', '1', '2', '3'], ``vt="a"`` -> ['-vta'], ``as_=64`` -> ['-as', '64'].
+    """
+    words: list[str] = []
+    for key, value in options.items():
+        name = prefix + key.rstrip("_")
+        if value is None:
+            continue
+        if isinstance(value, bool):
+            words.append(name + ("+" if value else "-"))
+        elif key == "vt":
+            words.append(name + str(value))
+        elif isinstance(value, (str, int, float, np.number)):
+            words += [name, _word(value)]
+        elif isinstance(value, (Sequence, np.ndarray)):
+            words += [name, *(_word(v) for v in value)]
+        else:
+            raise UsageError(f"option {key}={value!r}: expected a number, a string, a sequence "
+                             "of numbers or True/False")
+    return words
+
+
+def _word(value: object) -> str:
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    return str(value)
+
+
+def _view_words(view: ViewSpec) -> list[str]:
+    if view is None:
+        return []
+    if isinstance(view, View):
+        return view.option_string().split()
+    text = os.fspath(view)
+    words = shlex.split(text)
+    if words and not words[0].startswith("-"):
+        if len(words) != 1:
+            raise UsageError(f"view {text!r}: give view options ('-vf camera.vp -vh 40') or one "
+                             "view file name")
+        return ["-vf", words[0]]
+    return words
+
+
+def render(scene: Scene | PathLike | Iterable[PathLike], view: ViewSpec = None,
+           **options: object) -> tuple[np.ndarray, Header]:
+    """Render a picture of ``scene`` as ``pyrad rpict`` would; returns (rgb, header).
+
+    ``scene``: a compiled Scene (from load_scene) or what load_scene accepts.
+    ``view``: rpict's view options as one string (``"-vf camera.vp -vh 40"``), a view file
+    name, or a pyrad View; keyword view options (``vp=..., vt="a"``) are applied after it.
+    ``options``: rpict's options without the dash, rpict's defaults (``x=512, y=512``, -ps 4,
+    -ab 0, ...); e.g. ``x=400, y=400, ab=1, ar=5000, aa=0.08, as_=64, ps=1``.
+
+    ``rgb`` is float32 (height, width, 3), top row first (float values, not RGBE-rounded);
+    the size follows rpict's rules (the view's aspect fits within x by y). ``header`` has the
+    lines rpict writes (its options, VIEW=, FORMAT ...).
+    """
+    from pyrad.commands.rpict import Rpict
+    from pyrad.diagnostics import warn
+    from pyrad.render.integrator import RenderContext
+    from pyrad.render.picture_sampler import PixelTracer, render_rows
+    from pyrad.render.rpict_options import parse_rpict_args
+
+    refused = [_FILE_OPTIONS[k] for k in options if k in _FILE_OPTIONS]
+    if refused:
+        raise UsageError("render() returns the picture: " + ", ".join(refused)
+                         + " is for the command line (pyrad rpict)")
+    compiled = scene if isinstance(scene, Scene) else load_scene(scene)
+    opts = parse_rpict_args(_view_words(view) + option_words(options))
+    if opts.print_defaults or opts.print_version:
+        raise UsageError("render(): -defaults and -version are command-line options")
+    rpict = Rpict(opts)                      # rpict's own checks (-ab, -pm, -pd, ...)
+    picture_view, hres, vres, pixel_aspect = rpict._picture_geometry(None)
+    header = rpict._header(compiled, picture_view, pixel_aspect)
+    if hres <= 0 or vres <= 0:
+        return np.zeros((max(vres, 0), max(hres, 0), 3), np.float32), header
+    ctx = RenderContext(compiled, opts.params.copy())
+    tracer = PixelTracer(ctx, picture_view.prepared(), hres, vres, opts.pixel_jitter,
+                         seed=opts.params.seed, warn=warn)
+    blocks = [block.rgb for block in render_rows(tracer, hres, vres, opts.pixel_sample,
+                                                 opts.pixel_threshold)]
+    rgb = np.concatenate(blocks).astype(np.float32)
+    return rgb, header
+
+
+# ---------------------------------------------------------------------------------------------
+def filter_picture(picture: np.ndarray | PathLike, header: Header | None = None, *,
+                   passes: int = 2, **options: object) -> tuple[np.ndarray, Header]:
+    """Filter, resize and expose a picture as ``pyrad pfilt`` would; returns (rgb, header).
+
+    ``picture``: a float array (height, width, 3), top row first, or a picture file name (then
+    ``header`` is read from it). ``passes``: 1 is pfilt's -1 (the exposure is exactly ``e``),
+    2 its -2 (the default: the mean brightness is exposed to 0.5).
+    ``options``: pfilt's options without the dash: ``x``/``y`` (a size, or "/N" to divide),
+    ``e`` (a multiplier, or "+N"/"-N" f-stops), ``er eg eb``, ``r`` (Gaussian radius), ``m``,
+    ``p``, ``h``, ``n``, ``s``, and the switches ``a=True``, ``c=True``, ``b=True``.
+    """
+    from pyrad.commands.pfilt import _view_wraps, parse_args
+    from pyrad.image import read_picture
+    from pyrad.image.header import XYZE_FORMAT
+    from pyrad.image.pfilt import PictureInfo, pfilt
+
+    if passes not in (1, 2):
+        raise UsageError(f"passes={passes!r}: pfilt makes 1 or 2 passes")
+    if isinstance(picture, (str, os.PathLike)):
+        picture, header = read_picture(picture)
+    pixels = np.asarray(picture, dtype=np.float32)
+    if pixels.ndim != 3 or pixels.shape[2] != 3:
+        raise PyradError(f"filter_picture() needs a (height, width, 3) array, got shape "
+                         f"{pixels.shape}")
+    header = header.copy() if header is not None else Header()
+    words = option_words({k: v for k, v in options.items() if not isinstance(v, bool)})
+    switches = [f"-{k.rstrip('_')}" for k, v in options.items() if v is True]
+    settings, command, _ = parse_args([f"-{passes}", *switches, *words])
+    info = PictureInfo(xres=pixels.shape[1], yres=pixels.shape[0], ymajor=True,
+                       pixaspect=header.pixaspect, exposure=header.exposure,
+                       xyz=header.format == XYZE_FORMAT, wrap=_view_wraps(header.view, True))
+    result = pfilt(pixels, settings, info)
+    if not np.all(np.isfinite(result.pixels)):
+        raise PyradError("filtering produced non-finite values (picture values overflow)")
+    header.format_in_place = True
+    header.add_command(command)
+    for line in result.header_lines:
+        header.add_line(line)
+    return result.pixels.astype(np.float32), header
+
+
+__all__ = ["load_scene", "render", "filter_picture", "option_words", "View"]
