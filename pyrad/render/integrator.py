@@ -30,6 +30,18 @@ from pyrad.scene.compiled import Scene
 FHUGE = 1e10          # Radiance's "infinite" distance, for points on distant sources
 MAX_BATCH = 1 << 18   # rays traced at once: bounds the memory of one step
 IRRADIANCE_MATERIAL = ("plastic", (np.pi, np.pi, np.pi, 0.0, 0.0))   # Radiance's "Lamb"
+SCATTER_MIN = 8192    # rows from which summing into slots by bincount beats np.add.at
+
+
+def add_to_slots(result: np.ndarray, slot: np.ndarray, value: np.ndarray) -> None:
+    """result[slot[i]] += value[i] for every row i (repeated slots add up): np.add.at for
+    few rows, one bincount per channel for many (several times faster there)."""
+    if len(slot) < SCATTER_MIN or len(slot) * 8 < len(result):
+        np.add.at(result, slot, value)
+        return
+    for channel in range(result.shape[1]):
+        result[:, channel] += np.bincount(slot, weights=value[:, channel],
+                                          minlength=len(result))
 
 
 @dataclass
@@ -80,7 +92,7 @@ class RenderContext:
         try:
             start()
             while self._pending:
-                current = self._pending.pop()
+                current = self._take_pending()
                 for first in range(0, len(current), MAX_BATCH):
                     self._step(current.subset(slice(first, first + MAX_BATCH)))
             return self._result
@@ -102,7 +114,7 @@ class RenderContext:
     def add(self, shading: Shading, value: np.ndarray) -> None:
         """Add light leaving the hit points toward the rays (value (N,3), before coef)."""
         contribution = shading.rays.coef * value
-        np.add.at(self._result, shading.rays.slot, contribution)
+        add_to_slots(self._result, shading.rays.slot, contribution)
 
     def spawn(self, shading: Shading, rtype: int, direction: np.ndarray, coef: np.ndarray,
               origin: np.ndarray | None = None, tmax=None, source=None, cext=None) -> None:
@@ -169,11 +181,21 @@ class RenderContext:
         if (~hit).any():
             self._shade_misses(rays.subset(~hit))
         if hit.any():
+            # one gather puts the hits in modifier order: every group is then a slice (views)
             index = np.flatnonzero(hit)
+            modifiers = self.scene.arrays["surface_modifier"][hits.surface[index]]
+            order = np.argsort(modifiers, kind="stable")
+            index, modifiers = index[order], modifiers[order]
             shading = Shading(rays.subset(index), hits.point[index], hits.normal[index],
                               hits.t[index], hits.surface[index], hits.uv[index])
-            modifiers = self.scene.arrays["surface_modifier"][shading.surface]
-            self._shade_groups(shading, modifiers)
+            self._shade_sorted(shading, modifiers)
+
+    def _take_pending(self) -> RayBatch:
+        """Every queued batch as one: fewer, larger steps (each step has a fixed cost in
+        Python and in the tracer, whatever its size). The rays are independent, so the order
+        they are traced in changes nothing but which random numbers they draw."""
+        pending, self._pending = self._pending, []
+        return RayBatch.concatenate(pending)
 
     def _shade_misses(self, rays: RayBatch) -> None:
         """Rays that hit no surface may still see a distant source (Radiance's sourcehit).
@@ -194,12 +216,23 @@ class RenderContext:
         self._shade_groups(shading, modifiers)
 
     def _shade_groups(self, shading: Shading, modifiers: np.ndarray) -> None:
-        order = np.argsort(modifiers, kind="stable")
-        sorted_mods = modifiers[order]
-        bounds = np.flatnonzero(np.diff(sorted_mods)) + 1
-        for group in np.split(order, bounds):
-            if len(group):
-                self._shade_chain(shading.subset(group), int(modifiers[group[0]]))
+        if len(modifiers) > 1 and (modifiers[1:] < modifiers[:-1]).any():
+            order = np.argsort(modifiers, kind="stable")
+            shading, modifiers = shading.subset(order), modifiers[order]
+        self._shade_sorted(shading, modifiers)
+
+    def _shade_sorted(self, shading: Shading, modifiers: np.ndarray) -> None:
+        """Shade hits sorted by modifier, one contiguous group (a view) per modifier."""
+        if not len(modifiers):
+            return
+        bounds = np.flatnonzero(modifiers[1:] != modifiers[:-1]) + 1
+        if not len(bounds):
+            self._shade_chain(shading, int(modifiers[0]))
+            return
+        starts = [0, *bounds.tolist()]
+        stops = [*bounds.tolist(), len(modifiers)]
+        for start, stop in zip(starts, stops):
+            self._shade_chain(shading.subset(slice(start, stop)), int(modifiers[start]))
 
     def _shade_chain(self, shading: Shading, modifier: int) -> None:
         chain = self._chain(modifier)

@@ -68,13 +68,19 @@ class RayBatch:
                    np.full(n, -1, np.int32))
 
     def subset(self, index) -> "RayBatch":
-        """The rays selected by a boolean mask or an index array."""
-        return RayBatch(*(getattr(self, f.name)[index] for f in fields(self)))
+        """The rays selected by a boolean mask or an index array (copies), or by a slice
+        (views of this batch's arrays: cheap, but writing into them writes into this batch)."""
+        return RayBatch(*(getattr(self, name)[index] for name in FIELD_NAMES))
 
     @staticmethod
     def concatenate(batches: list["RayBatch"]) -> "RayBatch":
-        return RayBatch(*(np.concatenate([getattr(b, f.name) for b in batches])
-                          for f in fields(RayBatch)))
+        if len(batches) == 1:
+            return batches[0]
+        return RayBatch(*(np.concatenate([getattr(b, name) for b in batches])
+                          for name in FIELD_NAMES))
+
+
+FIELD_NAMES = tuple(f.name for f in fields(RayBatch))
 
 
 def intensity(color: np.ndarray) -> np.ndarray:
