@@ -33,7 +33,7 @@ def box(lo, hi):
     return corners, np.array(tris)
 
 
-def tutorial_like_scene(threads: int) -> Tracer:
+def tutorial_like_scene(threads: int, backend: str = "numba") -> Tracer:
     boxes = [((-5, -5, -0.1), (5, 5, 0)), ((-5, -5, 3), (5, 5, 3.1)),      # floor, ceiling
              ((-5.1, -5, 0), (-5, 5, 3)), ((5, -5, 0), (5.1, 5, 3)),       # walls
              ((-5, 5, 0), (5, 5.1, 3)),
@@ -58,7 +58,7 @@ def tutorial_like_scene(threads: int) -> Tracer:
     cones = Cones.from_arrays(spine[:-1], spine[1:], radius[:-1], radius[1:],
                               np.zeros(199, bool), nb + 203 + np.arange(199))
     return Tracer(np.vstack(verts), np.vstack(tris), np.concatenate(surf), spheres=spheres,
-                  cones=cones, threads=threads)
+                  cones=cones, threads=threads, backend=backend)
 
 
 def primary_rays(n: int):
@@ -142,8 +142,7 @@ def main() -> None:
         fast = report(f"numba, {threads} thread(s),", tracer, origins, dirs, args.repeat)
     if not args.no_reference:
         for threads in (1, 2):
-            tracer = tutorial_like_scene(threads)
-            tracer.backend = "numpy"
+            tracer = tutorial_like_scene(threads, "numpy")
             ref = report(f"numpy, {threads} thread(s),", tracer, origins, dirs, 1)
             same = all(np.array_equal(getattr(ref, f), getattr(fast, f))
                        for f in ("kind", "primitive", "surface", "t", "point", "normal", "uv"))
@@ -154,6 +153,7 @@ def main() -> None:
     print(f"  of which (numba, 1 thread) triangles, Embree + float64 re-intersection: "
           f"{seconds:5.2f} s")
     limit = np.where(np.isfinite(t_tri), np.nextafter(t_tri, -np.inf), tmax)
+    tracer.quadrics.nearest_compiled(origins[:10], dirs[:10], 1e-6, limit[:10])   # load it
     seconds, _ = timed(lambda: tracer.quadrics.nearest_compiled(origins, dirs, 1e-6, limit), 1)
     print(f"  of which (numba, 1 thread) quadric BVH up to the triangle:              "
           f"{seconds:5.2f} s")

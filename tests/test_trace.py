@@ -311,3 +311,21 @@ def test_importing_the_tracer_does_not_load_numba():
     code = ("import sys, pyrad, pyrad.render.trace, pyrad.geometry.quadric_bvh;"
             "assert 'numba' not in sys.modules, 'numba imported'")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_auto_backend_loads_numba_only_once_the_work_repays_it():
+    import subprocess
+    import sys
+    code = """if True:
+        import sys, numpy as np
+        from pyrad.geometry.sphere import Spheres
+        from pyrad.render.trace import Tracer
+        tracer = Tracer(spheres=Spheres.from_arrays([[0, 0, 0]], [1.0], [False], [0]))
+        o, d = np.zeros((2000, 3)) + [0, 0, 5], np.zeros((2000, 3)) + [0, 0, -1]
+        small = tracer.nearest(o, d)
+        assert 'numba' not in sys.modules, 'a small query loaded numba'
+        big = tracer.nearest(np.repeat(o, 100, axis=0), np.repeat(d, 100, axis=0))
+        assert 'pyrad.render.trace_kernels' in sys.modules, 'a big query stayed in numpy'
+        assert np.array_equal(big.t[:2000], small.t) and (small.t == 4).all()
+    """
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -21,17 +21,20 @@ and obey that rule directly.  Embree works in float32, so its answer is only a c
 The float64 re-intersection makes triangle distances agree with Radiance to about float32
 vertex rounding (1e-7 relative), far inside 1e-5.
 
-Two backends compute the same answers bit for bit: ``backend="numba"`` (the default) runs the
-per-chunk work after Embree in compiled kernels (pyrad.render.trace_kernels, quadric BVH in
+Two backends compute the same answers bit for bit: ``backend="numba"`` runs the per-chunk work
+after Embree in compiled kernels (pyrad.render.trace_kernels, quadric BVH in
 pyrad.geometry.quadric_numba) that release the GIL, so the worker threads scale;
-``backend="numpy"`` is the vectorized reference the tests compare it with.  numba is imported
-on the first query, not with pyrad, and each kernel compiles on its first call (once per
-machine: the machine code is cached under __pycache__).
+``backend="numpy"`` is the vectorized reference the tests compare it with.  The default,
+``"auto"``, is numpy until the process has traced enough to repay loading numba (importing it
+and loading the cached kernels cost about 0.4 s; a first compilation on a new machine several
+seconds, once: the machine code is cached under __pycache__), then numba.  So a short rtrace
+run never loads numba, and importing pyrad never does.
 """
 
 from __future__ import annotations
 
 import concurrent.futures
+import sys
 import threading
 from dataclasses import dataclass
 
@@ -47,7 +50,12 @@ from pyrad.geometry.sphere import Spheres
 MISS, TRIANGLE, SPHERE, CONE, RING = -1, 0, 1, 2, 3
 RETRY_PUSH = (1e-6, 1e-5, 1e-4)
 CHUNK = 1 << 12   # rays per work item: bounds memory and stays in cache (measured best)
-BACKENDS = ("numba", "numpy")
+BACKENDS = ("auto", "numba", "numpy")
+# "auto" switches to numba once the numpy work so far is worth this many rays (each query
+# counting as AUTO_QUERY_RAYS more: small queries cost the numpy traversal its rounds)
+AUTO_SWITCH_RAYS = 100_000
+AUTO_QUERY_RAYS = 250
+_auto_effort = 0
 EMBREE_FAR = np.float32(3e38)
 
 
@@ -90,7 +98,7 @@ class Tracer:
     def __init__(self, vertices=None, indices=None, triangle_surface=None, *,
                  spheres: Spheres | None = None, cones: Cones | None = None,
                  rings: Rings | None = None, triangle_normal=None, threads: int = 2,
-                 backend: str = "numba"):
+                 backend: str = "auto"):
         self.vertices = np.zeros((0, 3), np.float32) if vertices is None else \
             np.ascontiguousarray(vertices, np.float32).reshape(-1, 3)
         self.indices = np.zeros((0, 3), np.int32) if indices is None else \
@@ -159,7 +167,8 @@ class Tracer:
         """Nearest hit of each ray with FTINY < t <= tmax (tmax None or inf: unlimited)."""
         origins, dirs, tmax = self._check_rays(origins, dirs, tmax)
         hits = Hits.allocate(len(origins))
-        chunk = self._nearest_chunk if self.backend == "numpy" else self._nearest_chunk_compiled
+        chunk = self._nearest_chunk_compiled if self._compiled(len(origins)) else \
+            self._nearest_chunk
         self._run_chunks(lambda s: chunk(origins[s], dirs[s], tmax[s], hits, s), len(origins))
         return hits
 
@@ -176,7 +185,7 @@ class Tracer:
             t_tri = self._triangles_compiled(origins[s], dirs[s], tmax[s])[0]
             self._kernels().finish_occluded(origins[s], dirs[s], tmax[s], t_tri,
                                             self.quadrics.kernel_arguments(), result[s])
-        self._run_chunks(work if self.backend == "numpy" else work_compiled, len(origins))
+        self._run_chunks(work_compiled if self._compiled(len(origins)) else work, len(origins))
         return result
 
     # ---- internals ----------------------------------------------------------------------
@@ -273,6 +282,16 @@ class Tracer:
         return t_best, tri_best
 
     # ---- the compiled backend (same answers; pyrad.render.trace_kernels) -----------------
+    def _compiled(self, n: int) -> bool:
+        """Whether this query of n rays runs the numba kernels (see "auto" above)."""
+        global _auto_effort
+        if self.backend != "auto":
+            return self.backend == "numba"
+        if "pyrad.render.trace_kernels" in sys.modules:
+            return True
+        _auto_effort += n + AUTO_QUERY_RAYS
+        return _auto_effort >= AUTO_SWITCH_RAYS
+
     @staticmethod
     def _kernels():
         from pyrad.render import trace_kernels   # imports numba: only when first needed
