@@ -170,6 +170,16 @@ class RenderContext:
         return np.broadcast_to(np.asarray(self.params.ambient_value, np.float64),
                                (len(shading), 3))
 
+    def multambient(self, shading: Shading, coef: np.ndarray, normal: np.ndarray) -> np.ndarray:
+        """Ambient light (N,3) leaving diffuse hits for coefficients ``coef`` and perturbed
+        normals ``normal`` (Radiance's multambient: -av, or the irradiance cache with -ab);
+        see pyrad.render.ambient."""
+        engine = getattr(self, "_ambient_engine", None)
+        if engine is None:
+            from pyrad.render.ambient import AmbientEngine
+            engine = self._ambient_engine = AmbientEngine(self)
+        return engine.multambient(shading, coef, normal)
+
     # ----- one step of the work list --------------------------------------------------------
 
     def _step(self, rays: RayBatch) -> None:

@@ -1,0 +1,218 @@
+"""The ambient (indirect diffuse) calculation: Radiance 6's multambient(), over batches.
+
+``AmbientEngine(ctx).multambient(shading, coef, normal)`` returns the ambient light (N,3)
+leaving a batch of diffuse hits for material coefficients ``coef`` and (perturbed) normals
+``normal``. What Radiance's multambient() decides per ray is decided here per row:
+
+* no calculation (-ad 0, the -ab bound reached: a value <= 0 never computes, the ambient
+  recursion depth counts the hemisphere evaluations we are inside of; the surface's modifier
+  excluded by -ae/-aE or missing from -ai/-aI): the -av value, or with -aw N a log-average of
+  it (weight N) and the records' values (each weight 1, darkened by AVGREFL);
+* -aa 0: every value is computed (samp_hemi with the coefficient itself, divisions reduced
+  with the ray's weight), and on textured surfaces scaled by the rotational gradient;
+* otherwise the cache is searched (cache.AmbientCache.lookup); rows it covers interpolate;
+  the others get new records: a subset chosen by spatial hashing (one per cell and normal
+  direction, cells halving each round from the largest radius x -aa) is sampled together,
+  its records stored, and the remaining rows searched again, until every row has a value.
+  A row that made a record uses that record's value (extrapolated to its perturbed normal),
+  as Radiance's makeambient() returns it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pyrad.materials import Shading
+from pyrad.render.ambient.cache import AmbientCache
+from pyrad.render.ambient.records import AVGREFL, AmbientRecords
+from pyrad.render.ambient.sampling import pbright, sample_hemispheres
+
+FTINY = 1e-6
+MAX_ROUNDS = 40
+
+
+class AmbientEngine:
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self.params = ctx.params
+        self.cache = AmbientCache(ctx.scene, ctx.params)
+        self.level = 0                  # Radiance's static rdepth in multambient
+        self._listed = None
+
+    # ----- the entry --------------------------------------------------------------------------
+
+    def multambient(self, shading: Shading, coef: np.ndarray, normal: np.ndarray) -> np.ndarray:
+        n = len(shading)
+        coef = np.asarray(coef, np.float64).reshape(n, 3)
+        normal = np.asarray(normal, np.float64).reshape(n, 3)
+        result = np.zeros((n, 3))
+        compute = self._computes(shading)
+        todo = np.flatnonzero(compute)
+        done = np.zeros(n, bool)
+        if len(todo):
+            sub = shading.subset(todo)
+            if self.params.ambient_accuracy <= FTINY:
+                value, ok = self._uncached(sub, coef[todo], normal[todo])
+            else:
+                value, ok = self._cached(sub, coef[todo], normal[todo])
+            result[todo[ok]] = value[ok]
+            done[todo[ok]] = True
+        rest = ~done
+        if rest.any():
+            result[rest] = self._default(coef[rest])
+        return result
+
+    def _computes(self, shading: Shading) -> np.ndarray:
+        p = self.params
+        n = len(shading)
+        if p.ambient_divisions <= 0 or self.level >= p.ambient_bounces:
+            return np.zeros(n, bool)
+        if p.ambient_include is None:
+            return np.ones(n, bool)
+        surface = np.asarray(shading.surface)
+        listed = np.zeros(n, bool)
+        real = surface >= 0
+        if real.any():
+            mods = self.ctx.scene.arrays["surface_modifier"][surface[real]]
+            listed[real] = self._listed_modifiers()[mods]
+        return np.where(real, listed == bool(p.ambient_include), True)
+
+    def _listed_modifiers(self) -> np.ndarray:
+        if self._listed is None:
+            names = set(self.params.ambient_list)
+            self._listed = np.array([m.name in names for m in self.ctx.scene.modifiers]
+                                    + [False], bool)
+        return self._listed
+
+    def _default(self, coef: np.ndarray) -> np.ndarray:
+        """Radiance's dumbamb: -av, averaged with the records' values with -aw."""
+        av = np.asarray(self.params.ambient_value, np.float64)
+        vwt = self.params.ambient_value_weight
+        count = self.cache.log_count
+        if vwt <= 0 or count == 0:
+            return coef * av
+        log_absorb = math.log(1.0 - AVGREFL)
+        lum = float(pbright(av))
+        if lum > FTINY:
+            d = (math.log(lum) * vwt + self.cache.log_sum + log_absorb * count) / (vwt + count)
+            return coef * (math.exp(d) / lum) * av
+        return coef * math.exp(self.cache.log_sum / count + log_absorb)
+
+    # ----- -aa 0: every value computed ---------------------------------------------------------
+
+    def _uncached(self, shading: Shading, coef, normal):
+        ron = _oriented_normal(shading)
+        rdot = np.einsum("ij,ij->i", normal, ron)
+        sgn = np.where(rdot < 0, -1.0, 1.0)
+        textured = sgn * rdot < 0.9999
+        self.level += 1
+        try:
+            res = sample_hemispheres(self.ctx, shading, sgn[:, None] * ron, coef,
+                                     shading.rays.weight * sgn, cached=False,
+                                     want_dirgrad=textured, minarad=self.cache.minarad,
+                                     maxarad=self.cache.maxarad, scene_size=self.cache.size)
+        finally:
+            self.level -= 1
+        value = res.value.copy()
+        apply = (res.status > 0) & textured
+        if apply.any():
+            v1 = np.cross(ron[apply], normal[apply])
+            uv = res.uv[apply]
+            dg = res.gdir[apply]
+            d = 1.0 + sgn[apply] * np.einsum("ij,ij->i", v1, dg[:, :1] * uv[:, 0]
+                                             + dg[:, 1:] * uv[:, 1])
+            scale = np.where(d >= 0.05, d, 1.0)
+            value[apply] *= scale[:, None]
+        return value, res.status != 0
+
+    # ----- the cache --------------------------------------------------------------------------
+
+    def _cached(self, shading: Shading, coef, normal):
+        n = len(shading)
+        ron = _oriented_normal(shading)
+        weight = shading.rays.weight
+        value = np.zeros((n, 3))
+        ok = np.zeros(n, bool)
+        pending = np.arange(n)
+        cell = self.cache.maxarad * self.cache.accuracy
+        finest = self.cache.minarad * self.cache.accuracy * 0.5
+        for _ in range(MAX_ROUNDS):
+            acol, wsum = self.cache.lookup(self.ctx, shading.point[pending], ron[pending],
+                                           normal[pending], weight[pending], self.level)
+            covered = wsum > FTINY
+            idx = pending[covered]
+            value[idx] = coef[idx] * acol[covered] / wsum[covered, None]
+            ok[idx] = True
+            pending = pending[~covered]
+            if not len(pending):
+                break
+            chosen = pending if cell <= finest else self._spread(shading.point[pending],
+                                                                  normal[pending], cell)
+            made, made_ok = self._make_records(shading.subset(chosen), coef[chosen],
+                                               normal[chosen], ron[chosen])
+            value[chosen[made_ok]] = made[made_ok]
+            ok[chosen[made_ok]] = True
+            pending = np.setdiff1d(pending, chosen, assume_unique=True)
+            if not len(pending):
+                break
+            cell *= 0.5
+        return value, ok
+
+    def _spread(self, points, normal, cell):
+        """One row per occupied (cell, dominant normal direction), picked at random."""
+        order = self.ctx.rng.permutation(len(points))
+        key_cells = np.floor((points[order] - self.cache.origin) / cell).astype(np.int64)
+        axis = np.argmax(np.abs(normal[order]), axis=1)
+        sign = np.take_along_axis(normal[order], axis[:, None], axis=1)[:, 0] > 0
+        keys = np.column_stack([key_cells, axis * 2 + sign])
+        _, first = np.unique(keys, axis=0, return_index=True)
+        return order[np.sort(first)]
+
+    def _make_records(self, shading: Shading, coef, normal, ron):
+        """Radiance's makeambient() for a batch: value (N,3) (times coef) and success."""
+        n = len(shading)
+        level = self.level
+        rdot = np.einsum("ij,ij->i", ron, normal)
+        sgn = np.where(rdot < 0, -1.0, 1.0)
+        weight = np.full(n, AVGREFL ** level)
+        light = shading.rays.weight < 0.1 * weight
+        weight[light] = 1.25 * shading.rays.weight[light]
+        self.level += 1
+        try:
+            res = sample_hemispheres(self.ctx, shading, sgn[:, None] * ron,
+                                     np.full((n, 3), AVGREFL), weight * sgn, cached=True,
+                                     minarad=self.cache.minarad, maxarad=self.cache.maxarad,
+                                     scene_size=self.cache.size)
+        finally:
+            self.level -= 1
+        acol = res.value / AVGREFL
+        store = (res.status > 0) & (res.radius[:, 0] > FTINY)
+        s = np.flatnonzero(store)
+        if len(s):
+            rec = AmbientRecords(position=shading.point[s], normal=sgn[s, None] * ron[s],
+                                 udir=res.uv[s, 0], level=np.full(len(s), level),
+                                 weight=weight[s], radius=res.radius[s], gpos=res.gpos[s],
+                                 gdir=res.gdir[s], corral=res.corral[s], value=acol[s])
+            self.cache.add_records(rec)
+            # a textured row sees its record extrapolated to its perturbed normal
+            tex = np.einsum("ij,ij->i", rec.normal, normal[s]) < 0.9999
+            if tex.any():
+                t = s[tex]
+                r = rec.subset(tex)
+                v1 = np.cross(r.normal, normal[t])
+                vdir = r.vdir()
+                d = 1.0 + np.einsum("ij,ij->i", v1, r.gdir[:, :1] * r.udir
+                                    + r.gdir[:, 1:] * vdir)
+                acol[t] *= np.clip(d, 0.05, 20.0)[:, None]
+        return coef * acol, res.status != 0
+
+
+def _oriented_normal(shading: Shading) -> np.ndarray:
+    """The unperturbed normal turned toward the ray (Radiance's r->ron after flipsurface)."""
+    flip = shading.rod < 0.0
+    return np.where(flip[:, None], -shading.normal, shading.normal)
+
+
+__all__ = ["AmbientEngine", "AmbientCache", "AmbientRecords"]

@@ -1,0 +1,424 @@
+"""The irradiance cache: Radiance 6's ambient.c record store and lookup, over batches.
+
+Records live in arrays (pyrad.render.ambient.records) and are indexed like Radiance's ambient
+octree: a record goes into the node of the scene cube whose size s is the largest with
+s/2 <= radius[1] x -aa (avinsert), and a query visits every node whose cube, widened by its
+size on each side (by 2 sizes above it, OCTSCALE 1), holds the query point (sumambient).
+Nodes are keys (depth, ix, iy, iz) in a sorted array; a query's candidate nodes are found
+with searchsorted, expanded to (query, record) pairs and tested all at once with Radiance's
+rules:
+
+* level: a record made at a deeper ambient level, or at the same level by a much lighter
+  ray (weight < 0.9 x the ray's), is not used;
+* angle: the unperturbed normals differ by less than 10 degrees + -aa radians (narrowed for
+  light rays: (maxangle - pi/2) x weight^0.13 + pi/2);
+* the point is not behind the record's plane (by more than minarad x -aa) and within its
+  Hessian ellipse scaled by -aa;
+* no occluder toward the record when its corral flags mark the direction (plugaleak);
+* the value extrapolated with the position and rotation gradients stays above 0.05
+  (extambient); the weight is the product of the two hat functions.
+
+Radiance's tree rule "good enough" is kept: when a node's children give a weight of at least
+0.05 and the child size x -aa exceeds minarad, the node's own (larger) records are skipped.
+The sums run bottom-up over the visited nodes of each query.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pyrad.render.ambient.records import AmbientRecords
+
+FTINY = 1e-6
+MIN_ANGLE = 10.0 * math.pi / 180.0
+MAX_DEPTH = 19
+COS70_SQ = 0.1169778
+TRANSPARENT_TYPES = {"glass", "dielectric", "interface", "trans", "trans2", "transfunc",
+                     "transdata", "transpict", "mist"}
+
+
+def scene_cube(scene) -> tuple[np.ndarray, float]:
+    """Radiance's thescene cuorg/cusize as oconv sets them from the scene's bounds."""
+    margin = 10 * FTINY
+    if scene.bounds is None:
+        return np.full(3, -0.5), 1.0
+    low = np.asarray(scene.bounds[0], np.float64) - margin
+    high = np.asarray(scene.bounds[1], np.float64) + margin
+    size = float(np.max(high - low))
+    if size <= 0:
+        size = 1.0
+    return (low + high - size) * 0.5, size
+
+
+def radius_limits(cube_size: float, resolution: int) -> tuple[float, float]:
+    """Radiance's setambres(): (minarad, maxarad) from -ar and the scene cube."""
+    if resolution <= 0:
+        minarad, maxarad = 0.0, cube_size * 0.2
+    else:
+        minarad = cube_size / resolution
+        maxarad = min(64.0 * minarad, cube_size * 0.2)
+    if minarad <= FTINY:
+        minarad = 10.0 * FTINY
+    if maxarad <= minarad:
+        maxarad = 64.0 * minarad
+    return minarad, maxarad
+
+
+def _node_key(depth, ix, iy, iz):
+    return ((depth.astype(np.int64) << 57) | (ix.astype(np.int64) << 38)
+            | (iy.astype(np.int64) << 19) | iz.astype(np.int64))
+
+
+class AmbientCache:
+    """The records made so far and the octree-like index Radiance's lookup walks."""
+
+    def __init__(self, scene, params):
+        self.scene = scene
+        self.params = params
+        self.origin, self.size = scene_cube(scene)
+        self.minarad, self.maxarad = radius_limits(self.size, params.ambient_resolution)
+        self.accuracy = params.ambient_accuracy
+        self.records = AmbientRecords.empty()
+        self.log_sum = 0.0          # Radiance's avsum: sum of log record brightness
+        self.log_count = 0          # navsum
+        self._index_dirty = True
+        self._material_cache: dict[int, str] = {}
+
+    # ----- records in, records out (the ambient-file module uses these) ---------------------
+
+    def add_records(self, records: AmbientRecords) -> None:
+        """Store records (Radiance's avstore): they join the index and the -aw average."""
+        if not len(records):
+            return
+        if (records.radius[:, 0] <= FTINY).any():
+            raise ValueError("zero ambient radius in add_records")
+        self.records = AmbientRecords.concatenate([self.records, records])
+        from pyrad.render.ambient.sampling import pbright
+        b = pbright(records.value)
+        good = b > FTINY
+        self.log_sum += float(np.log(b[good]).sum())
+        self.log_count += int(good.sum())
+        self._index_dirty = True
+
+    def all_records(self) -> AmbientRecords:
+        return self.records
+
+    def __len__(self) -> int:
+        return len(self.records)
+
+    # ----- the node index -------------------------------------------------------------------
+
+    def _record_depth(self, rad1: np.ndarray) -> np.ndarray:
+        target = rad1.astype(np.float64) * self.accuracy
+        depth = np.zeros(len(rad1), np.int64)
+        s = np.full(len(rad1), self.size)
+        for _ in range(MAX_DEPTH):              # avinsert's descent, at most MAX_DEPTH levels
+            deeper = s * 0.5 > target
+            if not deeper.any():
+                break
+            depth += deeper
+            s = np.where(deeper, s * 0.5, s)
+        return depth
+
+    def _coords(self, points, depth):
+        cells = np.left_shift(1, depth)
+        s = self.size / cells
+        c = np.floor((points - self.origin) / s[:, None]).astype(np.int64)
+        return np.clip(c, 0, (cells - 1)[:, None])
+
+    def _build_index(self) -> None:
+        rec = self.records
+        depth = self._record_depth(rec.radius[:, 1])
+        coords = self._coords(rec.position, depth)
+        keys = _node_key(depth, coords[:, 0], coords[:, 1], coords[:, 2])
+        order = np.argsort(keys, kind="stable")
+        self._order = order
+        self._keys_sorted = keys[order]
+        self._node_keys, self._node_start = np.unique(self._keys_sorted, return_index=True)
+        self._node_end = np.append(self._node_start[1:], len(keys))
+        self._node_minlevel = np.minimum.reduceat(rec.level[order], self._node_start) \
+            if len(keys) else np.zeros(0, np.int16)
+        self._depths = np.unique(depth)
+        # every node on the way from the root to a record node (the tree Radiance walks)
+        tree = [keys]
+        d, c = depth.copy(), coords.copy()
+        while (d > 0).any():
+            up = d > 0
+            d, c = d[up] - 1, c[up] >> 1
+            tree.append(_node_key(d, c[:, 0], c[:, 1], c[:, 2]))
+        self._tree_keys = np.unique(np.concatenate(tree))
+        self._max_depth = int(depth.max()) if len(depth) else 0
+        self._index_dirty = False
+
+    # ----- lookup ------------------------------------------------------------------------------
+
+    def lookup(self, ctx, point, ron, rn, ray_weight, level):
+        """Interpolated values (N,3) and weight sums (N,) at points with oriented unperturbed
+        normals ``ron`` and (perturbed) normals ``rn`` for rays of weight ``ray_weight`` at
+        ambient ``level`` (Radiance's sumambient from the trunk)."""
+        n = len(point)
+        wsum = np.zeros(n)
+        acol = np.zeros((n, 3))
+        if n == 0 or not len(self.records):
+            return acol, wsum
+        if self._index_dirty:
+            self._build_index()
+        pairs = self._visited_nodes(point)          # list per depth of (query, node key)
+        own_w, own_c = self._own_sums(ctx, pairs, point, ron, rn, ray_weight, level)
+        return self._combine(pairs, own_w, own_c, n)
+
+    def _visited_nodes(self, point):
+        """For every depth 0..max: (query index, node key) of the tree nodes visited."""
+        out = []
+        n = len(point)
+        offsets = np.array(np.meshgrid([-2, -1, 0, 1], [-2, -1, 0, 1], [-2, -1, 0, 1],
+                                       indexing="ij")).reshape(3, -1).T     # (64,3)
+        for depth in range(self._max_depth + 1):
+            cells = 1 << depth
+            s = self.size / cells
+            if depth == 0:
+                q = np.arange(n)
+                keys = np.zeros(n, np.int64)
+            else:
+                x = (point - self.origin) / s
+                base = np.floor(x).astype(np.int64)
+                cand = base[:, None, :] + offsets[None]                    # (n,64,3)
+                low = self.origin + cand * s
+                inside = ((cand >= 0) & (cand < cells)
+                          & (point[:, None, :] >= low - s)
+                          & (point[:, None, :] <= low + 2.0 * s)).all(axis=2)
+                q, k = np.nonzero(inside)
+                c = cand[q, k]
+                keys = _node_key(np.full(len(q), depth), c[:, 0], c[:, 1], c[:, 2])
+                pos = np.searchsorted(self._tree_keys, keys)
+                exists = (pos < len(self._tree_keys)) & \
+                    (self._tree_keys[np.minimum(pos, len(self._tree_keys) - 1)] == keys)
+                q, keys = q[exists], keys[exists]
+            out.append((q, keys))
+        return out
+
+    def _own_sums(self, ctx, pairs, point, ron, rn, ray_weight, level):
+        """The weight and weighted colour each visited node's own records give (per pair)."""
+        acc = self.accuracy
+        own_w, own_c = [], []
+        rec = self.records
+        for q, keys in pairs:
+            w = np.zeros(len(q))
+            c = np.zeros((len(q), 3))
+            pos = np.searchsorted(self._node_keys, keys)
+            has = (pos < len(self._node_keys)) & \
+                (self._node_keys[np.minimum(pos, len(self._node_keys) - 1)] == keys)
+            pair_idx = np.flatnonzero(has)
+            if not len(pair_idx):
+                own_w.append(w)
+                own_c.append(c)
+                continue
+            node = pos[pair_idx]
+            start, end = self._node_start[node], self._node_end[node]
+            count = end - start
+            pair_of = np.repeat(pair_idx, count)
+            first = np.repeat(start - np.cumsum(count) + count, count)
+            ridx = self._order[np.arange(len(pair_of)) + first]
+            qi = q[pair_of]
+            # the node's maximum angle (narrowed for light rays if its first record is usable)
+            maxangle = np.full(len(pair_idx), MIN_ANGLE + acc)
+            narrow = (self._node_minlevel[node] <= level) & (ray_weight[q[pair_idx]] < 0.6)
+            maxangle = np.where(narrow, (maxangle - math.pi / 2)
+                                * np.power(ray_weight[q[pair_idx]], 0.13) + math.pi / 2,
+                                maxangle)
+            maxangle = np.repeat(maxangle, count)
+            weight, value = self._pair_weights(ctx, ridx, qi, point, ron, rn, ray_weight,
+                                               level, maxangle)
+            np.add.at(w, pair_of, weight)
+            np.add.at(c, pair_of, value)
+            own_w.append(w)
+            own_c.append(c)
+        return own_w, own_c
+
+    def _pair_weights(self, ctx, ridx, qi, point, ron, rn, ray_weight, level, maxangle):
+        acc = self.accuracy
+        rec = self.records
+        m = len(ridx)
+        weight = np.zeros(m)
+        value = np.zeros((m, 3))
+        lvl = rec.level[ridx]
+        ok = ~((lvl > level) | ((lvl == level) & (rec.weight[ridx] < 0.9 * ray_weight[qi])))
+        sgn = np.where(np.einsum("ij,ij->i", ron, rn) < 0, -1.0, 1.0)[qi]
+        nrec = rec.normal[ridx]
+        d = sgn * np.einsum("ij,ij->i", nrec, ron[qi])
+        ok &= d > 0.0
+        delta_r2 = 2.0 - 2.0 * d
+        ok &= delta_r2 < maxangle * maxangle
+        ck0 = point[qi] - rec.position[ridx]
+        rad = rec.radius[ridx].astype(np.float64)
+        dn = np.einsum("ij,ij->i", ck0, nrec)
+        ok &= dn >= -self.minarad * acc
+        dt2 = (dn / rad[:, 0]) ** 2
+        ok &= dt2 < acc * acc
+        udir = rec.udir[ridx]
+        vdir = np.cross(nrec, udir)
+        u = np.einsum("ij,ij->i", ck0, udir)
+        v = np.einsum("ij,ij->i", ck0, vdir)
+        dt2 = dt2 + (u / rad[:, 0]) ** 2 + (v / rad[:, 1]) ** 2
+        ok &= dt2 < acc * acc
+        leaky = ok & (rec.corral[ridx] != 0)
+        if leaky.any():
+            li = np.flatnonzero(leaky)
+            plug = self._plug_leaks(ctx, rec.position[ridx[li]], nrec[li], point[qi[li]],
+                                    ron[qi[li]], rec.corral[ridx[li]], np.arctan2(v[li], u[li]))
+            ok[li[plug]] = False
+        # extrapolation with the gradients (extambient)
+        gpos = rec.gpos[ridx].astype(np.float64)
+        gdir = rec.gdir[ridx].astype(np.float64)
+        ext = 1.0 + np.einsum("ij,ij->i", ck0, gpos[:, :1] * udir + gpos[:, 1:] * vdir)
+        v1 = np.cross(nrec, rn[qi])
+        ext += np.einsum("ij,ij->i", v1, gdir[:, :1] * udir + gdir[:, 1:] * vdir)
+        ext = np.clip(ext, 0.05, 20.0)
+        ok &= ext > 0.05
+        hat = (1.0 - np.sqrt(np.maximum(delta_r2, 0.0)) / maxangle) * \
+            (1.0 - np.sqrt(np.maximum(dt2, 0.0)) / acc)
+        weight = np.where(ok, hat, 0.0)
+        value = rec.value[ridx] * (ext * weight)[:, None]
+        return weight, value
+
+    def _combine(self, pairs, own_w, own_c, n):
+        """Bottom-up sums over each query's visited nodes with Radiance's early return."""
+        kid_w = [np.zeros(len(q)) for q, _ in pairs]
+        kid_c = [np.zeros((len(q), 3)) for q, _ in pairs]
+        total_w = total_c = None
+        for depth in range(len(pairs) - 1, -1, -1):
+            q, keys = pairs[depth]
+            child_size = self.size / (1 << (depth + 1))
+            enough = (kid_w[depth] >= 0.05) & (child_size * self.accuracy > self.minarad)
+            total_w = kid_w[depth] + np.where(enough, 0.0, own_w[depth])
+            total_c = kid_c[depth] + np.where(enough[:, None], 0.0, own_c[depth])
+            if depth == 0:
+                break
+            # hand the totals to the parent pairs (query, parent node)
+            pq, pkeys = pairs[depth - 1]
+            d = depth - 1
+            ix = (keys >> 38) & ((1 << 19) - 1)
+            iy = (keys >> 19) & ((1 << 19) - 1)
+            iz = keys & ((1 << 19) - 1)
+            parent = _node_key(np.full(len(q), d), ix >> 1, iy >> 1, iz >> 1)
+            if d == 0:
+                parent = np.zeros(len(q), np.int64)
+            order = np.lexsort((pkeys, pq))
+            sorted_q, sorted_k = pq[order], pkeys[order]
+            # locate each child's (query, parent) pair by a two-key search
+            lo = np.searchsorted(sorted_q, q, side="left")
+            hi = np.searchsorted(sorted_q, q, side="right")
+            found = _search_within(sorted_k, lo, hi, parent)
+            target = order[found]
+            np.add.at(kid_w[d], target, total_w)
+            np.add.at(kid_c[d], target, total_c)
+        wsum = np.zeros(n)
+        acol = np.zeros((n, 3))
+        q0 = pairs[0][0]
+        wsum[q0] = total_w
+        acol[q0] = total_c
+        return acol, wsum
+
+    # ----- light leaks ---------------------------------------------------------------------------
+
+    def _plug_leaks(self, ctx, rpos, anorm, rop, ron, corral, ang):
+        """Radiance's plugaleak(): True where an opaque surface lies between the query point
+        and a point 20 degrees above its plane along the record's normal."""
+        ang = ang + 2.0 * np.pi * (ang < 0)
+        sector = (ang * (16.0 / np.pi)).astype(np.int64) & 31
+        flagged = ((corral.astype(np.int64) >> sector) & 1) == 1
+        plug = np.zeros(len(ang), bool)
+        if not flagged.any():
+            return plug
+        f = np.flatnonzero(flagged)
+        vdif = rpos[f] - rop[f]
+        normdot = np.einsum("ij,ij->i", anorm[f], ron[f])
+        ndotd = np.einsum("ij,ij->i", vdif, ron[f])
+        nadotd = np.einsum("ij,ij->i", vdif, anorm[f])
+        a = normdot * normdot - COS70_SQ
+        b = 2.0 * (normdot * ndotd - nadotd * COS70_SQ)
+        c = ndotd * ndotd - np.einsum("ij,ij->i", vdif, vdif) * COS70_SQ
+        t_far, two = _far_root(a, b, c)
+        plug[f[~two]] = True
+        test = two & (t_far > FTINY)
+        if not test.any():
+            return plug
+        g = f[test]
+        direction = vdif[test] + anorm[f][test] * t_far[test][:, None]
+        length = np.linalg.norm(direction, axis=1)
+        direction /= length[:, None]
+        plug[g] = self._opaque_between(ctx, rop[g], direction, length)
+        return plug
+
+    def _opaque_between(self, ctx, origin, direction, length):
+        blocked = np.zeros(len(origin), bool)
+        todo = np.arange(len(origin))
+        origin = origin.copy()
+        remaining = length.copy()
+        for _ in range(16):                     # see through at most 16 transparent layers
+            if not len(todo):
+                break
+            hits = ctx.tracer.nearest(origin[todo], direction[todo], remaining[todo])
+            ctx.ray_count += len(todo)
+            hit = hits.hit
+            if not hit.any():
+                break
+            opaque = np.zeros(len(todo), bool)
+            opaque[hit] = ~self._transparent(hits.surface[hit])
+            blocked[todo[opaque]] = True
+            go = hit & ~opaque
+            origin[todo[go]] = hits.point[go]
+            remaining[todo[go]] -= hits.t[go]
+            todo = todo[go]
+        return blocked
+
+    def _transparent(self, surfaces):
+        mods = self.scene.arrays["surface_modifier"][surfaces]
+        out = np.zeros(len(mods), bool)
+        for m in np.unique(mods):
+            out[mods == m] = self._material_type(int(m)) in TRANSPARENT_TYPES
+        return out
+
+    def _material_type(self, modifier: int) -> str:
+        kind = self._material_cache.get(modifier)
+        if kind is None:
+            index = modifier
+            mods = self.scene.modifiers
+            while index >= 0 and mods[index].kind != "material":
+                index = mods[index].modifier
+            kind = mods[index].type if index >= 0 else "void"
+            self._material_cache[modifier] = kind
+        return kind
+
+
+def _far_root(a, b, c):
+    """The larger real root of a t^2 + b t + c (Radiance's quadratic) and whether there are two."""
+    two = np.zeros(len(a), bool)
+    root = np.zeros(len(a))
+    quad = np.abs(a) > FTINY
+    hb = 0.5 * b
+    disc = hb * hb - a * c
+    ok = quad & (disc > FTINY * FTINY)
+    sq = np.sqrt(np.where(ok, disc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r1 = (-hb - sq) / a
+        r2 = (-hb + sq) / a
+    root = np.where(ok, np.maximum(r1, r2), 0.0)
+    two[ok] = True
+    return root, two
+
+
+def _search_within(sorted_keys, lo, hi, keys):
+    """Index of ``keys[i]`` in sorted_keys[lo[i]:hi[i]] (each segment sorted)."""
+    left, right = lo.copy(), hi.copy()
+    while True:
+        active = left < right
+        if not active.any():
+            break
+        mid = (left + right) // 2
+        less = active & (sorted_keys[np.minimum(mid, len(sorted_keys) - 1)] < keys)
+        left = np.where(less, mid + 1, left)
+        right = np.where(active & ~less, mid, right)
+    return left

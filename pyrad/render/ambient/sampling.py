@@ -1,0 +1,572 @@
+"""Hemisphere sampling for the ambient calculation: Radiance 6's ambcomp.c, over batches.
+
+A batch of H hemispheres (one per shading point that needs a new ambient value) is sampled
+at once. Each hemisphere gets n x n stratified, cosine-weighted divisions, n = sqrt(-ad x
+weight) (at least 7 with the cache on, 1 with -aa 0), mapped from the square to the disk by
+Shirley and Chiu's concentric map (Radiance's square2disk) and lifted onto the hemisphere
+about the oriented unperturbed normal. All sample rays of all hemispheres with the same n are
+traced together (nested ambient levels happen inside, through the materials). Then
+(samp_hemi / ambsupersamp / getambdiffs) super-samples go to the divisions whose neighbours
+differ most, and (doambient / ambHessian / eigenvectors / ambdirgrad / ambcorral) the
+Hessian of the irradiance gives the record's anisotropic radii and axes, the form-factor
+gradient the translational gradient, and the samples the rotational gradient.
+
+Everything is arrays of shape (G, n, n) for the G hemispheres of one division count; the
+only Python loops are over distinct division counts and, in the super-sampling budget,
+over the n x n divisions (Radiance's sequential allocation, vectorized across hemispheres).
+
+Differences from Radiance, deliberately: directions are jittered with numpy's generator
+instead of Radiance's quasi-random multisamp() and its used-sample "trade lot" that avoids
+near-coincident neighbours (ambcollision/trade_patchsamp); the sample distance is the first
+hit's (Radiance's raydistance prefers the mirror distance behind a mostly-specular
+surface); transmitted (back-side) ambient rays use pyrad's AMBIENT type (Radiance's TAMBIENT
+does not start a new reflection level).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pyrad.materials import Shading
+from pyrad.render.ambient.records import AVGREFL
+from pyrad.render.rays import AMBIENT, extinction, intensity, spawn
+
+FTINY = 1e-6
+FHUGE = 1e10
+MINADIV = 7            # least divisions per axis with the cache on
+MINSDIST = 0.2
+CIE = np.array([0.265074126, 0.670114631, 0.064811243])   # Radiance's pbright weights
+
+
+def pbright(color: np.ndarray) -> np.ndarray:
+    return color @ CIE
+
+
+@dataclass
+class HemisphereResult:
+    """What doambient() returns for each of H hemispheres."""
+
+    status: np.ndarray      # (H,) int: 0 failure, -1 value only, 1 value and gradients
+    value: np.ndarray       # (H,3) the sum of division values times their coefficients
+    uv: np.ndarray          # (H,2,3) tangent axes (eigenvectors of the Hessian)
+    radius: np.ndarray      # (H,2)
+    gpos: np.ndarray        # (H,2)
+    gdir: np.ndarray        # (H,2)
+    corral: np.ndarray      # (H,) uint32
+
+    @classmethod
+    def empty(cls, h: int) -> "HemisphereResult":
+        return cls(np.zeros(h, np.int64), np.zeros((h, 3)), np.zeros((h, 2, 3)),
+                   np.zeros((h, 2)), np.zeros((h, 2)), np.zeros((h, 2)),
+                   np.zeros(h, np.uint32))
+
+
+def division_count(ctx, rcol: np.ndarray, weight: np.ndarray, ray_weight: np.ndarray,
+                   cached: bool) -> np.ndarray:
+    """Radiance's samp_hemi(): divisions per axis (0: insignificant, no sampling)."""
+    p = ctx.params
+    d = intensity(rcol)
+    wt = np.abs(weight).astype(np.float64)
+    if not cached:
+        # avoid ray termination: fewer divisions where each sample's weight would be tiny
+        limit = d * 0.8 * ray_weight / (p.ambient_divisions * p.min_weight + 1e-20)
+        wt = np.where(wt > limit, limit, wt)
+    n = (np.sqrt(p.ambient_divisions * wt) + 0.5).astype(np.int64)
+    n = np.maximum(n, MINADIV if cached else 1)
+    return np.where(d <= FTINY, 0, n), wt
+
+
+def square_to_disk(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Shirley-Chiu concentric map of [0,1)^2 onto the unit disk (Radiance's square2disk)."""
+    a = 2.0 * x - 1.0
+    b = 2.0 * y - 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(a > -b, np.where(a > b, a, b), np.where(a < b, -a, -b))
+        phi = np.where(a > -b,
+                       np.where(a > b, (np.pi / 4) * (b / a), (np.pi / 4) * (2.0 - a / b)),
+                       np.where(a < b, (np.pi / 4) * (4.0 + b / a),
+                                np.where(b != 0.0, (np.pi / 4) * (6.0 - a / b), 0.0)))
+    phi = np.nan_to_num(phi)
+    r = r * 0.9999999999999
+    return r * np.cos(phi), r * np.sin(phi)
+
+
+def tangent_axes(rng, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A random unit tangent ux perpendicular to each normal, and uy = normal x ux
+    (Radiance's getperpendicular(ux, onrm, 1))."""
+    h = len(normal)
+    ux = np.zeros((h, 3))
+    todo = np.ones(h, bool)
+    while todo.any():
+        v = 0.5 - rng.random((int(todo.sum()), 3))
+        v -= np.einsum("ij,ij->i", v, normal[todo])[:, None] * normal[todo]
+        length = np.linalg.norm(v, axis=1)
+        good = length > 1e-3
+        idx = np.flatnonzero(todo)[good]
+        ux[idx] = v[good] / length[good, None]
+        todo[idx] = False
+    return ux, np.cross(normal, ux)
+
+
+# ----- tracing sample rays ------------------------------------------------------------------
+
+def trace_samples(ctx, shading: Shading, rows: np.ndarray, directions: np.ndarray,
+                  weight_coef: np.ndarray):
+    """Trace one ambient ray per entry of ``rows`` (a shading row) in ``directions``.
+
+    ``weight_coef`` (M,3) is the coefficient Radiance's rayorigin() sees (it sets the child's
+    weight and decides -lw/-lr termination). Returns (ok (M,), value (M,3), distance (M,)):
+    the ray's value times any Russian-roulette promotion factor (not times weight_coef)."""
+    m = len(rows)
+    parent = shading.rays.subset(rows)
+    parent.coef = np.ones((m, 3))
+    parent.slot = np.arange(m, dtype=np.int64)
+    p = ctx.params
+    child = spawn(parent, shading.t[rows], AMBIENT, shading.point[rows], directions,
+                  weight_coef, p.max_depth, p.min_weight, ctx.rng)
+    ok = np.zeros(m, bool)
+    value = np.zeros((m, 3))
+    distance = np.full(m, FHUGE)
+    if not len(child):
+        return ok, value, distance
+    index = child.slot
+    ok[index] = True
+    promotion = child.coef / np.where(weight_coef[index] > 0, weight_coef[index], 1.0)
+    found = _first_hits(ctx, child)
+    value[index] = found[0] * promotion
+    distance[index] = found[1]
+    return ok, value, distance
+
+
+def _first_hits(ctx, rays):
+    """Values and first-hit distances of rays: hits shaded directly, misses traced."""
+    n = len(rays)
+    hits = ctx.tracer.nearest(rays.origin, rays.direction, rays.tmax)
+    ctx.ray_count += n
+    value = np.zeros((n, 3))
+    distance = np.where(hits.hit, hits.t, FHUGE)
+    hit = np.flatnonzero(hits.hit)
+    if len(hit):
+        sub = rays.subset(hit)
+        shading = Shading(sub, hits.point[hit], hits.normal[hit], hits.t[hit],
+                          hits.surface[hit], hits.uv[hit])
+        v = ctx.shade_hits(shading)
+        if sub.cext.any():
+            v = v * extinction(sub.cext, hits.t[hit])
+        value[hit] = v
+    miss = np.flatnonzero(~hits.hit)
+    if len(miss):
+        value[miss] = ctx.evaluate(rays.subset(miss))   # distant sources, glow skies
+        ctx.ray_count -= 0
+    return value, distance
+
+
+# ----- the hemisphere calculation -------------------------------------------------------------
+
+def sample_hemispheres(ctx, shading: Shading, normal: np.ndarray, rcol: np.ndarray,
+                       weight: np.ndarray, cached: bool,
+                       want_dirgrad: np.ndarray | None = None,
+                       minarad: float = 0.0, maxarad: float = 1.0,
+                       scene_size: float = 1.0) -> HemisphereResult:
+    """Radiance's doambient() for H hemispheres.
+
+    ``normal`` (H,3): the oriented unperturbed normal (onrm; already negated for the back
+    side); ``rcol`` (H,3): the input colour (-aa 0: the material coefficient; cached: AVGREFL);
+    ``weight`` (H,): Radiance's wt (sign ignored here). With ``cached`` radii, gradients and
+    corral flags are computed; with -aa 0 only the rotational gradient where
+    ``want_dirgrad``."""
+    h = len(shading)
+    result = HemisphereResult.empty(h)
+    if h == 0:
+        return result
+    n, wt = division_count(ctx, rcol, weight, shading.rays.weight, cached)
+    for ns in np.unique(n[n > 0]):
+        group = np.flatnonzero(n == ns)
+        _sample_group(ctx, shading, group, int(ns), normal[group], rcol[group], wt[group],
+                      cached, None if want_dirgrad is None else want_dirgrad[group],
+                      minarad, maxarad, scene_size, result)
+    return result
+
+
+def _sample_group(ctx, shading, group, ns, onrm, rcol, wt, cached, want_dirgrad,
+                  minarad, maxarad, scene_size, result: HemisphereResult) -> None:
+    p = ctx.params
+    g = len(group)
+    acoef = rcol / (ns * ns)                               # (g,3)
+    ux, uy = tangent_axes(ctx.rng, onrm)
+    # one sample per division: i rows (y), j columns (x)
+    jitter = ctx.rng.random((g, ns, ns, 2))
+    i_idx = np.arange(ns)[None, :, None]
+    j_idx = np.arange(ns)[None, None, :]
+    sx, sy = square_to_disk((j_idx + jitter[..., 1]) / ns, (i_idx + jitter[..., 0]) / ns)
+    directions = _lift(sx, sy, ux, uy, onrm)               # (g,ns,ns,3)
+    rows = np.repeat(group, ns * ns)
+    weight_coef = np.full((g, 3), AVGREFL) if cached else acoef
+    wc = np.repeat(weight_coef, ns * ns, axis=0)
+    ok, value, distance = trace_samples(ctx, shading, rows, directions.reshape(-1, 3), wc)
+    coef = np.repeat(acoef, ns * ns, axis=0)
+    value = np.where(ok[:, None], value * coef, 0.0).reshape(g, ns, ns, 3)
+    ok = ok.reshape(g, ns, ns)
+    distance = distance.reshape(g, ns, ns)
+    recip = np.where(ok, 1.0 / np.maximum(distance, FTINY), 0.0)
+    clamp = 10.0 * scene_size + 1000.0
+    origin = shading.point[group]
+    points = origin[:, None, None, :] + directions * np.minimum(distance, clamp)[..., None]
+    sampled = ok.reshape(g, -1).sum(axis=1)
+    acol = value.reshape(g, -1, 3).sum(axis=1)
+    status = np.where(sampled == 0, 0, np.where(sampled < ns * ns, -1, 1))
+    # super-sampling where the divisions differ most
+    nss = (p.ambient_supersamples * wt + 0.5).astype(np.int64)
+    extra = (status == 1) & (sampled > MINADIV * MINADIV) & (nss >= 4 * ns)
+    if extra.any():
+        value = _supersample(ctx, shading, group, ns, extra, nss, value, recip, acoef,
+                             weight_coef, ux, uy, onrm, cached)
+        acol = value.reshape(g, -1, 3).sum(axis=1)
+    result.value[group] = acol
+    result.status[group] = np.where(status == 0, 0, -1)
+    full = status == 1
+    if cached:
+        analyse = full & (ns >= MINADIV)
+    else:
+        analyse = full & (ns >= MINADIV) & want_dirgrad
+    if not analyse.any():
+        return
+    a = np.flatnonzero(analyse)
+    _analyse(ctx, group[a], ns, value[a], recip[a], points[a], origin[a], onrm[a], ux[a],
+             uy[a], acol[a], wt[a], cached, minarad, maxarad, result)
+
+
+def _lift(sx, sy, ux, uy, onrm):
+    zd = np.sqrt(np.maximum(1.0 - sx * sx - sy * sy, 0.0))
+    d = (sx[..., None] * ux[:, None, None, :] + sy[..., None] * uy[:, None, None, :]
+         + zd[..., None] * onrm[:, None, None, :])
+    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+# ----- super-sampling (ambsupersamp, getambdiffs) ----------------------------------------------
+
+def division_differences(value: np.ndarray, acoef: np.ndarray) -> np.ndarray:
+    """Radiance's getambdiffs(): per-division variance estimates (g,ns,ns) from the squared
+    brightness differences with the 8 neighbours, corrected for missing neighbours and
+    blurred."""
+    g, ns = value.shape[:2]
+    normf = 1.0 / (pbright(acoef) + FTINY)[:, None, None]
+    b = pbright(value)
+    e = np.zeros((g, ns, ns))
+
+    def pair(b0, b1):
+        d2 = b0 - b1
+        return d2 * d2 * normf / (b0 + b1 + FTINY)
+
+    up = pair(b[:, 1:, :], b[:, :-1, :])          # (i,j) with (i-1,j)
+    e[:, 1:, :] += up
+    e[:, :-1, :] += up
+    left = pair(b[:, :, 1:], b[:, :, :-1])        # (i,j) with (i,j-1)
+    e[:, :, 1:] += left
+    e[:, :, :-1] += left
+    diag = pair(b[:, 1:, 1:], b[:, :-1, :-1])     # (i,j) with (i-1,j-1)
+    e[:, 1:, 1:] += diag
+    e[:, :-1, :-1] += diag
+    corr = np.ones((ns, ns))
+    corr[0, :] = corr[-1, :] = corr[:, 0] = corr[:, -1] = 6.0 / 5.0
+    corr[0, 0] = corr[0, -1] = corr[-1, 0] = corr[-1, -1] = 6.0 / 3.0
+    e *= corr
+    out = np.zeros_like(e)
+    inner = e[:, :-1, :-1]
+    out[:, :-1, :-1] += 0.5 * inner + 0.125 * (e[:, :-1, 1:] + e[:, 1:, :-1])
+    out[:, :-1, 1:] += 0.125 * inner
+    out[:, 1:, :-1] += 0.125 * inner
+    return out
+
+
+def supersample_counts(rng, earr: np.ndarray, budget: np.ndarray) -> np.ndarray:
+    """Radiance's ambsupersamp() budget: divisions in order, each getting its share of the
+    remaining count in proportion to its share of the remaining variance (g,ns,ns)."""
+    g = len(earr)
+    flat = earr.reshape(g, -1)
+    e2rem = flat.sum(axis=1)
+    cnt = budget.astype(np.int64).copy()
+    counts = np.zeros_like(flat, dtype=np.int64)
+    live = np.ones(g, bool)
+    for k in range(flat.shape[1]):
+        live &= (e2rem > FTINY) & (cnt > 0)
+        if not live.any():
+            break
+        with np.errstate(divide="ignore", invalid="ignore"):
+            want = (flat[:, k] / np.where(live, e2rem, 1.0) * cnt + rng.random(g))
+        want = np.where(live, np.floor(want), 0).astype(np.int64)
+        take = np.minimum(want, cnt)
+        counts[:, k] = take
+        cnt -= take
+        e2rem = e2rem - np.where(live, flat[:, k], 0.0)
+    return counts.reshape(earr.shape)
+
+
+def _supersample(ctx, shading, group, ns, extra, nss, value, recip, acoef, weight_coef,
+                 ux, uy, onrm, cached):
+    e = np.flatnonzero(extra)
+    earr = division_differences(value[e], acoef[e])
+    counts = supersample_counts(ctx.rng, earr, nss[e])       # (ge,ns,ns)
+    total = counts.reshape(-1)
+    if not total.sum():
+        return value
+    cell = np.repeat(np.arange(len(total)), total)           # flat (hemi, i, j) index
+    hemi, rest = np.divmod(cell, ns * ns)
+    i, j = np.divmod(rest, ns)
+    jitter = ctx.rng.random((len(cell), 2))
+    sx, sy = square_to_disk((j + jitter[:, 1]) / ns, (i + jitter[:, 0]) / ns)
+    zd = np.sqrt(np.maximum(1.0 - sx * sx - sy * sy, 0.0))
+    hg = e[hemi]
+    d = sx[:, None] * ux[hg] + sy[:, None] * uy[hg] + zd[:, None] * onrm[hg]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    ok, v, dist = trace_samples(ctx, shading, group[hg], d, weight_coef[hg])
+    v = np.where(ok[:, None], v * acoef[hg], 0.0)
+    # each division's value becomes the mean of its first and its good extra samples
+    sums = np.zeros((len(e) * ns * ns, 3))
+    np.add.at(sums, cell[ok], v[ok])
+    good = np.bincount(cell[ok], minlength=len(e) * ns * ns)
+    sub = value[e].reshape(-1, 3)
+    merged = (sub + sums) / (1.0 + good)[:, None]
+    value = value.copy()
+    value[e] = merged.reshape(len(e), ns, ns, 3)
+    # nearer distances replace the recorded reciprocal distance (the point stays the first)
+    near = np.zeros(len(e) * ns * ns)
+    np.maximum.at(near, cell[ok], 1.0 / np.maximum(dist[ok], FTINY))
+    flat_recip = recip[e].reshape(-1)
+    recip[e] = np.maximum(flat_recip, near).reshape(len(e), ns, ns)
+    return value
+
+
+# ----- Hessian, gradients, radii (ambHessian and friends) ----------------------------------------
+
+def _dot(a, b):
+    return np.einsum("...i,...i->...", a, b)
+
+
+def _edge_terms(r0, r1):
+    """Radiance's comp_fftri over arrays of edges: r0, r1 (...,3) from the sample origin."""
+    e = r1 - r0
+    rcp = np.cross(r0, r1)
+    rdot_cp = 1.0 / _dot(rcp, rcp)
+    dot_e = _dot(e, e)
+    dot_er = _dot(e, r0)
+    rdot_r = 1.0 / _dot(r0, r0)
+    rdot_r1 = 1.0 / _dot(r1, r1)
+    cosang = np.clip(_dot(r0, r1) * np.sqrt(rdot_r * rdot_r1), -1.0, 1.0)
+    i1 = np.arccos(cosang) * np.sqrt(rdot_cp)
+    i2 = (_dot(e, r1) * rdot_r1 - dot_er * rdot_r + dot_e * i1) * 0.5 * rdot_cp
+    j2 = (0.5 * (rdot_r - rdot_r1) - dot_er * i2) / dot_e
+    ri2ej2 = i2[..., None] * r0 + j2[..., None] * e
+    return dict(r0=r0, r1=r1, e=e, rcp=rcp, i1=i1, i2=i2, ri2ej2=ri2ej2)
+
+
+def _compose(va, vb):
+    """Radiance's compose_matrix: va vb^T + vb va^T (...,3,3)."""
+    return va[..., :, None] * vb[..., None, :] + vb[..., :, None] * va[..., None, :]
+
+
+def _edge_hessian(t, nrm):
+    """Radiance's comp_hessian (...,3,3); nrm broadcastable (...,3)."""
+    d1 = 1.0 / _dot(t["r0"], t["r0"])
+    d2 = 1.0 / _dot(t["r1"], t["r1"])
+    d3 = 1.0 / _dot(t["e"], t["e"])
+    d4 = _dot(t["e"], t["r0"])
+    i3 = (_dot(t["e"], t["r1"]) * d2 * d2 - d4 * d1 * d1 + 3.0 / d3 * t["i2"]) / \
+        (4.0 * _dot(t["rcp"], t["rcp"]))
+    j3 = 0.25 * d3 * (d1 * d1 - d2 * d2) - d4 * d3 * i3
+    k3 = d3 * (t["i2"] - i3 / d1 - 2.0 * d4 * j3)
+    ncp = np.cross(nrm, t["e"])
+    m1 = _compose(ncp, t["ri2ej2"])
+    m2 = _compose(t["r0"], t["r0"])
+    m3 = _compose(t["e"], t["e"])
+    m4 = _compose(t["r0"], t["e"])
+    nd = _dot(nrm, t["rcp"])
+    dd2 = -nd * t["i2"]
+    dd1 = 2.0 * nd
+    x = lambda a: a[..., None, None]          # noqa: E731
+    hess = m1 + x(dd1) * (x(i3) * m2 + x(k3) * m3 + 2.0 * x(j3) * m4)
+    hess = hess + x(dd2) * np.eye(3)
+    return hess * (-1.0 / np.pi)
+
+
+def _edge_gradient(t, nrm):
+    """Radiance's comp_gradient (...,3)."""
+    f1 = 2.0 * _dot(nrm, t["rcp"])
+    ncp = np.cross(nrm, t["e"])
+    return (0.5 / np.pi) * (t["i1"][..., None] * ncp + f1[..., None] * t["ri2ej2"])
+
+
+def _farthest(vals, recip, a, b, c):
+    """back_ambval: the value of the farthest (smallest reciprocal distance) of 3 samples."""
+    ra, rb, rc = recip[a], recip[b], recip[c]
+    va, vb, vc = vals[a], vals[b], vals[c]
+    return np.where(ra <= rb, np.where(ra <= rc, va, vc), np.where(rb <= rc, vb, vc))
+
+
+def hessian_and_gradient(points, origin, onrm, single, recip):
+    """ambHessian's sums over the triangles of the sample grid: Hessian (g,3,3) and
+    displacement gradient (g,3). points (g,ns,ns,3); single (g,ns,ns) the one-channel values."""
+    r = points - origin[:, None, None, :]
+    nrm = onrm[:, None, None, :]
+    horiz = _edge_terms(r[:, :, :-1], r[:, :, 1:])       # (i,j)->(i,j+1)
+    vert = _edge_terms(r[:, :-1, :], r[:, 1:, :])        # (i,j)->(i+1,j)
+    diag = _edge_terms(r[:, :-1, 1:], r[:, 1:, :-1])     # (i,j+1)->(i+1,j)
+    hh, hv, hd = (_edge_hessian(t, nrm) for t in (horiz, vert, diag))
+    gh, gv, gd = (_edge_gradient(t, nrm) for t in (horiz, vert, diag))
+    g_idx = np.arange(len(points))[:, None, None]
+    ns = points.shape[1]
+    i = np.arange(ns - 1)[None, :, None]
+    j = np.arange(ns - 1)[None, None, :]
+    # triangle A: (i,j) (i,j+1) (i+1,j);  triangle B: (i+1,j+1) (i+1,j) (i,j+1)
+    back_a = _farthest(single, recip, (g_idx, i, j), (g_idx, i, j + 1), (g_idx, i + 1, j))
+    back_b = _farthest(single, recip, (g_idx, i + 1, j + 1), (g_idx, i + 1, j),
+                       (g_idx, i, j + 1))
+    tri_a_h = hh[:, :-1, :] + hd - hv[:, :, :-1]
+    tri_b_h = -hh[:, 1:, :] - hd + hv[:, :, 1:]
+    tri_a_g = gh[:, :-1, :] + gd - gv[:, :, :-1]
+    tri_b_g = -gh[:, 1:, :] - gd + gv[:, :, 1:]
+    hess = (np.einsum("gij,gijab->gab", back_a, tri_a_h)
+            + np.einsum("gij,gijab->gab", back_b, tri_b_h))
+    grad = (np.einsum("gij,gija->ga", back_a, tri_a_g)
+            + np.einsum("gij,gija->ga", back_b, tri_b_g))
+    return hess, grad
+
+
+def eigen_radii(hess, ux, uy, maxarad):
+    """Radiance's eigenvectors(): radii (g,2) and axes (g,2,3) from the Hessian projected onto
+    the tangent plane; the smaller radius along the first axis."""
+    a = np.einsum("gij,gj->gi", hess, ux)
+    b = np.einsum("gij,gj->gi", hess, uy)
+    h00, h01 = _dot(ux, a), _dot(ux, b)
+    h10, h11 = _dot(uy, a), _dot(uy, b)
+    bq = -(h00 + h11) * 0.5
+    cq = h00 * h11 - h01 * h10
+    disc = bq * bq - cq
+    none = disc < -FTINY * FTINY
+    double = ~none & (disc <= FTINY * FTINY)
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    e0 = np.where(double, -bq, -bq - sq)
+    e1 = np.where(double, -bq, -bq + sq)
+    e0, e1 = np.abs(e0), np.abs(e1)
+    bad = none | (e0 <= FTINY * FTINY) | (e1 <= FTINY * FTINY)
+    big = np.maximum(e0, e1)
+    small = np.minimum(e0, e1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ra = np.stack([np.sqrt(np.sqrt(4.0 / big)), np.sqrt(np.sqrt(4.0 / small))], axis=1)
+    ra[bad] = maxarad
+    uv = np.stack([ux, uy], axis=1)
+    rotate = ~bad & (np.abs(h01) > FTINY)
+    if rotate.any():
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slope = (small - h00) / h01
+        xmag = np.sqrt(1.0 / (1.0 + slope * slope))
+        vb = xmag[:, None] * ux + (slope * xmag)[:, None] * uy
+        va = (slope * xmag)[:, None] * ux - xmag[:, None] * uy
+        uv[rotate, 0] = va[rotate]
+        uv[rotate, 1] = vb[rotate]
+    return ra, uv
+
+
+def direction_gradient(points, origin, onrm, single, uv):
+    """Radiance's ambdirgrad(): rotational gradient (g,2)."""
+    vd = points - origin[:, None, None, :]
+    gfact = single / _dot(onrm[:, None, None, :], vd)
+    s0 = -(_dot(uv[:, None, None, 1], vd) * gfact).sum(axis=(1, 2))
+    s1 = (_dot(uv[:, None, None, 0], vd) * gfact).sum(axis=(1, 2))
+    count = points.shape[1] * points.shape[2]
+    return np.stack([s0, s1], axis=1) / count
+
+
+def atan2a(v, u):
+    """Radiance's atan2a (atan2 with atan2(0,0) = 0)."""
+    return np.arctan2(v, u)
+
+
+def corral_flags(ns, recip, points, origin, uv, r0, r1, minarad, ambacc):
+    """Radiance's ambcorral(): flags of directions where a near occluder limits the record."""
+    g = len(recip)
+    flags = np.zeros(g, np.uint64)
+    if ns < 8:
+        return flags.astype(np.uint32)
+    max_d = 1.0 / (minarad * ambacc + 0.001)
+    ang_res = 0.5 * np.pi / ns
+    ang_step = ang_res / (int(16 / np.pi * ang_res) + 1.01)
+    lo, hi = ns >> 2, ns * 3 // 4
+    avg_d = recip[:, lo:hi, lo:hi].sum(axis=(1, 2)) * 4.0 / (ns * ns)
+    active = (avg_d * r0 < 1.0) & (avg_d < max_d)
+    border = np.zeros((ns, ns), bool)
+    border[0, :] = border[-1, :] = border[:, 0] = border[:, -1] = True
+    d = recip[:, border]                               # (g,B)
+    vec = points[:, border] - origin[:, None, :]
+    u = _dot(vec, uv[:, None, 0])
+    v = _dot(vec, uv[:, None, 1])
+    inside = ((r0[:, None] ** 2 * u * u + r1[:, None] ** 2 * v * v) * d * d > u * u + v * v)
+    use = active[:, None] & (d > FTINY) & (d < max_d) & inside
+    ang = atan2a(v, u)
+    a1 = ang - ang_res
+    steps = int(math.floor((2 * ang_res) / ang_step)) + 2
+    for k in range(steps):
+        a = a1 + k * ang_step
+        within = use & (a <= ang + ang_res)
+        a = a + 2.0 * np.pi * (a < 0)
+        bit = (16.0 / np.pi * a).astype(np.int64) & 63
+        bits = np.where(within, np.left_shift(np.uint64(1), bit.astype(np.uint64)),
+                        np.uint64(0))
+        flags |= np.bitwise_or.reduce(bits, axis=1)
+    return (flags & np.uint64(0xFFFFFFFF)).astype(np.uint32)
+
+
+def _analyse(ctx, rows, ns, value, recip, points, origin, onrm, ux, uy, acol, wt, cached,
+             minarad, maxarad, result: HemisphereResult) -> None:
+    """doambient() after sampling: normalised single-channel values, Hessian radii,
+    gradients, corral flags; writes status 1 rows of ``result``."""
+    ambacc = ctx.params.ambient_accuracy
+    mean = acol.mean(axis=1)
+    lit = mean > FTINY
+    dnorm = np.where(lit, 0.99 * (ns * ns) / np.where(lit, mean, 1.0), 0.0)
+    k = np.where(lit, 0.01, 1.0)
+    single = value.mean(axis=-1) * dnorm[:, None, None] + k[:, None, None]
+    result.status[rows] = 1
+    if not cached:
+        uv = np.stack([ux, uy], axis=1)
+        dg = direction_gradient(points, origin, onrm, single, uv)
+        dg[~lit] = 0.0
+        result.uv[rows] = uv
+        result.gdir[rows] = dg
+        return
+    hess, grad = hessian_and_gradient(points, origin, onrm, single, recip)
+    ra, uv = eigen_radii(hess, ux, uy, maxarad)
+    pg = np.stack([_dot(grad, uv[:, 0]), _dot(grad, uv[:, 1])], axis=1)
+    pg[~lit] = 0.0
+    dg = direction_gradient(points, origin, onrm, single, uv)
+    dg[~lit] = 0.0
+    # scale and clamp the radii (doambient)
+    with np.errstate(divide="ignore"):
+        for axis in (0, 1):
+            d = np.abs(pg[:, axis])
+            over = lit & (ra[:, axis] * d > 1.0)
+            ra[over, axis] = 1.0 / d[over]
+    ra[:, 0] = np.where(lit & (ra[:, 0] > ra[:, 1]), ra[:, 1], ra[:, 0])
+    small = ra[:, 0] < minarad
+    ra[small, 0] = minarad
+    ra[small, 1] = np.maximum(ra[small, 1], minarad)
+    scale = 1.0 / np.sqrt(np.abs(wt))
+    ra[:, 0] *= scale
+    ra[:, 1] = np.minimum(ra[:, 1] * scale, 2.0 * ra[:, 0])
+    over = ra[:, 1] > maxarad
+    ra[over, 1] = maxarad
+    ra[over, 0] = np.minimum(ra[over, 0], maxarad)
+    corral = corral_flags(ns, recip, points, origin, uv, ra[:, 0] * ambacc,
+                          ra[:, 1] * ambacc, minarad, ambacc)
+    corral[~lit] = 0
+    cap = pg[:, 0] ** 2 * ra[:, 0] ** 2 + pg[:, 1] ** 2 * ra[:, 1] ** 2
+    big = cap > 1.0
+    pg[big] /= np.sqrt(cap[big])[:, None]
+    result.uv[rows] = uv
+    result.radius[rows] = ra
+    result.gpos[rows] = pg
+    result.gdir[rows] = dg
+    result.corral[rows] = corral
