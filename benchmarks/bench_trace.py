@@ -4,7 +4,9 @@ the numba backend and the numpy reference, 1 vs 2 threads, and the first call's 
 Scene: a room (floor, walls, ceiling as boxes), a table and two boxes, three balls, and a
 genworm-like chain of 200 spheres joined by 200 cones (radius varying along a helix), all
 built here with numpy so the benchmark needs nothing but pyrad.  Rays: a 1000 x 1000 pinhole
-view looking into the room (1M primary rays).
+view looking into the room (1M primary rays).  Then the same on the real tutorial scene
+(scenes/scene.rad compiled by pyrad oconv, 1000 x 1000 rays of scenes/camera.vp), with shadow
+rays from its hit points.
 
     python benchmarks/bench_trace.py [--rays N] [--repeat K] [--no-reference]
 """
@@ -121,6 +123,51 @@ def report(label, tracer, origins, dirs, repeat):
     return hits
 
 
+def tutorial_scene_rays(side: int):
+    """The real tutorial scene (scenes/scene.rad through pyrad oconv) and side x side primary
+    rays of scenes/camera.vp."""
+    import pathlib
+    import subprocess
+    import sys
+    import tempfile
+    from pyrad.render.view import View
+    from pyrad.scene.compiled import load
+    scenes = pathlib.Path(__file__).resolve().parent.parent / "scenes"
+    with tempfile.TemporaryDirectory() as tmp:
+        octree = pathlib.Path(tmp) / "scene.oct"
+        with open(octree, "wb") as out:
+            subprocess.run([sys.executable, "-m", "pyrad", "oconv", "scene.rad"], cwd=scenes,
+                           stdout=out, check=True)
+        scene = load(str(octree))
+    view = View()
+    view.update_from_string((scenes / "camera.vp").read_text())
+    x, y = np.meshgrid((np.arange(side) + 0.5) / side, (np.arange(side) + 0.5) / side)
+    origins, dirs, _ = view.prepared().rays(x.ravel(), y.ravel())
+    return scene, origins, dirs
+
+
+def tutorial_report(side: int, reference: bool) -> None:
+    scene, origins, dirs = tutorial_scene_rays(side)
+    a = scene.arrays
+    print(f"tutorial scene (scenes/scene.rad, camera.vp), {len(origins)} primary rays; "
+          f"{len(a['triangles'])} triangles, {len(a['sphere_radius'])} spheres, "
+          f"{len(a['cone_r0'])} cones; shadow rays: from each hit toward one direction")
+    toward = np.array([0.3, 0.8, 0.5]) / np.linalg.norm([0.3, 0.8, 0.5])
+    runs = [("numba", 1), ("numba", 2)] + ([("numpy", 1)] if reference else [])
+    for backend, threads in runs:
+        tracer = Tracer.from_scene(scene, threads=threads)
+        tracer.backend = backend
+        tracer.nearest(origins[:100], dirs[:100])
+        tracer.occluded(origins[:100], dirs[:100], np.inf)
+        seconds, hits = timed(lambda: tracer.nearest(origins, dirs), 2 if backend == "numba" else 1)
+        shadow = np.broadcast_to(toward, dirs.shape)
+        shadow_s, _ = timed(lambda: tracer.occluded(hits.point, shadow, np.inf),
+                            2 if backend == "numba" else 1)
+        n = len(origins)
+        print(f"{backend}, {threads} thread(s), nearest: {n / seconds / 1e6:5.2f} Mrays/s; "
+              f"occluded (shadow rays): {n / shadow_s / 1e6:5.2f} Mrays/s")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rays", type=int, default=1_000_000)
@@ -147,6 +194,7 @@ def main() -> None:
             same = all(np.array_equal(getattr(ref, f), getattr(fast, f))
                        for f in ("kind", "primitive", "surface", "t", "point", "normal", "uv"))
             print(f"  numba and numpy hits identical: {same}")
+    tutorial_report(int(np.sqrt(args.rays)), not args.no_reference)
     tracer = tutorial_like_scene(1)
     tmax = np.full(n, np.inf)
     seconds, (t_tri, _) = timed(lambda: tracer._triangles_compiled(origins, dirs, tmax), 1)
