@@ -256,8 +256,9 @@ def random_scene(rng, backend, n_boxes=6, ns=25, nc=20, nr=8):
     else:
         verts, tris = np.vstack(verts), np.array(tris)
     return Tracer(verts, tris, surf, backend=backend,
-                  spheres=Spheres.from_arrays(rng.uniform(-8, 8, (ns, 3)), rng.uniform(0.2, 1.5, ns),
-                                              rng.random(ns) < 0.3, 100 + np.arange(ns)),
+                  spheres=Spheres.from_arrays(rng.uniform(-8, 8, (ns, 3)),
+                                              rng.uniform(0.2, 1.5, ns), rng.random(ns) < 0.3,
+                                              100 + np.arange(ns)),
                   cones=Cones.from_arrays(p0, p0 + rng.uniform(-3, 3, (nc, 3)), r0,
                                           np.where(rng.random(nc) < 0.5, r0,
                                                    rng.uniform(0.1, 1.5, nc)),
