@@ -35,6 +35,7 @@ from pyrad.image.header import PIXSTANDARD, RGBE_FORMAT, Resolution
 from pyrad.image.rgbe import encode_scanlines, float_to_rgbe
 from pyrad.render.picture_sampler import PixelTracer, render_rows
 from pyrad.render.rpict_options import MAXDIV, RpictOptions, parse_rpict_args
+from pyrad.render.srcdraw import source_drawer
 from pyrad.render.view import View, fit_resolution
 
 HELP = """\
@@ -158,9 +159,16 @@ class Rpict:
                 first_row = out.salvage(recover)
                 if hres > 0 and vres > 0:
                     progress.report_start(first_row)
+                    # Radiance's drawsources: paint light sources smaller than -ps pixels
+                    # into each finished block (pyrad.render.srcdraw; None with -dv-)
+                    drawer = source_drawer(ctx, tracer.view, hres, vres, opts.pixel_sample,
+                                           first_row)
                     for block in render_rows(tracer, hres, vres, opts.pixel_sample,
                                              opts.pixel_threshold, opts.zfile is not None,
                                              first_row):
+                        if drawer is not None:
+                            drawer.draw(block.rgb, block.rows_done - len(block.rgb),
+                                        block.distance if opts.zfile is not None else None)
                         out.write(block.rgb, block.distance)
                         progress.update(block.rows_done)
                 progress.finish()
