@@ -124,26 +124,38 @@ def render(scene: Scene | PathLike | Iterable[PathLike], view: ViewSpec = None,
     the size follows rpict's rules (the view's aspect fits within x by y). ``header`` has the
     lines rpict writes (its options, VIEW=, FORMAT ...).
     """
+    refused = [_FILE_OPTIONS[k] for k in options if k in _FILE_OPTIONS]
+    if refused:
+        raise UsageError("render() returns the picture: " + ", ".join(refused)
+                         + " is for the command line (pyrad rpict)")
+    compiled = scene if isinstance(scene, Scene) else load_scene(scene)
+    return render_words(compiled, _view_words(view) + option_words(options))
+
+
+def render_words(scene: Scene, words: list[str]) -> tuple[np.ndarray, Header]:
+    """render() for rpict's option words as typed (``['-vf', 'camera.vp', '-x', '400']``),
+    no scene word; used by render() and by pyrad rview."""
     from pyrad.commands.rpict import Rpict
     from pyrad.diagnostics import warn
     from pyrad.render.integrator import RenderContext
     from pyrad.render.picture_sampler import PixelTracer, render_rows
     from pyrad.render.rpict_options import parse_rpict_args
 
-    refused = [_FILE_OPTIONS[k] for k in options if k in _FILE_OPTIONS]
-    if refused:
-        raise UsageError("render() returns the picture: " + ", ".join(refused)
-                         + " is for the command line (pyrad rpict)")
-    compiled = scene if isinstance(scene, Scene) else load_scene(scene)
-    opts = parse_rpict_args(_view_words(view) + option_words(options))
+    opts = parse_rpict_args(list(words))
     if opts.print_defaults or opts.print_version:
         raise UsageError("render(): -defaults and -version are command-line options")
+    if opts.scene is not None:
+        raise UsageError(f"render(): '{opts.scene}' is not an option (pass the scene itself)")
+    for name, value in (("-o", opts.output), ("-z", opts.zfile), ("-r", opts.recover),
+                        ("-e", opts.error_file)):
+        if value is not None:
+            raise UsageError(f"render() returns the picture: {name} is for pyrad rpict")
     rpict = Rpict(opts)                      # rpict's own checks (-ab, -pm, -pd, ...)
     picture_view, hres, vres, pixel_aspect = rpict._picture_geometry(None)
-    header = rpict._header(compiled, picture_view, pixel_aspect)
+    header = rpict._header(scene, picture_view, pixel_aspect)
     if hres <= 0 or vres <= 0:
         return np.zeros((max(vres, 0), max(hres, 0), 3), np.float32), header
-    ctx = RenderContext(compiled, opts.params.copy())
+    ctx = RenderContext(scene, opts.params.copy())
     tracer = PixelTracer(ctx, picture_view.prepared(), hres, vres, opts.pixel_jitter,
                          seed=opts.params.seed, warn=warn)
     blocks = [block.rgb for block in render_rows(tracer, hres, vres, opts.pixel_sample,
