@@ -27,7 +27,7 @@ from pyrad.geometry.quadratic import FTINY
 
 # error_model="numpy": float division by zero gives inf/nan as in numpy, never an exception.
 JIT = dict(cache=True, nogil=True, error_model="numpy")
-STACK_SIZE = 128   # depth-first stack: a median-split tree over 2**120 primitives fits
+STACK_SIZE = 128   # depth-first stack: the tree's depth is at most 48 SAH levels + log2(count)
 SPHERE_FAMILY, CONE_FAMILY, RING_FAMILY = 0, 1, 2
 
 
