@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pyrad.diagnostics import warn
 from pyrad.errors import PyradError, SceneError
 from pyrad.materials import Shading, register_material
 from pyrad.render.rays import REFLECTED, SHADOW, SPECULAR, TRANS, spawn
@@ -87,6 +88,9 @@ def oriented_normal(shading: Shading, flip: np.ndarray):
         n = ron[t] + pert[t]
         length = np.linalg.norm(n, axis=1)
         bad = length == 0.0          # Radiance warns "illegal normal perturbation", keeps ron
+        if bad.any():
+            warn(f"illegal normal perturbation on {int(bad.sum())} hit(s): the texture cancels "
+                 "the surface normal; the unperturbed normal is used")
         n[~bad] /= length[~bad, None]
         n[bad] = ron[t][bad]
         d = shading.rays.direction[t]
