@@ -224,7 +224,8 @@ def test_first_computed_scanline_is_never_drawn(scenes):
     drawer.draw(rgb, 0)
     assert rgb.max() > 1.5                   # drawn once the row is below the first one
     drawer_recovering = SourceDrawer(ctx, view.prepared(), 100, 100, 1, first_row=5)
-    assert list(drawer_recovering._bands(0, 99))[0] == (93, 1)
+    assert list(drawer_recovering._bands(0, 93))[0] == (93, 1)
+    assert list(drawer_recovering._bands(0, 99)) == []      # rows from the first one up
 
 
 # ---------------------------------------------------------------------------------------------
@@ -313,3 +314,22 @@ def test_dv_off_makes_no_drawer(scenes):
     ctx = RenderContext(load(scenes["sun"][0]), params)
     view = parse_view_words(SUN_VIEWS["v"].split()).prepared()
     assert source_drawer(ctx, view, 100, 100, 4) is None
+
+
+def test_bars_are_radiances(scenes):
+    """_bands gives render()'s bars: ypos = top - k*ystep, the last one ending at row 0."""
+    from pyrad.scene.compiled import load
+    ctx = RenderContext(load(scenes["sun"][0]), RenderParams.for_rpict())
+    view = parse_view_words(SUN_VIEWS["v"].split()).prepared()
+    for vres, ps in ((100, 4), (37, 7), (10, 1), (5, 16)):
+        drawer = SourceDrawer(ctx, view, 100, vres, ps)
+        step = (ps * 99 + 70) // 140
+        expected = []                           # rpict.c's loop, step by step
+        ypos = vres - 1 - step
+        while ypos > -step:
+            if ypos < 0:
+                step += ypos
+                ypos = 0
+            expected.append((ypos, step))
+            ypos -= step
+        assert list(drawer._bands(0, vres - 2)) == expected

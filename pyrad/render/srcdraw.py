@@ -337,44 +337,52 @@ class SourceDrawer:
         if not self.sources:
             return
         rows = rgb.shape[0]
-        y_high = self.vres - 1 - first_row                 # y of the block's top row
-        y_low = y_high - rows + 1
-        for band_low, band_size in self._bands(y_low, y_high):
-            for drawn in self.sources:
-                self._draw_in_band(drawn, band_low, band_size, y_low, y_high, rgb, distance)
+        block_top = self.vres - 1 - first_row                # y of rgb's first row
+        y_low, y_high = block_top - rows + 1, min(block_top, self.top - 1)
+        # source by source (a pixel lies in one bar, so this is Radiance's order per pixel),
+        # only over the bars the source's rows meet
+        for drawn in self.sources:
+            low = max(y_low, int(drawn.outline[:, 1].min() * self.vres) - 1)
+            high = min(y_high, int(drawn.outline[:, 1].max() * self.vres) + 1)
+            bands = np.array(list(self._bands(low, high)), np.int64).reshape(-1, 2)
+            if len(bands):
+                self._draw_source(drawn, bands, y_low, y_high, block_top, rgb, distance)
 
     def _bands(self, y_low: int, y_high: int):
-        """Radiance's bars (ypos, size) below the first computed scanline, as render() steps
-        them (the last one shortened to end at row 0), that meet the rows y_low..y_high."""
+        """Radiance's bars (ypos, size) that meet the rows y_low..y_high: render() steps
+        ypos = top - k*ystep (k = 1, 2, ...) down from the first computed scanline, the last
+        bar shortened to end at row 0."""
         step = self.ystep
-        ypos = self.top - step
-        while ypos > -step:
-            size = step
-            if ypos < 0:
-                size, ypos = step + ypos, 0
-            if ypos + size - 1 < y_low:
-                return
-            if ypos <= y_high:
-                yield ypos, size
-            ypos -= step
+        if y_high < y_low or y_high >= self.top or y_high < 0:
+            return
+        first = -(-(self.top - y_high) // step)            # bar of the highest row
+        last = -(-(self.top - max(y_low, 0)) // step)
+        for k in range(first, last + 1):
+            ypos = self.top - k * step
+            yield (ypos, step) if ypos >= 0 else (0, step + ypos)
 
-    def _draw_in_band(self, drawn, band_low, band_size, y_low, y_high, rgb, distance):
+    def _draw_source(self, drawn, bands, y_low, y_high, block_top, rgb, distance):
+        """One source in the bars ``bands`` (B,2: ypos, size), all bars at once: its outline
+        clipped to each bar, then to each pixel of that bar's bounding box."""
         hres, vres = self.hres, self.vres
-        verts, count = clip_box(drawn.outline[None], np.array([len(drawn.outline)]), 0.0, 1.0,
-                                band_low / vres, (band_low + band_size) / vres)
-        if count[0] == 0:
+        nv = len(drawn.outline)
+        polys, count = clip_box(np.broadcast_to(drawn.outline, (len(bands), nv, 2)).copy(),
+                                np.full(len(bands), nv), 0.0, 1.0, bands[:, 0] / vres,
+                                (bands[:, 0] + bands[:, 1]) / vres)
+        x_lo, x_hi, y_lo, y_hi = self._pixel_boxes(polys, count, bands)
+        y_lo, y_hi = np.maximum(y_lo, y_low), np.minimum(y_hi, y_high)
+        xs, ys, owner = [], [], []
+        for b in np.flatnonzero((count > 0) & (x_lo <= x_hi) & (y_lo <= y_hi)).tolist():
+            gx, gy = np.meshgrid(np.arange(x_lo[b], x_hi[b] + 1),
+                                 np.arange(y_lo[b], y_hi[b] + 1))
+            xs.append(gx.ravel())
+            ys.append(gy.ravel())
+            owner.append(np.full(gx.size, b))
+        if not xs:
             return
-        poly = verts[0, :count[0]]
-        x_lo, x_hi, y_lo, y_hi = self._pixel_box(poly, band_low, band_size)
-        y_lo, y_hi = max(y_lo, y_low), min(y_hi, y_high)
-        if x_lo > x_hi or y_lo > y_hi:
-            return
-        xs, ys = np.meshgrid(np.arange(x_lo, x_hi + 1), np.arange(y_lo, y_hi + 1))
-        xs, ys = xs.ravel(), ys.ravel()
-        n = len(xs)
-        pieces, piece_count = clip_box(np.broadcast_to(poly, (n, *poly.shape)).copy(),
-                                       np.full(n, len(poly)), xs / hres, (xs + 1.0) / hres,
-                                       ys / vres, (ys + 1.0) / vres)
+        xs, ys, owner = np.concatenate(xs), np.concatenate(ys), np.concatenate(owner)
+        pieces, piece_count = clip_box(polys[owner], count[owner], xs / hres,
+                                       (xs + 1.0) / hres, ys / vres, (ys + 1.0) / vres)
         some = piece_count > 0
         if not some.any():
             return
@@ -385,22 +393,28 @@ class SourceDrawer:
         if not seen.any():
             return
         xs, ys, share, value, reach = xs[seen], ys[seen], share[seen], value[seen], reach[seen]
-        row = y_high - ys                   # rgb rows run top first
+        row = block_top - ys                # rgb rows run top first
         self._blend(rgb, distance, row, xs, share, value, reach)
 
-    def _pixel_box(self, poly, band_low, band_size):
-        """drawsources' bounding box of a polygon in pixels (its FTINY rounding included)."""
+    def _pixel_boxes(self, polys, count, bands):
+        """drawsources' pixel bounding box of each bar's polygon, FTINY rounding included.
+        Radiance updates the box vertex by vertex; that ends at the extreme vertices' values
+        (int() of a monotone function), bounded by the bar's initial box."""
         hres, vres = self.hres, self.vres
-        x_lo, x_hi, y_lo, y_hi = hres, 0, band_low + band_size, band_low
-        for px, py in poly:
-            if x_lo / hres > px:
-                x_lo = int(px * hres + FTINY)
-            if x_hi / hres < px:
-                x_hi = int(px * hres - FTINY)
-            if y_lo / vres > py:
-                y_lo = int(py * vres + FTINY)
-            if y_hi / vres < py:
-                y_hi = int(py * vres - FTINY)
+        live = np.arange(polys.shape[1])[None, :] < count[:, None]
+        px, py = polys[:, :, 0], polys[:, :, 1]
+        x_min = np.where(live, px, np.inf).min(axis=1)
+        x_max = np.where(live, px, -np.inf).max(axis=1)
+        y_min = np.where(live, py, np.inf).min(axis=1)
+        y_max = np.where(live, py, -np.inf).max(axis=1)
+        empty = count == 0                   # no box: callers skip these bars
+        x_min, x_max, y_min, y_max = (np.where(empty, 0.0, v) for v in (x_min, x_max, y_min,
+                                                                      y_max))
+        top = bands[:, 0] + bands[:, 1]
+        x_lo = np.minimum(hres, np.trunc(x_min * hres + FTINY).astype(np.int64))
+        x_hi = np.maximum(0, np.trunc(x_max * hres - FTINY).astype(np.int64))
+        y_lo = np.minimum(top, np.trunc(y_min * vres + FTINY).astype(np.int64))
+        y_hi = np.maximum(bands[:, 0], np.trunc(y_max * vres - FTINY).astype(np.int64))
         return x_lo, x_hi, y_lo, y_hi
 
     def _source_values(self, index: int, centre: np.ndarray):
