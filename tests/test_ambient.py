@@ -1,0 +1,289 @@
+"""The ambient calculation (-ab, -aa, -ad, -as, -ar, -av, -aw, -ae/-ai): analytic results,
+Radiance's rtrace as the oracle, cache against no cache, determinism."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from pyrad.render.ambient.cache import AmbientCache, radius_limits, scene_cube
+from pyrad.render.ambient.records import AmbientRecords
+from pyrad.render.ambient.sampling import division_differences, square_to_disk
+from pyrad.render.integrator import RenderContext
+from pyrad.render.params import RenderParams
+from pyrad.render.rays import RayBatch
+from pyrad.scene.compile import compile_scene
+from pyrad.scene.reader import read_scene_text
+
+SKY_PLANE = """
+void glow sky 0 0 4 1 1 1 0
+sky source s 0 0 4 0 0 1 180
+void plastic white 0 0 5 .5 .5 .5 0 0
+void plastic grey 0 0 5 .3 .3 .3 0 0
+white polygon floor 0 0 12 -100 -100 0 100 -100 0 100 100 0 -100 100 0
+"""
+
+ROOM = """
+void plastic wall 0 0 5 .6 .6 .6 0 0
+void plastic redwall 0 0 5 .7 .2 .2 0 0
+void light bulb 0 0 3 50 50 50
+wall polygon floor 0 0 12 0 0 0  0 3 0  4 3 0  4 0 0
+wall polygon ceiling 0 0 12 0 0 2.5  4 0 2.5  4 3 2.5  0 3 2.5
+wall polygon south 0 0 12 0 0 0  4 0 0  4 0 2.5  0 0 2.5
+wall polygon north 0 0 12 0 3 0  0 3 2.5  4 3 2.5  4 3 0
+wall polygon east 0 0 12 4 0 0  4 3 0  4 3 2.5  4 0 2.5
+redwall polygon west 0 0 12 0 0 0  0 0 2.5  0 3 2.5  0 3 0
+wall sphere blocker 0 0 4 2.5 1.5 0.6 0.4
+bulb sphere lamp 0 0 4 2 1.5 2.1 0.1
+"""
+
+
+def context(text, **options):
+    params = RenderParams.for_rtrace()
+    params.direct_jitter = 0.0
+    params.direct_sampling = 0.0
+    for name, value in options.items():
+        setattr(params, name, value)
+    return RenderContext(compile_scene(read_scene_text(text, "t.rad")), params)
+
+
+def down_rays(n, seed=1, height=1.0):
+    rng = np.random.default_rng(seed)
+    origin = np.column_stack([rng.uniform(-5, 5, n), rng.uniform(-5, 5, n), np.full(n, height)])
+    return RayBatch.primary(origin, np.tile([0.0, 0.0, -1.0], (n, 1)))
+
+
+def room_rays(n, seed):
+    rng = np.random.default_rng(seed)
+    origin = np.array([2.0, 1.5, 1.2]) + rng.uniform(-0.5, 0.5, (n, 3))
+    direction = rng.normal(size=(n, 3))
+    direction /= np.linalg.norm(direction, axis=1)[:, None]
+    return origin, direction
+
+
+def grey(v):
+    return v @ np.array([0.265074126, 0.670114631, 0.064811243])
+
+
+# ----- analytic ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("accuracy", [0.0, 0.1])
+def test_plane_under_uniform_sky_sees_pi_times_radiance(accuracy):
+    """E = pi L under a uniform sky, so a Lambertian plane of reflectance rho shows rho L."""
+    ctx = context(SKY_PLANE, ambient_bounces=1, ambient_accuracy=accuracy,
+                  ambient_divisions=256, ambient_supersamples=0)
+    values = ctx.trace(down_rays(200))
+    assert np.all(np.isfinite(values))
+    assert np.allclose(values, 0.5, rtol=2e-3)
+
+
+def test_sky_plane_with_grey_occluder_analytic():
+    """A grey patch of the sky's view: a tall wall halves the sky for points at its foot."""
+    text = SKY_PLANE + "grey polygon wall 0 0 12 0 -100 0  0 100 0  0 100 100  0 -100 100\n"
+    ctx = context(text, ambient_bounces=1, ambient_accuracy=0.0, ambient_divisions=4096,
+                  ambient_supersamples=0)
+    # at the foot of an infinite vertical wall the floor sees half the sky (E = pi L / 2)
+    # and the wall's foot (radiance 0.3 x 1 x the wall's own irradiance: half sky + floor)
+    origin = np.array([[0.01, 0.0, 1.0]])
+    value = ctx.trace(RayBatch.primary(origin, [[0.0, 0.0, -1.0]]))[0, 0]
+    # one bounce: the wall is seen only by its direct (-av 0) light: none, so 0.5 x 0.5
+    assert value == pytest.approx(0.25, rel=0.03)
+
+
+@pytest.mark.parametrize("bounces", [1, 2, pytest.param(3, marks=pytest.mark.slow)])
+def test_furnace_sphere_geometric_series(bounces):
+    """Inside a sphere of reflectance rho lit by a small central lamp the wall radiance after
+    N bounces is rho E0 / pi (1 + rho + ... + rho^N), E0 = Le pi r^2 / R^2 (uniform)."""
+    rho, radius, lamp, le = 0.5, 2.0, 0.05, 100.0
+    text = f"""
+void plastic inside 0 0 5 {rho} {rho} {rho} 0 0
+void light bulb 0 0 3 {le} {le} {le}
+inside bubble ball 0 0 4 0 0 0 {radius}
+bulb sphere lamp 0 0 4 0 0 0 {lamp}
+"""
+    ctx = context(text, ambient_bounces=bounces, ambient_accuracy=0.15, ambient_divisions=256,
+                  ambient_supersamples=64, ambient_resolution=32)
+    rng = np.random.default_rng(3)
+    d = rng.normal(size=(100, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    origin = np.tile([0.0, 0.0, 0.3], (100, 1))
+    values = ctx.trace(RayBatch.primary(origin, d))
+    e0 = le * math.pi * lamp ** 2 / radius ** 2
+    expected = rho * e0 / math.pi * sum(rho ** k for k in range(bounces + 1))
+    assert np.all(np.isfinite(values))
+    assert values.mean() == pytest.approx(expected, rel=0.03)
+    assert np.abs(values / expected - 1).max() < 0.1
+
+
+# ----- options ------------------------------------------------------------------------------------
+
+def test_no_bounces_gives_ambient_value_and_negative_is_off():
+    for bounces in (0, -2):
+        ctx = context(SKY_PLANE, ambient_bounces=bounces, ambient_value=(0.2, 0.1, 0.4))
+        values = ctx.trace(down_rays(5))
+        assert np.allclose(values, [0.1, 0.05, 0.2])
+
+
+def test_zero_divisions_is_off():
+    ctx = context(SKY_PLANE, ambient_bounces=1, ambient_divisions=0, ambient_value=(1, 1, 1))
+    assert np.allclose(ctx.trace(down_rays(5)), 0.5)
+
+
+@pytest.mark.parametrize("include,listed,computed", [
+    (False, ["white"], False), (False, ["grey"], True), (True, ["white"], True),
+    (True, ["grey"], False)])
+def test_exclude_and_include_lists(include, listed, computed):
+    ctx = context(SKY_PLANE, ambient_bounces=1, ambient_accuracy=0.0, ambient_divisions=64,
+                  ambient_value=(0.2, 0.2, 0.2), ambient_include=include, ambient_list=listed)
+    values = ctx.trace(down_rays(5))
+    assert np.allclose(values, 0.5 if computed else 0.1, rtol=0.01)
+
+
+def test_ambient_value_weight_averages_record_values():
+    """-aw N: the default value becomes the log-average of -av (weight N) and the records'
+    values darkened by AVGREFL (Radiance's dumbamb), where the cache cannot compute."""
+    ctx = context(SKY_PLANE, ambient_bounces=1, ambient_accuracy=0.1, ambient_divisions=64,
+                  ambient_value=(0.2, 0.2, 0.2), ambient_value_weight=2,
+                  ambient_include=False, ambient_list=[])
+    ctx.trace(down_rays(20))
+    engine = ctx._ambient_engine
+    count = engine.cache.log_count
+    assert count > 0
+    expected = math.exp((2 * math.log(0.2) + count * math.log(1.0) + count * math.log(0.5))
+                        / (2 + count))
+    got = engine._default(np.ones((1, 3)))
+    assert got[0, 0] == pytest.approx(expected, rel=1e-3)
+
+
+def test_radius_limits_follow_setambres():
+    assert radius_limits(10.0, 64) == (10.0 / 64, 2.0)
+    assert radius_limits(10.0, 5000) == pytest.approx((10.0 / 5000, 64 * 10.0 / 5000))
+    assert radius_limits(10.0, 0) == pytest.approx((10e-6, 2.0))
+
+
+def test_same_seed_same_result_and_finite():
+    one = context(ROOM, ambient_bounces=2, ambient_accuracy=0.2, ambient_divisions=64,
+                  ambient_supersamples=16, seed=7)
+    two = context(ROOM, ambient_bounces=2, ambient_accuracy=0.2, ambient_divisions=64,
+                  ambient_supersamples=16, seed=7)
+    o, d = room_rays(100, 5)
+    a = one.trace(RayBatch.primary(o, d))
+    b = two.trace(RayBatch.primary(o, d))
+    assert np.all(np.isfinite(a))
+    assert np.array_equal(a, b)
+    rec = one._ambient_engine.cache.all_records()
+    assert len(rec) > 0
+    for field in ("position", "normal", "udir", "radius", "gpos", "gdir", "value"):
+        assert np.all(np.isfinite(getattr(rec, field)))
+    assert np.all(rec.radius[:, 0] <= rec.radius[:, 1] + 1e-6)
+    assert np.all(rec.radius[:, 1] <= one._ambient_engine.cache.maxarad + 1e-6)
+
+
+# ----- pieces against literal transcriptions ------------------------------------------------
+
+def test_square_to_disk_is_area_preserving_onto_the_disk():
+    rng = np.random.default_rng(0)
+    x, y = rng.random(200000), rng.random(200000)
+    sx, sy = square_to_disk(x, y)
+    r2 = sx * sx + sy * sy
+    assert r2.max() < 1.0
+    # uniform on the disk: r^2 uniform, angles uniform
+    assert np.histogram(r2, bins=10, range=(0, 1))[0].std() < 0.02 * 20000
+
+
+def _getambdiffs_literal(v, acoef):
+    """Radiance's getambdiffs() as written (loops), for one hemisphere."""
+    ns = v.shape[0]
+    normf = 1.0 / (grey(acoef) + 1e-6)
+    b = grey(v)
+    ep = np.zeros((ns, ns))
+    for i in range(ns):
+        for j in range(ns):
+            def add(i1, j1):
+                d2 = (b[i, j] - b[i1, j1]) ** 2 * normf / (b[i, j] + b[i1, j1] + 1e-6)
+                ep[i, j] += d2
+                ep[i1, j1] += d2
+            if i:
+                add(i - 1, j)
+            if not j:
+                continue
+            add(i, j - 1)
+            if i:
+                add(i - 1, j - 1)
+    for (i, j) in [(0, 0), (0, ns - 1), (ns - 1, 0), (ns - 1, ns - 1)]:
+        ep[i, j] *= 2.0
+    for k in range(1, ns - 1):
+        for (i, j) in [(k, 0), (k, ns - 1), (0, k), (ns - 1, k)]:
+            ep[i, j] *= 6.0 / 5.0
+    out = np.zeros((ns, ns))
+    for i in range(ns - 1):
+        for j in range(ns - 1):
+            out[i, j] += 0.5 * ep[i, j] + 0.125 * (ep[i, j + 1] + ep[i + 1, j])
+            out[i, j + 1] += 0.125 * ep[i, j]
+            out[i + 1, j] += 0.125 * ep[i, j]
+    return out
+
+
+def test_division_differences_match_getambdiffs():
+    rng = np.random.default_rng(4)
+    v = rng.random((3, 9, 9, 3))
+    acoef = rng.random((3, 3)) * 0.1
+    got = division_differences(v, acoef)
+    for g in range(3):
+        assert np.allclose(got[g], _getambdiffs_literal(v[g], acoef[g]))
+
+
+# ----- against Radiance's rtrace ----------------------------------------------------------------
+
+def _rtrace_both(radiance, tmp_path, options, n, seed):
+    from conftest import run_pyrad
+    (tmp_path / "room.rad").write_text(ROOM)
+    theirs = tmp_path / "room.oct"
+    theirs.write_bytes(radiance.run("oconv", "room.rad", cwd=tmp_path).stdout)
+    ours = tmp_path / "room.pyoct"
+    ours.write_bytes(run_pyrad("oconv", "room.rad", cwd=tmp_path, check=True).stdout)
+    o, d = room_rays(n, seed)
+    rays = "".join(" ".join(f"{x:.6f}" for x in row) + "\n" for row in np.hstack([o, d]))
+    args = ["-h", "-ov", "-u+", "-ds", "0", "-dj", "0", "-lr", "8", "-lw", "1e-4", *options]
+    r1 = radiance.run("rtrace", *args, theirs, input=rays.encode(), cwd=tmp_path).stdout
+    time.sleep(1.1)          # Radiance's -u+ seeds from the clock (seconds)
+    r2 = radiance.run("rtrace", *args, theirs, input=rays.encode(), cwd=tmp_path).stdout
+    p = run_pyrad("rtrace", *args, ours, input=rays.encode(), cwd=tmp_path, check=True).stdout
+    load = lambda b: grey(np.loadtxt(b.decode().splitlines()).reshape(-1, 3))  # noqa: E731
+    a, b, c = load(r1), load(r2), load(p)
+    keep = (a > 0) & (a < 40)              # not the lamp itself
+    return a[keep], b[keep], c[keep]
+
+
+def _rel_rms(x, y):
+    return float(np.sqrt(np.mean(((x - y) / ((x + y) / 2)) ** 2)))
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("bounces", [1, 2])
+def test_room_against_rtrace_without_cache(radiance, tmp_path, bounces):
+    """-aa 0 -ad 1024 -as 0: per-point values within Radiance's own seed-to-seed spread."""
+    a, b, c = _rtrace_both(radiance, tmp_path, ["-ab", str(bounces), "-aa", "0", "-ad", "1024",
+                                                "-as", "0"], 40, 11)
+    spread = _rel_rms(a, b)
+    assert np.all(np.isfinite(c))
+    assert _rel_rms(c, (a + b) / 2) < max(1.5 * spread, 0.01)
+    assert c.mean() == pytest.approx((a.mean() + b.mean()) / 2, rel=0.01)
+
+
+@pytest.mark.oracle
+@pytest.mark.slow
+def test_room_cache_error_like_radiance(radiance, tmp_path):
+    """Cache on (-aa 0.1 -ar 64 -ad 1024 -as 512) against cache off: pyrad's difference is
+    held to Radiance's own cache-against-no-cache difference on the same points."""
+    cached = ["-ab", "1", "-aa", "0.1", "-ar", "64", "-ad", "1024", "-as", "512"]
+    exact = ["-ab", "1", "-aa", "0", "-ad", "1024", "-as", "0"]
+    ra, _, pa = _rtrace_both(radiance, tmp_path, cached, 600, 12)
+    rb, _, pb = _rtrace_both(radiance, tmp_path, exact, 600, 12)
+    theirs = _rel_rms(ra, rb)
+    ours = _rel_rms(pa, pb)
+    assert ours < 1.5 * theirs + 0.003
+    assert pa.mean() == pytest.approx(ra.mean(), rel=0.01)
