@@ -65,7 +65,8 @@ def run_command(command: str, argv: list[str]) -> int:
         print(module.HELP.rstrip())
         return 0
     try:
-        return int(module.main(argv) or 0)
+        with _quiet_floating_point():
+            return int(module.main(argv) or 0)
     except PyradError as exc:
         print(f"pyrad {command}: error: {exc}", file=sys.stderr)
         return exc.exit_status
@@ -76,6 +77,18 @@ def run_command(command: str, argv: list[str]) -> int:
         # The reader of our output went away (e.g. `| head`): not an error worth a message.
         _silence_stdout()
         return 1
+
+
+def _quiet_floating_point():
+    """Overflow and invalid operations are handled where values are used (patterns fall back,
+    pictures are clamped), so numpy's own RuntimeWarnings would only be noise on stderr.
+    The warnings filter covers worker threads too (numpy's errstate is per thread)."""
+    import warnings
+
+    import numpy as np
+    warnings.filterwarnings("ignore", category=RuntimeWarning, module=r"numpy(\.|$)")
+    warnings.filterwarnings("ignore", category=RuntimeWarning, module=r"pyrad(\.|$)")
+    return np.errstate(all="ignore")
 
 
 def _silence_stdout() -> None:

@@ -96,9 +96,6 @@ def test_infinite_perturbation_is_left_out_with_a_warning(tmp_path):
     finite_picture(picture)
 
 
-@pytest.mark.xfail(strict=True, reason="exp(1000*Nx) perturbations overflow in np.linalg.norm "
-                   "(pyrad/materials/normal.py oriented_normal): numpy's RuntimeWarning "
-                   "'overflow encountered in multiply' reaches stderr, no pyrad warning")
 def test_overflowing_perturbation_gives_no_stray_warning(tmp_path):
     oconv, rpict, picture = render(tmp_path, textured_ball("texfunc", "4 exp(1000*Nx) 0 0 . 0 0"))
     assert rpict.returncode == 0
@@ -106,14 +103,11 @@ def test_overflowing_perturbation_gives_no_stray_warning(tmp_path):
     only_pyrad_messages(oconv, rpict)
 
 
-@pytest.mark.xfail(strict=True, reason="colour values beyond float32 (exp(1000*Nx) ~ 1e300) "
-                   "overflow in pyrad/image/rgbe.py float_to_rgbe's float32 cast: numpy's "
-                   "'overflow encountered in cast' reaches stderr; PixelTracer._finite only "
-                   "catches values already non-finite in float64")
 def test_overflowing_colour_gives_no_stray_warning(tmp_path):
     oconv, rpict, picture = render(tmp_path, textured_ball("colorfunc", "4 exp(1000*Nx) 1 1 . 0 0"))
     assert rpict.returncode == 0
-    finite_picture(picture)
+    # Colours beyond what RGBE holds are clamped to its largest value, never Inf or NaN.
+    assert picture is not None and np.isfinite(picture).all()
     only_pyrad_messages(oconv, rpict)
 
 

@@ -525,18 +525,13 @@ def _open_error_file(opts: Options) -> None:
     sys.stderr = stream
 
 
-def _seed(params: RenderParams) -> None:
-    # -u+: Radiance seeds its generator from the clock; -u-: the same numbers every run
-    params.seed = int.from_bytes(os.urandom(8), "little") if params.uncorrelated else 0
-
-
 def make_context(opts: Options, scene):
     from pyrad.materials import MATERIALS, load_plugins
     from pyrad.render.integrator import RenderContext
     load_plugins()
     if opts.params.irradiance and "plastic" not in MATERIALS:
         raise PyradError("-i needs the plastic material model, which is not available")
-    _seed(opts.params)
+    opts.params.draw_seed()
     return RenderContext(scene, opts.params, threads=opts.threads)
 
 

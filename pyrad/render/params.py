@@ -13,6 +13,7 @@ values, photon maps -ap/-am) are rejected with a message naming them rather than
 from __future__ import annotations
 
 import dataclasses
+import os
 from dataclasses import dataclass, field
 
 from pyrad.errors import UsageError
@@ -68,6 +69,11 @@ class RenderParams:
                    direct_sampling=0.2, direct_relays=2, max_depth=-10,
                    ambient_accuracy=0.1, ambient_resolution=256, ambient_divisions=1024,
                    ambient_supersamples=512)
+
+    def draw_seed(self) -> None:
+        """-u+: a fresh seed each run (Radiance seeds from the clock); -u-: the same numbers
+        every run (seed 0), so repeated runs give identical pictures."""
+        self.seed = int.from_bytes(os.urandom(8), "little") if self.uncorrelated else 0
 
     def copy(self) -> "RenderParams":
         return dataclasses.replace(self, ambient_list=list(self.ambient_list))

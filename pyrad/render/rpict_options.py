@@ -124,6 +124,7 @@ def parse_rpict_args(argv: list[str]) -> RpictOptions:
     opts.scene = rest[0] if rest and rest[0] != "-" else None
     if opts.pixel_sample < 1:
         opts.pixel_sample = 1
+    opts.params.draw_seed()
     return opts
 
 
