@@ -66,9 +66,12 @@ class Shading:
         return normal, cos
 
     def subset(self, index) -> "Shading":
-        return Shading(self.rays.subset(index), self.point[index], self.normal[index],
-                       self.t[index], self.surface[index], self.uv[index],
-                       self.pcol[index], self.pert[index])
+        """The rows selected by a mask or index array (copies) or a slice (views); a mask
+        selecting every row counts as a slice."""
+        from pyrad.render.rays import selection, take_rows
+        index = selection(index)
+        return Shading(self.rays.subset(index), *(take_rows(a, index) for a in (
+            self.point, self.normal, self.t, self.surface, self.uv, self.pcol, self.pert)))
 
 
 def raynormal(normal: np.ndarray, pert: np.ndarray, direction: np.ndarray,

@@ -23,7 +23,8 @@ import numpy as np
 from pyrad.errors import SceneError
 from pyrad.materials import MATERIALS, PATTERNS, Shading, load_plugins, unsupported
 from pyrad.render.params import RenderParams
-from pyrad.render.rays import PRIMARY, SHADOW, TRANS, RayBatch, extinction, spawn
+from pyrad.render.rays import (PRIMARY, SHADOW, TRANS, RayBatch, extinction, spawn,
+                               take_rows)
 from pyrad.render.trace import Tracer
 from pyrad.scene.compiled import Scene
 
@@ -31,6 +32,14 @@ FHUGE = 1e10          # Radiance's "infinite" distance, for points on distant so
 MAX_BATCH = 1 << 18   # rays traced at once: bounds the memory of one step
 IRRADIANCE_MATERIAL = ("plastic", (np.pi, np.pi, np.pi, 0.0, 0.0))   # Radiance's "Lamb"
 SCATTER_MIN = 8192    # rows from which summing into slots by bincount beats np.add.at
+
+
+def modifier_order(modifiers: np.ndarray) -> np.ndarray:
+    """Stable order of hits by modifier index (numpy's stable sort of 16-bit integers is a
+    radix sort, several times faster than of 64-bit ones)."""
+    if len(modifiers) and -(1 << 15) <= modifiers.min() and modifiers.max() < (1 << 15):
+        return np.argsort(modifiers.astype(np.int16), kind="stable")
+    return np.argsort(modifiers, kind="stable")
 
 
 def add_to_slots(result: np.ndarray, slot: np.ndarray, value: np.ndarray) -> None:
@@ -194,10 +203,10 @@ class RenderContext:
             # one gather puts the hits in modifier order: every group is then a slice (views)
             index = np.flatnonzero(hit)
             modifiers = self.scene.arrays["surface_modifier"][hits.surface[index]]
-            order = np.argsort(modifiers, kind="stable")
+            order = modifier_order(modifiers)
             index, modifiers = index[order], modifiers[order]
-            shading = Shading(rays.subset(index), hits.point[index], hits.normal[index],
-                              hits.t[index], hits.surface[index], hits.uv[index])
+            shading = Shading(rays.subset(index), *(take_rows(a, index) for a in (
+                hits.point, hits.normal, hits.t, hits.surface, hits.uv)))
             self._shade_sorted(shading, modifiers)
 
     def _take_pending(self) -> RayBatch:
@@ -227,7 +236,7 @@ class RenderContext:
 
     def _shade_groups(self, shading: Shading, modifiers: np.ndarray) -> None:
         if len(modifiers) > 1 and (modifiers[1:] < modifiers[:-1]).any():
-            order = np.argsort(modifiers, kind="stable")
+            order = modifier_order(modifiers)
             shading, modifiers = shading.subset(order), modifiers[order]
         self._shade_sorted(shading, modifiers)
 

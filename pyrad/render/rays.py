@@ -69,8 +69,10 @@ class RayBatch:
 
     def subset(self, index) -> "RayBatch":
         """The rays selected by a boolean mask or an index array (copies), or by a slice
-        (views of this batch's arrays: cheap, but writing into them writes into this batch)."""
-        return RayBatch(*(getattr(self, name)[index] for name in FIELD_NAMES))
+        (views of this batch's arrays: cheap, but writing into them writes into this batch).
+        A mask that selects every ray is taken as a slice: no copy."""
+        index = selection(index)
+        return RayBatch(*(take_rows(getattr(self, name), index) for name in FIELD_NAMES))
 
     @staticmethod
     def concatenate(batches: list["RayBatch"]) -> "RayBatch":
@@ -83,9 +85,26 @@ class RayBatch:
 FIELD_NAMES = tuple(f.name for f in fields(RayBatch))
 
 
+def selection(index):
+    """``index`` for take_rows: a slice stays, a boolean mask becomes the row numbers it
+    selects, or a slice when it selects everything (views instead of copies: the common
+    case of "every ray but the few that ...")."""
+    if isinstance(index, np.ndarray) and index.dtype == np.bool_:
+        return slice(None) if index.all() else np.flatnonzero(index)
+    return index
+
+
+def take_rows(array: np.ndarray, index) -> np.ndarray:
+    """array[index] along the first axis; np.take for row numbers (several times faster
+    than fancy indexing on (N,3) arrays)."""
+    if isinstance(index, slice):
+        return array[index]
+    return np.take(array, index, axis=0)
+
+
 def intensity(color: np.ndarray) -> np.ndarray:
     """Radiance's intens(): the largest component of each colour (N,3) -> (N,)."""
-    return np.max(color, axis=-1)
+    return np.maximum(np.maximum(color[..., 0], color[..., 1]), color[..., 2])
 
 
 def extinction(cext: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -142,7 +161,9 @@ def spawn(parent: RayBatch, parent_t: np.ndarray, rtype: int, origin: np.ndarray
 def _extinction_estimate(cext: np.ndarray, t: np.ndarray) -> np.ndarray:
     """rayorigin()'s weight factor: exp(-re) with re = smallest cext times the parent's
     length, applied only when re > 0.1 (0 beyond 92)."""
-    least = np.min(cext, axis=1)
+    if not cext.any():
+        return np.ones(len(t))
+    least = np.minimum(np.minimum(cext[:, 0], cext[:, 1]), cext[:, 2])
     if not (least > 0).any():
         return np.ones(len(t))
     re = np.where(least > 0, least * np.where(np.isfinite(t), t, 1e10), 0.0)
