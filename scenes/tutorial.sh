@@ -25,6 +25,7 @@ done
 mkdir -p "$work"
 cd "$work"
 cp "$here/scene.rad" "$here/camera.vp" "$here/sunset_sky.rad" .
+chmod u+w scene.rad camera.vp sunset_sky.rad    # the copies are edited and replaced below
 # angmap.cal ships with pyrad, not with Radiance: the current directory is searched first.
 if [ -f "$here/../cal/angmap.cal" ] && [ ! -f angmap.cal ]; then
     cp "$here/../cal/angmap.cal" .
