@@ -51,6 +51,7 @@ def atomic_output(path: str | os.PathLike | None) -> Iterator[BinaryIO]:
     except OSError as exc:
         raise PyradError(f"cannot write '{target}': {exc.strerror}") from None
     try:
+        os.fchmod(fd, 0o666 & ~_current_umask())   # mkstemp makes 0600; outputs are ordinary files
         with os.fdopen(fd, "wb") as stream:
             yield stream
         os.replace(tmp_name, target)
@@ -58,3 +59,9 @@ def atomic_output(path: str | os.PathLike | None) -> Iterator[BinaryIO]:
         with contextlib.suppress(OSError):
             os.unlink(tmp_name)
         raise
+
+
+def _current_umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
