@@ -149,6 +149,8 @@ class Rpict:
         from pyrad.render.integrator import RenderContext
         started = time.time()
         ctx = RenderContext(scene, opts.params.copy())
+        from pyrad.render.ambient.ambfile import open_for_render
+        open_for_render(ctx, "rpict", opts.scene)   # -af: a wrong file is refused now
         header = self._header(scene, view, pixel_aspect)
         tracer = PixelTracer(ctx, view.prepared(), hres, vres, opts.pixel_jitter,
                              want_distance=opts.zfile is not None, seed=opts.params.seed,

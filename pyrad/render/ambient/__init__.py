@@ -25,6 +25,7 @@ import math
 import numpy as np
 
 from pyrad.materials import Shading
+from pyrad.render.ambient.ambfile import attach_ambient_file, save_records
 from pyrad.render.ambient.cache import AmbientCache
 from pyrad.render.ambient.records import AVGREFL, AmbientRecords
 from pyrad.render.ambient.sampling import pbright, sample_hemispheres
@@ -38,6 +39,8 @@ class AmbientEngine:
         self.ctx = ctx
         self.params = ctx.params
         self.cache = AmbientCache(ctx.scene, ctx.params)
+        # -af: the ambient file's records join the cache (pyrad.render.ambient.ambfile)
+        self.ambient_file = attach_ambient_file(ctx, self.cache)
         self.level = 0                  # Radiance's static rdepth in multambient
         self._listed = None
 
@@ -196,6 +199,7 @@ class AmbientEngine:
                                  weight=weight[s], radius=res.radius[s], gpos=res.gpos[s],
                                  gdir=res.gdir[s], corral=res.corral[s], value=acol[s])
             self.cache.add_records(rec)
+            save_records(self.ambient_file, self.cache, rec)    # -af: appended, others' read
             # a textured row sees its record extrapolated to its perturbed normal
             tex = np.einsum("ij,ij->i", rec.normal, normal[s]) < 0.9999
             if tex.any():
