@@ -267,7 +267,7 @@ def decode_records(data: bytes) -> tuple[AmbientRecords, int]:
 def _ambval_ok(position, ndir, udir, weight, radius, gpos, gdir, value) -> np.ndarray:
     """Radiance's ambvalOK() per record."""
     def bad(a):
-        return ((a < -FHUGE) | (a > FHUGE) | ~np.isfinite(a)).reshape(len(a), -1).any(axis=1)
+        return ((a < -FHUGE) | (a > FHUGE) | ~np.isfinite(a)).any(axis=tuple(range(1, a.ndim)))
     ok = ~bad(position) & (ndir != 0) & (udir != 0)
     ok &= (weight > 0.0) & (weight <= 1.0)
     ok &= ((radius > 0.0) & (radius < FHUGE)).all(axis=1)
