@@ -4,7 +4,6 @@ second render, two processes sharing a file, refusal of a foreign file, damaged 
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import textwrap
@@ -251,6 +250,8 @@ def test_two_processes_share_one_file(tmp_path):
         assert b"corrupted" not in err
     stats = [json.loads(out) for out, _ in outs]
     assert all(s["written"] > 0 for s in stats)
+    # whichever ran second took in (at start-up or at a sync) records the other made
+    assert sum(s["read"] for s in stats) > 0
     assert record_count(path) == sum(s["written"] for s in stats)
     data = path.read_bytes()
     records, good = decode_records(data[parse_header(data, str(path)).size:])
@@ -259,7 +260,7 @@ def test_two_processes_share_one_file(tmp_path):
 
 # ----- refusal ------------------------------------------------------------------------------------
 
-def test_refuses_other_options_and_other_scene(tmp_path):
+def test_refuses_other_options_and_other_scene(tmp_path, capsys):
     path = str(tmp_path / "a.amb")
     scene = scene_of()
     AmbientFile.open(path, scene, params()).close()
@@ -271,6 +272,9 @@ def test_refuses_other_options_and_other_scene(tmp_path):
         AmbientFile.open(path, scene, params(ambient_accuracy=0.1, ambient_divisions=256))
     with pytest.raises(PyradError, match=r"-ae/-ai"):
         AmbientFile.open(path, scene, params(ambient_include=False, ambient_list=["red"]))
+    with AmbientFile.open(path, scene, params(direct_relays=3, max_depth=4)):
+        pass                                        # settings outside the ambient ones warn
+    assert "-dr 1 in the file, 3 now; -lr 7 in the file, 4 now" in capsys.readouterr().err
     other = scene_of(SCENE.replace("0.5 -1 0.6 0.6", "0.5 -1 0.6 0.7"))
     assert scene_fingerprint(other) != scene_fingerprint(scene)
     assert scene_fingerprint(scene_of()) == scene_fingerprint(scene)
@@ -301,7 +305,7 @@ def test_rpict_refuses_a_foreign_file_before_rendering(tmp_path):
     assert (tmp_path / "a.amb").read_bytes() == before
 
 
-# ----- damage ---------------------------------------------------------------------------------------
+# ----- damage ------------------------------------------------------------------------------------
 
 def test_truncated_and_corrupted_tails_are_cut_with_a_warning(tmp_path, capsys):
     path = tmp_path / "t.amb"
