@@ -1,0 +1,221 @@
+"""The ambient calculation (-ab) in whole pictures, against Radiance 6 (issue "Ambient bounces").
+
+Measure: Radiance's own picture comparison (tests/picture_compare.py: both pictures reduced by
+the oracle's `pfilt -1 -r 1 -x 128 -y 128 -pa 1`, RMS of radcompare's relative differences).
+Stochastic renders are compared with converged references and held to Radiance's own error at
+the same settings or to Radiance's spread between seeds (DESIGN.md, "Conformance").
+
+1. The tutorial's IBL scene (scenes/scene_ibl.rad) lit by an overcast-sky angular-map probe
+   that Radiance makes (tests/ibl_probe.py), at the tutorial's settings and converged.
+2. -ab 2 and -ab 3 on the traditional scene (scenes/scene.rad), converged.
+3. Stability over five -u+ seeds at the tutorial's settings; no NaN or Inf anywhere.
+
+Sizes (the slow pass must stay well under 30 minutes on 2 cores): final pictures -x 128 -y 128
+(128x85 with camera.vp's 60x40 view, which is also what the measure reduces to), references
+3x supersampled (384x256). Radiance's pictures are rendered once per session (ReferenceStore,
+keyed by command line) and shared by the tests.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+import ibl_probe as ibl
+import picture_compare as pc
+from conftest import SCENES
+
+SIZE = 128
+pytestmark = [pytest.mark.oracle]
+
+
+# ---------------------------------------------------------------------------------------------
+# fixtures: the session's store of Radiance pictures, the two staged scenes
+@pytest.fixture(scope="session")
+def store(radiance, tmp_path_factory):
+    return ibl.ReferenceStore(radiance, tmp_path_factory.mktemp("radiance_references"))
+
+
+class Staged:
+    """A scene staged in a scratch directory, compiled by both engines."""
+
+    def __init__(self, radiance, work, scene_name, depends):
+        self.work = work
+        self.radiance_octree = pc.radiance_oconv(radiance, work, scene_name)
+        self.pyrad_octree = pc.pyrad_oconv(work, scene_name)
+        self.digest = ibl.scene_digest(work, depends)
+        self.reduced_cache: dict = {}
+
+    def reduced(self, radiance, picture):
+        """The measure's 128 reduction of a picture (decoded by Radiance), computed once."""
+        if picture not in self.reduced_cache:
+            values = pc.reduce_picture(radiance, picture, self.work)
+            assert np.all(np.isfinite(values)), f"{picture.name}: NaN or Inf after pfilt"
+            self.reduced_cache[picture] = values
+        return self.reduced_cache[picture]
+
+    def compare(self, radiance, reference, test) -> pc.Comparison:
+        return pc.compare_arrays(self.reduced(radiance, reference), self.reduced(radiance, test))
+
+
+@pytest.fixture(scope="module")
+def ibl_scene(radiance, tmp_path_factory):
+    work = tmp_path_factory.mktemp("ambient_ibl")
+    scene = ibl.stage_ibl_scene(radiance, work)
+    return Staged(radiance, work, scene.name, [scene.name, ibl.PROBE_NAME, "camera.vp"])
+
+
+@pytest.fixture(scope="module")
+def traditional_scene(radiance, tmp_path_factory):
+    work = pc.stage_scene([SCENES / "scene.rad", SCENES / "camera.vp"],
+                          tmp_path_factory.mktemp("ambient_traditional"))
+    return Staged(radiance, work, "scene.rad", ["scene.rad", "camera.vp"])
+
+
+def pyrad_picture(staged: Staged, args, name: str):
+    return pc.pyrad_rpict(staged.pyrad_octree, args, staged.work / f"{name}.hdr")
+
+
+def pyrad_converged(staged: Staged, settings, name: str):
+    big = pyrad_picture(staged, [*settings, *ibl.converged_view(SIZE)], f"{name}_big")
+    return pc.pyrad_pfilt(big, ibl.CONVERGED_FILTER, staged.work / f"{name}.hdr")
+
+
+def assert_finite_picture(radiance, picture):
+    """Every pixel of the picture itself (not only its reduction) decodes to finite values."""
+    values = pc.picture_values(radiance, picture)
+    assert values.size and np.all(np.isfinite(values)), f"{picture.name}: NaN or Inf"
+
+
+IBL_CONVERGED = ["-ab", "1", *ibl.CONVERGED_AMBIENT]
+TUTORIAL_FINAL = [*ibl.TUTORIAL, *ibl.final_view(SIZE)]
+
+
+# ---------------------------------------------------------------------------------------------
+# the probe itself: both engines read Radiance's probe the same way (fast, deterministic)
+def test_overcast_probe_is_what_angmap_expects(radiance, ibl_scene):
+    """The probe's centre is the tutorial's +z horizon, its top the zenith (brightest), its
+    bottom the ground; the corners outside the 360-degree circle are black."""
+    probe = pc.picture_values(radiance, ibl_scene.work / ibl.PROBE_NAME)
+    n = probe.shape[0]
+    grey = probe.mean(axis=2)
+    def at_altitude(degrees):            # on the vertical through the centre (south)
+        return grey[int(round(n / 2 - 0.5 - degrees / 360.0 * n)), n // 2]
+    # CIE overcast: (1 + 2 sin(altitude)) / 3 of the zenith; gensky's ground is uniform,
+    # 0.8 * 7/9 / pi ~ 0.1556 of the zenith (its "ground ambient level" line)
+    for altitude in (10.0, 30.0, 60.0, 88.0):
+        expected = (1.0 + 2.0 * np.sin(np.radians(altitude))) / 3.0
+        assert at_altitude(altitude) == pytest.approx(expected, rel=0.03), altitude
+    assert at_altitude(-10.0) == pytest.approx(0.1556, rel=0.03)
+    assert at_altitude(-60.0) == pytest.approx(0.1556, rel=0.03)
+    assert grey[0, 0] == 0.0 and grey[-1, -1] == 0.0
+
+
+def test_ibl_scene_deterministic_settings_agree(radiance, ibl_scene):
+    """-ab 0 (no ambient) through the probe: mirrors and the crystal show the same probe.
+    Catches a probe or scene mix-up before the expensive tests."""
+    args = ["-ab", "0", "-x", 64, "-y", 64, "-vf", "camera.vp", "-ps", 1, "-pj", 0, "-ss", 0,
+            "-st", 0, "-lr", 8, "-lw", 0]
+    theirs = pc.radiance_rpict(radiance, ibl_scene.radiance_octree, args,
+                               ibl_scene.work / "ab0_radiance.hdr")
+    ours = pyrad_picture(ibl_scene, args, "ab0_pyrad")
+    result = pc.compare_pictures(radiance, theirs, ours, ibl_scene.work)
+    print(f"\nIBL -ab 0 deterministic: {result}")
+    assert result.passes(rms_limit=0.02)
+
+
+# ---------------------------------------------------------------------------------------------
+# 1. the tutorial's IBL scene
+@pytest.mark.slow
+def test_ibl_tutorial_settings_error_no_worse_than_radiances(radiance, store, ibl_scene):
+    """At the tutorial's settings pyrad's distance to the converged reference is no larger
+    than Radiance's own tutorial-settings render's."""
+    s = ibl_scene
+    reference = store.converged(s.radiance_octree, s.digest, [*IBL_CONVERGED, "-u-"], SIZE)
+    theirs = store.rpict(s.radiance_octree, s.digest, [*TUTORIAL_FINAL, "-u-"])
+    ours = pyrad_picture(s, [*TUTORIAL_FINAL, "-u-"], "ibl_tutorial_pyrad")
+    assert_finite_picture(radiance, ours)
+    radiance_error = s.compare(radiance, reference, theirs)
+    pyrad_error = s.compare(radiance, reference, ours)
+    print(f"\nIBL tutorial settings {SIZE}px vs converged: Radiance {radiance_error}  "
+          f"pyrad {pyrad_error}  ratio {pyrad_error.rms / radiance_error.rms:.3f}")
+    assert pyrad_error.rms <= radiance_error.rms
+
+
+@pytest.mark.slow
+def test_ibl_converged_matches_radiances_seed_spread(radiance, store, ibl_scene):
+    """pyrad converged against Radiance converged: no more than 1.2x the difference between
+    two Radiance converged renders with different seeds (-u- and -u+)."""
+    s = ibl_scene
+    first = store.converged(s.radiance_octree, s.digest, [*IBL_CONVERGED, "-u-"], SIZE)
+    second = store.converged(s.radiance_octree, s.digest, [*IBL_CONVERGED, "-u+"], SIZE,
+                             tag="seed 1")
+    ours = pyrad_converged(s, [*IBL_CONVERGED, "-u-"], "ibl_converged_pyrad")
+    assert_finite_picture(radiance, ours)
+    spread = s.compare(radiance, first, second)
+    against = [s.compare(radiance, ref, ours) for ref in (first, second)]
+    ours_rms = float(np.mean([c.rms for c in against]))
+    print(f"\nIBL converged {SIZE}px: Radiance seeds {spread}; pyrad vs Radiance "
+          f"{[str(c) for c in against]}; ratio {ours_rms / spread.rms:.3f}")
+    assert ours_rms <= 1.2 * spread.rms
+
+
+# ---------------------------------------------------------------------------------------------
+# 2. more bounces on the traditional scene
+# Converged here means the cache at fine settings rather than none: without a cache -ab 3
+# costs ~ad^3 rays a pixel. -pj 0 (stratified pixels) for the reason given in
+# tests/test_tutorial_conformance.py (the sun seen through specular chains).
+MULTIBOUNCE = ["-aa", "0.05", "-ad", "1024", "-as", "512", "-ar", "1024", "-lw", "1e-4",
+               "-ss", "8", "-pj", "0"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("bounces", [2, 3])
+def test_traditional_scene_more_bounces_converged(radiance, store, traditional_scene, bounces):
+    s = traditional_scene
+    settings = ["-ab", bounces, *MULTIBOUNCE]
+    first = store.converged(s.radiance_octree, s.digest, [*settings, "-u-"], SIZE)
+    second = store.converged(s.radiance_octree, s.digest, [*settings, "-u+"], SIZE,
+                             tag="seed 1")
+    ours = pyrad_converged(s, [*settings, "-u-"], f"ab{bounces}_converged_pyrad")
+    assert_finite_picture(radiance, ours)
+    spread = s.compare(radiance, first, second)
+    against = [s.compare(radiance, ref, ours) for ref in (first, second)]
+    ours_rms = float(np.mean([c.rms for c in against]))
+    print(f"\n-ab {bounces} converged {SIZE}px: Radiance seeds {spread}; pyrad vs Radiance "
+          f"{[str(c) for c in against]}; ratio {ours_rms / spread.rms:.3f}")
+    assert all(c.passes() for c in against)
+    assert ours_rms <= 1.2 * spread.rms
+
+
+# ---------------------------------------------------------------------------------------------
+# 3. stability over seeds
+SEEDS = 5
+
+
+def seed_spreads(reduced: list[np.ndarray]) -> list[float]:
+    """Each run's RMS relative difference from the mean of the runs (all reduced pictures)."""
+    mean = np.mean(reduced, axis=0)
+    return [pc.compare_arrays(mean, r).rms for r in reduced]
+
+
+@pytest.mark.slow
+def test_ibl_tutorial_settings_stable_over_seeds(radiance, store, ibl_scene):
+    """Five -u+ runs each: pyrad's per-run spread (RMS from the runs' mean) is no larger than
+    Radiance's, on average and at its worst; every pyrad picture is finite."""
+    s = ibl_scene
+    args = [*TUTORIAL_FINAL, "-u+"]
+    theirs = [store.rpict(s.radiance_octree, s.digest, args, tag=f"seed {i}")
+              for i in range(SEEDS)]
+    ours = [pyrad_picture(s, args, f"ibl_seed{i}_pyrad") for i in range(SEEDS)]
+    for picture in ours:
+        assert_finite_picture(radiance, picture)
+    radiance_spread = seed_spreads([s.reduced(radiance, p) for p in theirs])
+    pyrad_spread = seed_spreads([s.reduced(radiance, p) for p in ours])
+    assert len({p.read_bytes() for p in ours}) == SEEDS, "-u+ runs gave identical pictures"
+    print(f"\nIBL tutorial settings, {SEEDS} seeds: Radiance spreads "
+          f"{np.round(radiance_spread, 4).tolist()} pyrad {np.round(pyrad_spread, 4).tolist()}")
+    assert np.mean(pyrad_spread) <= np.mean(radiance_spread)
+    assert max(pyrad_spread) <= max(radiance_spread)
