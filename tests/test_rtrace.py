@@ -307,7 +307,7 @@ def test_bad_input_is_one_clear_error(tmp_path):
              (["-or"], b"'r'"), (["-o"], b"empty output"), (["-fx"], b"bad format"),
              (["-fac", "-ovL"], b"only with -ov"), (["-I", "-oN"], b"require some value"),
              (["-n", "0"], b"number of processes"), (["-te", "m"], b"-te"),
-             (["-pRGB"], b"unknown option")]
+             (["-pXYZ"], b"-pXYZ: only RGB")]
     for args, message in usage:
         result = run_pyrad("rtrace", *args, octree, input=b"")
         assert result.returncode == 2 and message in result.stderr, (args, result.stderr)

@@ -10,6 +10,13 @@ from pyrad.options import expand_option_files, parse_float
 from pyrad.streams import open_input, read_input_bytes
 
 
+# Radiance ra_tiff options for TIFF variants pyrad does not write or read.
+_TIFF_ONLY = {"-z": "LZW compression", "-L": "SGILOG compression",
+              "-l": "SGILOG24 compression", "-f": "32-bit float output",
+              "-w": "16-bit output", "-b": "8-bit greyscale output",
+              "-x": "XYZE output from -r"}
+
+
 def run(kind: str, argv: list[str]) -> int:
     args = expand_option_files(argv)
     exposure, gamma, reverse, bits = 1.0, None, False, 8
@@ -31,6 +38,9 @@ def run(kind: str, argv: list[str]) -> int:
         elif word == "-r":
             reverse = True
             i += 1
+        elif kind == "tiff" and word in _TIFF_ONLY:
+            raise UsageError(f"option {word} ({_TIFF_ONLY[word]}) is not supported by "
+                             "pyrad ra_tiff")
         else:
             raise UsageError(f"unknown option '{word}' (see -help)")
     files = args[i:]

@@ -102,6 +102,8 @@ def main(argv: list[str]) -> int:
     out = sys.stdout.buffer
     if args and args[0] == "-c":
         raise UsageError("option -c (run a command on the data) is not supported")
+    if args and args[0] == "-r":
+        raise UsageError("option -r (replace header lines) is not supported; -a adds lines")
     if args and args[0] == "-a":
         return _add_lines(args[1:], out)
     if args == ["-"]:

@@ -178,6 +178,9 @@ def parse_args(argv: list[str]) -> tuple[Settings, list[str]]:
             raise UsageError("option -s (skip header bytes) is not supported")
         elif letter == "n" and rest == "":
             raise UsageError("option -n (non-interleaved values) is not supported")
+        elif letter == "O" and rest == "":
+            raise UsageError("option -O (original values in watts/sr/m2 for XYZE pictures) "
+                             "is not supported; -o gives original values")
         else:
             raise UsageError(f"unknown option '{word}' (see -help)")
         i += 1
@@ -188,8 +191,8 @@ def parse_args(argv: list[str]) -> tuple[Settings, list[str]]:
         s.fmtid = "48-bit_rgb" if s.prim == "all" else "16-bit_grey"
     files = argv[i:]
     if len(files) > 1:
-        raise UsageError("only one input file is supported (three separate primary files "
-                         "are not)")
+        raise UsageError("only one input file is supported (-r with three separate primary "
+                         "files is not)")
     return s, files
 
 

@@ -33,29 +33,44 @@ from pyrad.errors import PyradError, UsageError
 from pyrad.image import Header, open_picture
 from pyrad.image.header import PIXSTANDARD, RGBE_FORMAT, Resolution
 from pyrad.image.rgbe import encode_scanlines, float_to_rgbe
+from pyrad.render.options_help import (RENDER_NOT_SUPPORTED, RENDER_OPTIONS_HELP,
+                                      VIEW_OPTIONS_HELP)
 from pyrad.render.picture_sampler import PixelTracer, render_rows
 from pyrad.render.rpict_options import MAXDIV, RpictOptions, parse_rpict_args
 from pyrad.render.srcdraw import source_drawer
 from pyrad.render.view import View, fit_resolution
 
-HELP = """\
-usage: pyrad rpict [options] [scene.oct] > picture.hdr
+HELP = f"""\
+usage: pyrad rpict [options] [@file] [scene.oct] > picture.hdr
+       pyrad rpict [options] -defaults
 
 Render a picture of a compiled scene (made by pyrad oconv) with Radiance's rpict options.
 No scene named: read it from standard input.
 
-view       -vt[vlhacs] -vp x y z -vd x y z -vu x y z -vh deg -vv deg -vo d -va d -vs f -vl f
-           -vf file (view file or picture)
-picture    -x res -y res (maxima)  -pa aspect (0: keep -x -y)  -ps spacing (adaptive sampling,
-           1: every pixel)  -pt frac (sample threshold)  -pj frac (pixel jitter)  -pRGB
-render     -d* -s* -l* -a* -i -u -bv as Radiance (-sj is -ss); -ab > 0 needs the ambient module
-output     -o file (never overwritten)  -z file (distances, float32 per pixel)
-           -r file (recover an interrupted picture)  -ro file (recover it in place)
-reports    -t sec (progress every sec seconds on stderr)  -e file (messages to file)
-           -w (toggle warnings)  -defaults (print the defaults)  -version
+{VIEW_OPTIONS_HELP}
+picture options:
+  -x res        maximum x resolution          -y res  maximum y resolution
+  -pa rat       pixel aspect ratio, height over width (0: exactly -x by -y)
+  -ps N         pixel sample spacing for adaptive sampling (1: trace every pixel)
+  -pt frac      pixel sample tolerance: pixels between samples differing more are traced
+  -pj frac      pixel sample jitter (0: pixel centres)
+  -pm 0, -pd 0  no motion blur, no depth of field (the only values accepted)
+  -pRGB         standard RGB output (the default and the only output)
 
-Not supported (rejected): -pm/-pd non-zero (motion blur, depth of field), -S, -P, -PP,
--pXYZ -pY -pS -pM -pc, participating media (-me -ma -mg -ms), photon maps (-ap -am).
+{RENDER_OPTIONS_HELP}
+output and reports:
+  -o file       write the picture to file (an existing file is never overwritten)
+  -z file       write pixel distances to file (one float32 per pixel)
+  -r file       recover an interrupted picture into the output; -ro file: in place
+  -t sec        report progress on stderr every sec seconds
+  -e file       append error messages and reports to file
+  -w[+-]        warnings     -defaults  print the option values    -version  print the version
+  @file         read options from file
+
+Not supported (rejected with a message): -pm frac (motion blur, when non-zero), -pd dia (depth
+of field, when non-zero), -pc xr yr xg yg xb yb xw yw (other primaries), -pXYZ (XYZ output),
+-S seqstart (view sequences), -P pfile, -PP pfile (persistent processes),
+{RENDER_NOT_SUPPORTED}.
 """
 
 SOFTWARE = f"pyrad {__version__}"

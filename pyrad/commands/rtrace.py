@@ -23,6 +23,7 @@ from pyrad.errors import PyradError, UsageError
 from pyrad.options import check_bool, expand_option_files, parse_int, unknown_option
 from pyrad.render import rtrace_output as out
 from pyrad.render.params import RenderParams, apply_render_option
+from pyrad.render.rpict_options import reject_environment_options
 
 HELP = """\
 usage: pyrad rtrace [options] scene.oct < rays
@@ -87,8 +88,11 @@ def parse_options(argv: list[str]) -> Options:
     i = 0
     while i < len(words):
         word = words[i]
+        reject_environment_options(word)
         if not word.startswith("-") or word == "-":
             break
+        if word == "-features":
+            raise UsageError("-features (listing the renderer's features) is not supported")
         if word == "-version":
             opts.version = True
             return opts
@@ -105,6 +109,7 @@ def parse_options(argv: list[str]) -> Options:
     opts.header_args = ["rtrace", *words[:i]]
     if opts.defaults:
         return opts
+    opts.params.check()   # unsupported render settings (-me ...) are refused before any work
     if not rest:
         raise UsageError("missing octree argument (a scene compiled by pyrad oconv)")
     if len(rest) > 1:
@@ -155,7 +160,17 @@ def _rtrace_option(opts: Options, words: list[str], i: int) -> int:
         return 1
     if letter == "o":
         opts.spec = word[2:]
+        try:
+            out.parse_output_spec(opts.spec)
+        except UsageError as exc:
+            raise UsageError(f"{word}: {exc}") from None
         return 1
+    if word == "-pRGB":
+        return 1          # standard RGB output: what pyrad writes
+    if letter == "p" and word[2:] in ("XYZ", "Y", "S", "M", "c"):
+        raise UsageError(f"{word}: only RGB output is supported (-pRGB)")
+    if word.startswith("-co"):
+        raise UsageError(f"{word}: spectral output is not supported; pyrad renders in RGB")
     if letter == "t" and word[2:3] in ("i", "I", "e", "E"):
         raise UsageError(f"{word}: trace include/exclude lists apply only to ray-tree output "
                          "(-o...t), which pyrad does not support")

@@ -18,6 +18,7 @@ from pyrad.commands._display import Display, auto_exposure, parse_stops
 from pyrad.diagnostics import set_warnings_enabled
 from pyrad.errors import UsageError
 from pyrad.options import expand_option_files, parse_int
+from pyrad.render.rpict_options import reject_environment_options
 
 HELP = """\
 usage: pyrad rview [rpict's view and render options] [-pe stops] [-N passes]
@@ -48,7 +49,9 @@ FIRST_PASS_DIVISOR = 16
 _REJECTED = {"-o": "-o dev (display devices)", "-R": "-R rfile (rview command files)",
              "-b": "-b (black and white display)", "-z": "-z (distance file)",
              "-r": "-r (recovery)", "-ro": "-ro (recovery)", "-e": "-e (error file)",
-             "-t": "-t (progress reports)"}
+             "-t": "-t (progress reports)", "-n": "-n nproc (parallel processes)",
+             "-devices": "-devices (listing display devices)",
+             "-defaults": "-defaults (printing the defaults; see pyrad rpict -defaults)"}
 
 
 def _parse(argv: list[str]) -> tuple[dict, list[str], str]:
@@ -59,6 +62,7 @@ def _parse(argv: list[str]) -> tuple[dict, list[str], str]:
     i = 0
     while i < len(words):
         word = words[i]
+        reject_environment_options(word)
         if not word.startswith("-") or word == "-":
             break
         if word in _REJECTED:

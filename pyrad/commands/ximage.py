@@ -70,6 +70,9 @@ def _parse(argv: list[str]) -> dict:
             i += 1
         elif word in _REJECTED:
             raise UsageError(f"{word} ({_REJECTED[word]}) is not supported by pyrad ximage")
+        elif word.startswith("-o"):
+            raise UsageError(f"{word} (what the 't' command prints) is not supported by "
+                             "pyrad ximage")
         else:
             raise UsageError(f"unknown option '{word}' (pyrad ximage -help lists them)")
     if not opts["pictures"]:

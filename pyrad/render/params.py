@@ -7,7 +7,8 @@ Radiance's getrenderopt() (src/rt/renderopts.c) reads the options common to its 
 
 ``-sj`` is accepted as the old name of ``-ss`` (Radiance 3's tutorial command lines use it).
 Options for features pyrad does not have (participating media -me/-ma/-mg/-ms with non-zero
-values, photon maps -ap/-am) are rejected with a message naming them rather than ignored.
+values, photon maps -ap/-am/-ac/-aC, spectral sampling -cs/-cw, .cal definitions -f source and
+-e expr) are rejected with a message naming them rather than ignored.
 """
 
 from __future__ import annotations
@@ -190,6 +191,22 @@ def _photon_map_option(p, words, i):
     raise UsageError(f"photon mapping ({words[i]}) is not supported")
 
 
+def _cal_file_option(p, words, i):
+    raise UsageError(f"-f {_values(words, i, 1)[0]}: loading .cal definitions into the "
+                     "renderer (-f source) is not supported")
+
+
+def _spectral_option(p, words, i):
+    raise UsageError(f"{words[i]}: spectral sampling (-cs, -cw) is not supported; pyrad "
+                     "renders in RGB")
+
+
+def _is_cal_expression(words: list[str], i: int) -> bool:
+    """Radiance's getrenderopt takes '-e WORD' as a .cal expression when WORD holds '=' or
+    ':'; any other -e is left to the program (its error file)."""
+    return words[i] == "-e" and i + 1 < len(words) and any(c in words[i + 1] for c in "=:")
+
+
 # The option name (without its boolean suffix) -> how to apply it.
 _BOOLEAN_OPTIONS = {
     "-u": _bool_option("uncorrelated", "-u"),
@@ -232,12 +249,20 @@ _VALUE_OPTIONS = {
     "-apP": _photon_map_option,
     "-apm": _photon_map_option,
     "-apC": _photon_map_option,
+    "-ac": _photon_map_option,
+    "-aC": _photon_map_option,
+    "-f": _cal_file_option,
+    "-cs": _spectral_option,
+    "-cw": _spectral_option,
 }
 
 
 def apply_render_option(params: RenderParams, words: list[str], i: int) -> int:
     """Apply the render option at words[i]; return the words consumed, 0 if not one of ours."""
     word = words[i]
+    if _is_cal_expression(words, i):
+        raise UsageError(f"-e {words[i + 1]}: .cal definitions on the command line (-e expr) "
+                         "are not supported")
     if word in _VALUE_OPTIONS:
         return _VALUE_OPTIONS[word](params, words, i)
     for name in sorted(_BOOLEAN_OPTIONS, key=len, reverse=True):

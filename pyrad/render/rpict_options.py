@@ -7,7 +7,7 @@ scene and must be the last word (no scene: standard input).
 
 Features pyrad does not have are rejected with a message naming them, never ignored:
 -pm/-pd with non-zero values (motion blur, depth of field), -S/-P/-PP (sequences and persistent
-processes), colour outputs other than RGB (-pXYZ -pY -pS -pM -pc).
+processes), colour outputs other than RGB (-pXYZ -pY -pS -pM -pc), -features, '$EVAR' words.
 """
 
 from __future__ import annotations
@@ -110,6 +110,7 @@ def parse_rpict_args(argv: list[str]) -> RpictOptions:
     i = 0
     while i < len(words):
         word = words[i]
+        reject_environment_options(word)
         if not word.startswith("-") or word == "-":
             break
         used = _apply_one(opts, words, i)
@@ -128,8 +129,18 @@ def parse_rpict_args(argv: list[str]) -> RpictOptions:
     return opts
 
 
+def reject_environment_options(word: str) -> None:
+    """Radiance's renderers expand a '$EVAR' argument into the words of that environment
+    variable; pyrad does not, and must not take the word for the scene file instead."""
+    if word.startswith("$") and len(word) > 1:
+        raise UsageError(f"{word}: options from an environment variable ($EVAR) are not "
+                         "supported; let the shell expand it (write it unquoted)")
+
+
 def _apply_one(opts: RpictOptions, words: list[str], i: int) -> int:
     word = words[i]
+    if word == "-features":
+        raise UsageError("-features (listing the renderer's features) is not supported")
     if word == "-defaults":
         opts.print_defaults = True
         return 1
