@@ -37,6 +37,8 @@ line it runs; the intermediate files are in DIR/first_run/.
                   calculation, lit only by what is seen directly and in mirrors)
   --probe-size N  light probe resolution (default 512)
   --dir DIR       where render.hdr and render.png go (default: the current directory)
+
+Not supported (rejected with a message): none (a pyrad command, not a Radiance program).
 """
 
 # The tutorial's world is y-up and angmap.cal maps world direction +z to the probe's centre,

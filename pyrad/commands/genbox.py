@@ -18,8 +18,10 @@ A box from the origin to (xsize, ysize, zsize), as Radiance's genbox makes it.
   -b bevel   bevel the edges by this depth
   -r radius  round edges and corners (cylinders and spheres; polygons with -i or -n)
   -n nsegs   segments per rounded edge (forces polygonal rounding when > 2)
-  -s         smoothed normals for polygonal rounding: not supported by pyrad (rejected)
-  -o         Wavefront .OBJ output: not supported by pyrad (rejected)
+  -s         smoothing: accepted where it has no effect (no polygonal rounding), as in genbox
+
+Not supported (rejected with a message): -s (smoothed normals with polygonal rounding),
+-o (Wavefront .OBJ output).
 """
 
 _USAGE = "usage: genbox material name xsize ysize zsize [-i] [-b bevel | -r radius [-n nsegs]]"

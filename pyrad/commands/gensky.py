@@ -38,6 +38,9 @@ sky type (the last one given wins; default +s):
   -a lat   site latitude, degrees north (37.815)
   -o lon   site longitude, degrees west (122.04)
   -m mer   standard meridian, degrees west (120); a time zone on the time overrides it
+  -defaults  print the default option values
+
+Not supported (rejected with a message): none (every gensky option is accepted).
 """
 
 

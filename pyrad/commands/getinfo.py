@@ -22,7 +22,8 @@ Print the header of each Radiance file (picture or octree), or of the standard i
             line too)
   -a line.. copy the picture on the standard input to the standard output with these lines
             added to its header (quote lines that hold blanks)
-Not supported: -c command (run a command on the data).
+Not supported (rejected with a message): -c command (run a command on the data),
+-r line (replace header lines).
 """
 
 

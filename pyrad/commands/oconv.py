@@ -36,6 +36,8 @@ output. A lone '-' reads the scene from standard input (and, as in oconv, ends t
 
 Errors name the scene file and line (undefined modifier, wrong argument count, unknown type,
 missing .cal or picture file).
+
+Not supported (rejected with a message): none (every oconv option is accepted).
 """
 
 

@@ -40,7 +40,8 @@ Reads the picture named (or standard input) and writes the result to standard ou
   -n N        number of points on star patterns (0: none, the default; needs two passes)
   -s val      spread of star patterns at the image edge (default 0.0001)
 
-Not supported: -t and -f (lamp colour balance from a lamp table).
+Not supported (rejected with a message): -t lamp, -f lampdat (colour balance for a lamp
+type from a lamp table).
 """
 
 _VALUE_OPTIONS = set("xypefthnsrm")

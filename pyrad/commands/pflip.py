@@ -21,6 +21,8 @@ Flip a Radiance picture.
   -c   correct the orientation: move the pixels but keep the recorded scanline order
 The input may be the standard input ('-' or no name) in pyrad, also with -v. The header is
 kept and this command line is added to it.
+
+Not supported (rejected with a message): none (every pflip option is accepted).
 """
 
 

@@ -54,8 +54,9 @@ the picture, y = 0 at the bottom), or with -r make a picture from such values.
   -y res / +y res   (with -r) number of scanlines; -y: top to bottom, +y: bottom to top
   +x res / -x res   (with -r) scanline length; +x: left to right, -x: right to left; the
               order of -y and +x gives the scanline direction ('-y 480 +x 640' is standard)
-Not supported (rejected): -s nbytes, -n (non-interleaved), -p primaries, -pXYZ, three input
-files.
+Not supported (rejected with a message): -s nbytes (skip header bytes), -n (non-interleaved
+values), -p xr yr xg yg xb yb xw yw (input primaries), -pXYZ (XYZ input), -O (watts/sr/m2
+for XYZE pictures), -r file1 file2 file3 (one file per primary).
 """
 
 

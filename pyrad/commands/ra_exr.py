@@ -18,6 +18,8 @@ The Radiance header is kept in the EXR attribute 'radianceHeader' and restored b
   -half     store 16-bit half floats (default: 32-bit floats)
   -e exp    multiply pixels by an exposure: '+1'/'-1' f-stops (leading sign), else a factor
   -r        reverse: OpenEXR to Radiance RGBE
+
+Not supported (rejected with a message): none (Radiance 6.0a has no ra_exr).
 """
 
 

@@ -11,6 +11,9 @@ Convert a Radiance picture to 8-bit PNG (standard input/output when names are mi
   -e exp    exposure: '+1'/'-2' f-stops (leading sign), otherwise a multiplier
   -g gamma  encode with a power 1/gamma instead of the sRGB curve (the default)
   -r        reverse: PNG to a Radiance picture (undoing -e and -g)
+
+Not supported (rejected with a message): none (Radiance 6.0a has no ra_png; the options follow
+pyrad's ra_tiff).
 """
 
 

@@ -22,11 +22,12 @@ from pyrad.diagnostics import set_warnings_enabled, warn
 from pyrad.errors import PyradError, UsageError
 from pyrad.options import check_bool, expand_option_files, parse_int, unknown_option
 from pyrad.render import rtrace_output as out
+from pyrad.render.options_help import (RENDER_NOT_SUPPORTED, RENDER_OPTIONS_HELP)
 from pyrad.render.params import RenderParams, apply_render_option
 from pyrad.render.rpict_options import reject_environment_options
 
-HELP = """\
-usage: pyrad rtrace [options] scene.oct < rays
+HELP = f"""\
+usage: pyrad rtrace [options] [@file] scene.oct < rays
        pyrad rtrace [options] -defaults
 
 Trace the rays given on standard input (xorg yorg zorg xdir ydir zdir; the direction need
@@ -34,24 +35,32 @@ not be unit) through a scene compiled by pyrad oconv, writing one record per ray
 direction asks for a flush: a bogus record (zero values, the previous ray's origin and
 direction) is written and the output flushed.
 
+rtrace options:
   -f[adf][adfc]  input/output format: a ascii, f float, d double, c RGBE colour (output,
                  with -ov only; add -x and -y for a valid picture). One letter sets both.
   -oSPEC     output fields: o origin, d direction, v value, V contribution, w weight,
              W coefficient, l effective length, L first distance, c (u,v), p point,
              n perturbed normal, N unperturbed normal, s surface, m modifier, M material,
-             ~ a tilde. (t T r R x X are rejected: pyrad keeps no ray tree.)
+             ~ a tilde
   -h[+-]     header on output (default on)
   -x res     flush interval; with -y, the x resolution (a resolution line is written)
   -y res     stop after res scanlines of -x rays (0: at end of input)
-  -i[+-]     irradiance: primary hits are seen as white Lambertian surfaces
   -I[+-]     irradiance at each input point, the direction being the surface normal
   -ld[+-]    limit each ray to the length of its input direction
   -n N       tracing threads (pyrad uses threads in one process, not N processes)
-  -u[+-]     uncorrelated sampling (on: a fresh random seed each run; off: seed 0)
-  -w[+-]     warnings; -e file  append errors and warnings to file
-  -defaults  print the option values and exit; @file  read options from file
-  and every render option of rpict/rtrace (-ab -aa -ad -as -ar -av -aw -dt -dc -dj -ds -dr
-  -dp -dv -ss -st -lr -lw -bv ...), with rtrace's defaults.
+  -pRGB      standard RGB output (the default and the only output)
+  -e file    append errors and warnings to file
+  -w[+-]     warnings
+  -defaults  print the option values and exit     -version  print the version
+  @file      read options from file
+
+{RENDER_OPTIONS_HELP}(rtrace's defaults differ from rpict's: -defaults prints them.)
+
+Not supported (rejected with a message): -ot, -oT (ray trees), -or, -oR, -ox, -oX (mirrored
+and unmirrored parts of the value), -te mod, -ti mod, -tE file, -tI file (trace lists),
+-co (spectral output), -pc xr yr xg yg xb yb xw yw, -pXYZ, -pY, -pS, -pM (outputs other than
+RGB), -P pfile, -PP pfile (persistent processes),
+{RENDER_NOT_SUPPORTED}.
 """
 
 FORMAT_NAMES = {"a": "ascii", "f": "float", "d": "double", "c": "32-bit_rle_rgbe"}

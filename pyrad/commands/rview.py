@@ -18,11 +18,13 @@ from pyrad.commands._display import Display, auto_exposure, parse_stops
 from pyrad.diagnostics import set_warnings_enabled
 from pyrad.errors import UsageError
 from pyrad.options import expand_option_files, parse_int
+from pyrad.render.options_help import (RENDER_NOT_SUPPORTED, RENDER_OPTIONS_HELP,
+                                      VIEW_OPTIONS_HELP)
 from pyrad.render.rpict_options import reject_environment_options
 
-HELP = """\
-usage: pyrad rview [rpict's view and render options] [-pe stops] [-N passes]
-                   [--png FILE] [--window|--no-window] scene.oct
+HELP = f"""\
+usage: pyrad rview [view, picture and render options] [-pe stops] [-N passes]
+                   [--png FILE] [--window|--no-window] [@file] scene.oct
 
 Render a progressive preview of a compiled scene: passes at 1/16, 1/8, ... of the picture size
 and finally the full size (-x/-y, default 512x512), each one replacing the preview. The
@@ -31,18 +33,28 @@ display exists (DISPLAY set and Tk available; never required). After the passes,
 are read from standard input: 'q' (or the end of input) quits. Ctrl-C stops at once; the
 PNG then holds the last finished pass.
 
-view/render  every rpict option that sets the view or the calculation: -vt? -vp -vd -vu -vh
-             -vv -vo -va -vs -vl -vf, -x -y -pa -pj -ps -pt, -d* -s* -l* -a* -i -u -bv -w
-             (-ab > 0 needs the ambient module, as in rpict)
-  -pe stops  exposure in f-stops (+1 doubles); default: the first pass's mean brightness is
-             exposed to 0.5 (as rview exposes its first picture)
-  -N passes  stop after this many passes (pyrad; default: up to the full size)
-  --png FILE the preview file (default rview.png)
-  --window   insist on a window (a warning if none can be opened); --no-window: PNG only
+{VIEW_OPTIONS_HELP}
+picture and preview options:
+  -x res, -y res  size of the last pass (default 512 by 512)
+  -pa rat      pixel aspect ratio        -ps N     pixel sample spacing
+  -pt frac     pixel sample tolerance    -pj frac  pixel sample jitter
+  -pm 0, -pd 0 no motion blur, no depth of field    -pRGB  RGB (the only output)
+  -pe stops    exposure in f-stops (+1 doubles); default: the first pass's mean brightness
+               is exposed to 0.5 (as rview exposes its first picture)
+  -N passes    stop after this many passes (pyrad; default: up to the full size)
+  --png FILE   the preview file (default rview.png)
+  --window     insist on a window (a warning if none can be opened); --no-window: PNG only
+  -w[+-]       warnings     @file  read options from file
 
-Not supported (rejected): -o dev (devices: the preview is a PNG and/or a Tk window), -R rfile,
--b (black and white), rpict's output options (-o file, -z, -r, -ro, -e, -t), and the
-interactive commands other than 'q' (view, aim, exposure, ... are reported as unsupported).
+{RENDER_OPTIONS_HELP}
+Not supported (rejected with a message): -o dev (display devices: the preview is a PNG and/or
+a Tk window), -b (black and white), -R rfile (rview command files), -n nproc (processes),
+-e efile (error file), -devices, -defaults, -z file, -r file, -ro file, -t sec (rpict's
+output options), -S seqstart, -P pfile, -PP pfile, -pm frac, -pd dia (non-zero), -pc xr yr xg
+yg xb yb xw yw, -pXYZ,
+{RENDER_NOT_SUPPORTED}.
+
+Interactive commands other than 'q' (view, aim, exposure, ...) are reported as unsupported.
 """
 
 FIRST_PASS_DIVISOR = 16
@@ -91,10 +103,18 @@ def _parse(argv: list[str]) -> tuple[dict, list[str], str]:
         used = _rpict_option_length(words, i)
         render_words += words[i:i + used]
         i += used
+    _refuse_unsupported_settings(render_words)
     rest = words[i:]
     if len(rest) != 1:
         raise UsageError("usage: pyrad rview [options] scene.oct (the compiled scene last)")
     return opts, render_words, rest[0]
+
+
+def _refuse_unsupported_settings(render_words: list[str]) -> None:
+    """rpict's checks (-pm/-pd non-zero, a participating medium, ...) before any work."""
+    from pyrad.render.rpict_options import parse_rpict_args
+
+    parse_rpict_args(render_words).check()
 
 
 def _rpict_option_length(words: list[str], i: int) -> int:

@@ -32,6 +32,8 @@ pyrad's own commands that are not Radiance programs (demo, shims) get no shim.
 
   --force   replace files of those names that are not pyrad shims
   --list    print the names that would be written, and exit
+
+Not supported (rejected with a message): none (a pyrad command, not a Radiance program).
 """
 
 MARKER = "# pyrad shim"

@@ -22,8 +22,11 @@ Transforms scene files (standard input when none is named) as Radiance's xform d
                 (copies named a<k>, nested arrays a<k>.<j>)
   -n name       prefix surface names with name.    -m mod   give surfaces modifier mod
   -I            turn surfaces inside out           -c / -e  keep / expand !commands (-e default)
-  -f argfile    one set of arguments per line (copies named i<k>)
+  -f argfile    one set of arguments per line (copies named i<k>); '-f -' reads them from
+                standard input
   --allow-commands   let !commands in the input run programs other than pyrad's generators
+
+Not supported (rejected with a message): none (every xform option is accepted).
 """
 
 

@@ -28,14 +28,19 @@ FILE for a single picture). Without a display the PNG is the result, and its nam
   --png FILE  name of the PNG (one picture only)
   --window    insist on a window (a warning if none can be opened); --no-window: PNG only
 
-Not supported (rejected): =geometry, -di display, -c ncolors, -d, -b, -m, -f, -k, -s, -o spec,
--t intvl, -e human, and the interactive commands.
+Not supported (rejected with a message): =geometry (window geometry), -di display (X display),
+-c ncolors (colour table size), -d (no dithering), -b (greyscale), -m (monochrome), -f (server
+pixmap), -s (one picture at a time), -ospec (what the 't' command prints), -t intvl (mouse
+tracking interval), -e human (human visibility exposure).
+
+The interactive commands are not available.
 """
 
-_REJECTED = {"-di": "choosing an X display", "-c": "a colour map size", "-d": "dithering",
-             "-b": "black and white display", "-m": "monochrome display",
-             "-f": "a colour map file", "-k": "keeping the colour map", "-s": "synchronous mode",
-             "-o": "pixel value output", "-t": "a time interval"}
+_REJECTED = {"-di": "choosing an X display", "-c": "a colour table size",
+             "-d": "turning dithering off", "-b": "black and white display",
+             "-m": "monochrome display", "-f": "a server-side pixmap",
+             "-k": "keeping the colour map", "-s": "showing pictures one at a time",
+             "-o": "what the 't' command prints", "-t": "a mouse tracking interval"}
 
 
 def _parse(argv: list[str]) -> dict:
