@@ -94,48 +94,79 @@ class _Parts:
 
 
 def _partition(table, origins, weight, row, src, size_ratio) -> _Parts:
+    """The parts of each (row, src) pair. Only flat sources and cylinders can be split
+    (and skipped, from behind or inside), so only their pairs are examined; every other
+    pair is one whole part."""
     p = len(row)
-    flags = table.flags[src]
     keep = np.ones(p, bool)
     split = np.zeros(p, bool)
+    du2 = dv2 = None
     if size_ratio > FTINY:
-        flat = (flags & FLAT) != 0
-        cyl = (flags & CYLINDER) != 0
-        rel = origins[row] - table.sloc[src]
-        behind = flat & (np.einsum("ij,ij->i", rel, table.ss[src, 2]) <= 0.0)
-        keep &= ~behind
-        du2 = np.zeros(p)
-        dv2 = np.full(p, -np.inf)
-        # flat sources (flatpart): a part is small enough once it is farther than
-        # 2 * weight / -ds times each of its half-sizes
-        scale = (2.0 * weight[row] / size_ratio) ** 2
-        u, v = table.ss[src, 0], table.ss[src, 1]
-        du2 = np.where(flat, scale * np.einsum("ij,ij->i", u, u), du2)
-        dv2 = np.where(flat, scale * np.einsum("ij,ij->i", v, v), dv2)
-        if cyl.any():
-            u2 = np.einsum("ij,ij->i", u, u)
-            along = np.einsum("ij,ij->i", rel, u)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                across2 = np.einsum("ij,ij->i", rel, rel) - along * along / np.where(
-                    u2 > 0, u2, 1)
-            rad2 = CYLINDER_INSIDE * np.einsum("ij,ij->i", v, v)
-            inside = cyl & (across2 <= rad2)
-            keep &= ~inside
-            safe2 = u2 * 4.0 * weight[row] ** 2 / size_ratio ** 2
-            whole = cyl & ((across2 <= 4 * rad2) | (np.einsum("ij,ij->i", rel, rel) >= safe2))
-            du2 = np.where(cyl, safe2, du2)
-            dv2 = np.where(cyl, -np.inf, dv2)
-            split |= cyl & ~whole
-        split |= flat
-    pairs = np.flatnonzero(keep)
-    leaves = _split_parts(origins[row[pairs]], table.sloc[src[pairs]], table.ss[src[pairs], 0],
-                          table.ss[src[pairs], 1], du2[pairs] if size_ratio > FTINY else
-                          np.zeros(len(pairs)), dv2[pairs] if size_ratio > FTINY else
-                          np.zeros(len(pairs)), split[pairs])
-    leaf_pair, center, size = leaves
-    leaf_pair = pairs[leaf_pair]
+        flags = table.flags[src]
+        shaped = np.flatnonzero((flags & (FLAT | CYLINDER)) != 0)
+        if len(shaped):
+            keep_s, split_s, du2, dv2 = _split_tests(table, origins, weight, row[shaped],
+                                                     src[shaped], flags[shaped], size_ratio)
+            keep[shaped], split[shaped] = keep_s, split_s
+            du2_all, dv2_all = np.zeros(p), np.zeros(p)
+            du2_all[shaped], dv2_all[shaped] = du2, dv2
+            du2, dv2 = du2_all, dv2_all
+    whole = np.flatnonzero(keep & ~split)
+    divided = np.flatnonzero(split & keep)
+    if not len(divided):
+        leaf_pair = whole
+        center = np.zeros((len(whole), 3), np.int64)
+        size = np.full((len(whole), 3), MAXSPART, np.int64)
+    else:
+        ds = src[divided]
+        pair, center, size = _split_parts(origins[row[divided]], table.sloc[ds],
+                                          table.ss[ds, 0], table.ss[ds, 1], du2[divided],
+                                          dv2[divided], np.ones(len(divided), bool))
+        # whole pairs are one part each; a stable sort by pair keeps each divided pair's
+        # parts in Radiance's order
+        leaf_pair = np.concatenate([divided[pair], whole])
+        center = np.concatenate([center, np.zeros((len(whole), 3), np.int64)])
+        size = np.concatenate([size, np.full((len(whole), 3), MAXSPART, np.int64)])
+        order = np.argsort(leaf_pair, kind="stable")
+        leaf_pair, center, size = leaf_pair[order], center[order], size[order]
     count = np.bincount(leaf_pair, minlength=p)[leaf_pair]
     return _Parts(leaf_pair, center, size, count)
+
+
+def _split_tests(table, origins, weight, row, src, flags, size_ratio):
+    """For pairs with a flat or cylindrical source: (kept, to be split, du2, dv2).
+
+    flatpart: a flat source seen from behind gives nothing; a part is small enough once
+    it is farther than 2 * weight / -ds times each of its half-sizes. cylpart: a point
+    inside the (extended) cylinder sees nothing; near enough, the cylinder is split along
+    its axis."""
+    p = len(row)
+    flat = (flags & FLAT) != 0
+    cyl = (flags & CYLINDER) != 0
+    rel = origins[row] - table.sloc[src]
+    keep = ~(flat & (np.einsum("ij,ij->i", rel, table.ss[src, 2]) <= 0.0))
+    split = flat.copy()
+    du2 = np.zeros(p)
+    dv2 = np.full(p, -np.inf)
+    scale = (2.0 * weight[row] / size_ratio) ** 2
+    u, v = table.ss[src, 0], table.ss[src, 1]
+    du2 = np.where(flat, scale * np.einsum("ij,ij->i", u, u), du2)
+    dv2 = np.where(flat, scale * np.einsum("ij,ij->i", v, v), dv2)
+    if cyl.any():
+        u2 = np.einsum("ij,ij->i", u, u)
+        along = np.einsum("ij,ij->i", rel, u)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            across2 = np.einsum("ij,ij->i", rel, rel) - along * along / np.where(
+                u2 > 0, u2, 1)
+        rad2 = CYLINDER_INSIDE * np.einsum("ij,ij->i", v, v)
+        inside = cyl & (across2 <= rad2)
+        keep &= ~inside
+        safe2 = u2 * 4.0 * weight[row] ** 2 / size_ratio ** 2
+        whole = cyl & ((across2 <= 4 * rad2) | (np.einsum("ij,ij->i", rel, rel) >= safe2))
+        du2 = np.where(cyl, safe2, du2)
+        dv2 = np.where(cyl, -np.inf, dv2)
+        split |= cyl & ~whole
+    return keep, split, du2, dv2
 
 
 def _split_parts(ro, cent, u, v, du2, dv2, split):
@@ -207,7 +238,10 @@ def _place_samples(table, origins, row, src, parts: _Parts, jitter, rng) -> Samp
         offset[flat, 2] = 0.0
         vpos = vpos + jitter * offset * size / MAXSPART
     vpos = _trim_circular(vpos, flags, parts.count, jitter)
-    target = table.sloc[src] + np.einsum("mi,mij->mj", vpos, table.ss[src])
+    if len(src) and src.min() == src.max():      # one source: no (M,3,3) gather
+        target = table.sloc[src[0]] + vpos @ table.ss[src[0]]
+    else:
+        target = table.sloc[src] + np.einsum("mi,mij->mj", vpos, table.ss[src])
     direction = np.where(distant[:, None], target, target - origins[row])
     dist = np.linalg.norm(direction, axis=1)
     ok = dist > 0.0

@@ -40,7 +40,7 @@ import numpy as np
 from pyrad.diagnostics import warn
 from pyrad.errors import SceneError
 from pyrad.render import source_shapes as shapes
-from pyrad.render.rays import SHADOW, RayBatch
+from pyrad.render.rays import SHADOW, RayBatch, intensity as largest
 from pyrad.render.source_samples import FHUGE, SourceTable, sample_sources
 from pyrad.render.source_shapes import DISTANT, FLAT, PROX, SKIP, SPOT
 
@@ -316,7 +316,7 @@ class SourceSet:
         the value the material has already found for each ray (Radiance's r->rcol when
         direct() is called); the -dt threshold is relative to it."""
         found = self._direct(shading, brdf, known, synchronous=False)
-        rows = np.flatnonzero(np.abs(found).max(axis=1) > 0.0) if len(found) else found
+        rows = np.flatnonzero(largest(np.abs(found)) > 0.0) if len(found) else found
         if len(rows):
             self.ctx.add(shading.subset(rows), found[rows])
 
@@ -347,7 +347,7 @@ class SourceSet:
             return
         samples.row = samples.row + start
         coef = np.asarray(brdf(samples.row, samples.direction, samples.omega), np.float64)
-        useful = coef.max(axis=1) > 0.0
+        useful = largest(coef) > 0.0
         if not useful.any():
             return
         row, src, direction = samples.row, samples.source, samples.direction
@@ -366,10 +366,10 @@ class SourceSet:
     def _shadow_rays(self, shading, row, src, direction, coef) -> RayBatch:
         """Shadow rays (Radiance's rayorigin(SHADOW)): from the hit toward each sample."""
         parent = shading.rays
-        rw = np.minimum(coef.max(axis=1), 1.0)
-        return RayBatch(np.ascontiguousarray(shading.point[row]),
+        rw = np.minimum(largest(coef), 1.0)
+        return RayBatch(np.take(shading.point, row, axis=0),
                         np.ascontiguousarray(direction), np.full(len(row), np.inf),
-                        parent.coef[row] * coef, parent.weight[row] * rw,
+                        np.take(parent.coef, row, axis=0) * coef, parent.weight[row] * rw,
                         (parent.depth[row] + 1).astype(np.int16),
                         np.full(len(row), SHADOW, np.uint8), parent.crtype[row] | np.uint8(SHADOW),
                         parent.slot[row], src.astype(np.int32))
@@ -423,6 +423,9 @@ class SourceSet:
     def _test_shadows(self, shading, known, row, src, coef, potential, batch, synchronous,
                       found) -> None:
         params = self.ctx.params
+        if not synchronous and _at_most_per_row(row, len(shading), MIN_SHADOW_TESTS):
+            self.ctx.queue(batch)   # the first two samples of a point are always tested
+            return
         order = np.lexsort((-bright(potential), row))
         row, src, coef, potential = row[order], src[order], coef[order], potential[order]
         plan = _TestPlan(row, bright(potential), params.direct_certainty,
@@ -581,6 +584,11 @@ class _TestPlan:
         rows = self.row[idx]
         starts = np.r_[True, rows[1:] != rows[:-1]]
         return np.maximum.accumulate(np.where(starts, idx, 0))
+
+
+def _at_most_per_row(row: np.ndarray, n_rows: int, limit: int) -> bool:
+    """Whether no row number occurs more than ``limit`` times."""
+    return len(row) <= limit or int(np.bincount(row, minlength=n_rows).max()) <= limit
 
 
 def _row_of(column: np.ndarray, surface: int) -> int:
