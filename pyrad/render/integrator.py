@@ -34,12 +34,16 @@ IRRADIANCE_MATERIAL = ("plastic", (np.pi, np.pi, np.pi, 0.0, 0.0))   # Radiance'
 SCATTER_MIN = 8192    # rows from which summing into slots by bincount beats np.add.at
 
 
-def modifier_order(modifiers: np.ndarray) -> np.ndarray:
-    """Stable order of hits by modifier index (numpy's stable sort of 16-bit integers is a
-    radix sort, several times faster than of 64-bit ones)."""
-    if len(modifiers) and -(1 << 15) <= modifiers.min() and modifiers.max() < (1 << 15):
-        return np.argsort(modifiers.astype(np.int16), kind="stable")
-    return np.argsort(modifiers, kind="stable")
+def modifier_order(modifiers: np.ndarray, last=None) -> np.ndarray:
+    """Stable order of hits by modifier index, and within one modifier the rows where
+    ``last`` is true after the others (numpy's stable sort of 16-bit integers is a radix
+    sort, several times faster than of 64-bit ones)."""
+    key = modifiers.astype(np.int64)
+    if last is not None:
+        key = 2 * key + last
+    if len(key) and -(1 << 15) <= key.min() and key.max() < (1 << 15):
+        return np.argsort(key.astype(np.int16), kind="stable")
+    return np.argsort(key, kind="stable")
 
 
 def add_to_slots(result: np.ndarray, slot: np.ndarray, value: np.ndarray) -> None:
@@ -203,7 +207,10 @@ class RenderContext:
             # one gather puts the hits in modifier order: every group is then a slice (views)
             index = np.flatnonzero(hit)
             modifiers = self.scene.arrays["surface_modifier"][hits.surface[index]]
-            order = modifier_order(modifiers)
+            # shadow rays after the others within each modifier's group: materials treat
+            # them apart, and one run of rows is a view, not a copy (rays.selection)
+            shadow = (rays.crtype[index] & np.uint8(SHADOW)) != 0
+            order = modifier_order(modifiers, shadow)
             index, modifiers = index[order], modifiers[order]
             shading = Shading(rays.subset(index), *(take_rows(a, index) for a in (
                 hits.point, hits.normal, hits.t, hits.surface, hits.uv)))

@@ -87,10 +87,16 @@ FIELD_NAMES = tuple(f.name for f in fields(RayBatch))
 
 def selection(index):
     """``index`` for take_rows: a slice stays, a boolean mask becomes the row numbers it
-    selects, or a slice when it selects everything (views instead of copies: the common
-    case of "every ray but the few that ...")."""
+    selects, or a slice when they are one run (views instead of copies: the common cases
+    "every ray but the few that ..." and "the shadow rays", which the integrator puts
+    together in each group of hits)."""
     if isinstance(index, np.ndarray) and index.dtype == np.bool_:
-        return slice(None) if index.all() else np.flatnonzero(index)
+        if index.all():
+            return slice(None)
+        rows = np.flatnonzero(index)
+        if len(rows) and rows[-1] - rows[0] + 1 == len(rows):
+            return slice(int(rows[0]), int(rows[-1]) + 1)    # one run of rows: views too
+        return rows
     return index
 
 
