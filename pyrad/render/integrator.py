@@ -16,6 +16,8 @@ A chain with no material transmits the ray unchanged (raytrans).
 
 from __future__ import annotations
 
+import concurrent.futures
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +33,22 @@ from pyrad.scene.compiled import Scene
 FHUGE = 1e10          # Radiance's "infinite" distance, for points on distant sources
 MAX_BATCH = 1 << 18   # rays traced at once: bounds the memory of one step
 IRRADIANCE_MATERIAL = ("plastic", (np.pi, np.pi, np.pi, 0.0, 0.0))   # Radiance's "Lamb"
+OVERLAP_MIN = 1 << 13  # batches of twice this are halved: one half traced, one shaded
+_HELPER: list = []
+
+
+def _helper() -> concurrent.futures.ThreadPoolExecutor:
+    """The thread that runs the tracer for every context (one is enough: the tracer spreads
+    a query over its own worker threads)."""
+    if not _HELPER:
+        with _HELPER_LOCK:
+            if not _HELPER:
+                _HELPER.append(concurrent.futures.ThreadPoolExecutor(
+                    1, thread_name_prefix="pyrad-ahead"))
+    return _HELPER[0]
+
+
+_HELPER_LOCK = threading.Lock()
 SCATTER_MIN = 8192    # rows from which summing into slots by bincount beats np.add.at
 
 
@@ -104,10 +122,7 @@ class RenderContext:
         self._pending = []
         try:
             start()
-            while self._pending:
-                current = self._take_pending()
-                for first in range(0, len(current), MAX_BATCH):
-                    self._step(current.subset(slice(first, first + MAX_BATCH)))
+            self._run_pending()
             return self._result
         finally:
             self._result, self._pending = saved
@@ -195,9 +210,41 @@ class RenderContext:
 
     # ----- one step of the work list --------------------------------------------------------
 
-    def _step(self, rays: RayBatch) -> None:
+    def _run_pending(self) -> None:
+        """Trace and shade the work list until it is empty, one batch being traced (on a
+        helper thread: the tracer's compiled code runs without the GIL) while the one
+        before it is shaded. Shading stays on this thread, in a fixed order, so the result
+        does not depend on timing."""
+        ahead = None                         # (rays, future hits) being traced
+        while self._pending or ahead is not None:
+            if ahead is None:
+                ahead = self._launch(self._next_piece())
+            rays, hits = ahead
+            hits = hits.result()
+            ahead = self._launch(self._next_piece()) if self._pending else None
+            self._shade_step(rays, hits)
+
+    def _next_piece(self) -> RayBatch:
+        """The next batch to trace: everything queued, as one batch (each step has a fixed
+        cost in Python and in the tracer, whatever its size), at most MAX_BATCH rays; a
+        large one is halved so that its second half is traced while the first is shaded.
+        The rays are independent: the order they are traced in changes nothing but which
+        random numbers they draw."""
+        current = RayBatch.concatenate(self._pending)
+        size = len(current)
+        if size > MAX_BATCH:
+            size = MAX_BATCH
+        if size >= 2 * OVERLAP_MIN:
+            size //= 2
+        self._pending = [current.subset(slice(size, None))] if size < len(current) else []
+        return current.subset(slice(0, size))
+
+    def _launch(self, rays: RayBatch):
         self.ray_count += len(rays)
-        hits = self.tracer.nearest(rays.origin, rays.direction, rays.tmax)
+        return rays, _helper().submit(self.tracer.nearest, rays.origin, rays.direction,
+                                      rays.tmax)
+
+    def _shade_step(self, rays: RayBatch, hits) -> None:
         hit = hits.hit
         if rays.cext.any():     # absorbing medium along the ray (Radiance's rayparticipate)
             rays.coef = rays.coef * extinction(rays.cext, np.where(hit, hits.t, np.inf))
@@ -215,13 +262,6 @@ class RenderContext:
             shading = Shading(rays.subset(index), *(take_rows(a, index) for a in (
                 hits.point, hits.normal, hits.t, hits.surface, hits.uv)))
             self._shade_sorted(shading, modifiers)
-
-    def _take_pending(self) -> RayBatch:
-        """Every queued batch as one: fewer, larger steps (each step has a fixed cost in
-        Python and in the tracer, whatever its size). The rays are independent, so the order
-        they are traced in changes nothing but which random numbers they draw."""
-        pending, self._pending = self._pending, []
-        return RayBatch.concatenate(pending)
 
     def _shade_misses(self, rays: RayBatch) -> None:
         """Rays that hit no surface may still see a distant source (Radiance's sourcehit).

@@ -242,13 +242,16 @@ def _place_samples(table, origins, row, src, parts: _Parts, jitter, rng) -> Samp
         target = table.sloc[src[0]] + vpos @ table.ss[src[0]]
     else:
         target = table.sloc[src] + np.einsum("mi,mij->mj", vpos, table.ss[src])
-    direction = np.where(distant[:, None], target, target - origins[row])
-    dist = np.linalg.norm(direction, axis=1)
+    all_distant = bool(distant.all())
+    direction = target if all_distant else \
+        np.where(distant[:, None], target, target - np.take(origins, row, axis=0))
+    dist = np.sqrt(np.einsum("ij,ij->i", direction, direction))
     ok = dist > 0.0
     direction = direction / np.where(ok, dist, 1.0)[:, None]
     frac = np.where(flat, size[:, 0] * size[:, 1] / MAXSPART ** 2,
                     size[:, 0] * size[:, 1] * size[:, 2] / MAXSPART ** 3)
-    dom = np.where(flat, -np.einsum("ij,ij->i", table.ss[src, 2], direction) * frac, frac)
+    dom = frac if not flat.any() else \
+        np.where(flat, -np.einsum("ij,ij->i", table.ss[src, 2], direction) * frac, frac)
     cyl = (flags & CYLINDER) != 0
     if cyl.any():
         u = table.ss[src, 0]
@@ -256,18 +259,25 @@ def _place_samples(table, origins, row, src, parts: _Parts, jitter, rng) -> Samp
         form = np.sqrt(np.maximum(1.0 - along * along / np.einsum("ij,ij->i", u, u), 0.0))
         dom = np.where(cyl, form * size[:, 0] / MAXSPART, dom)
     ss2 = table.ss2[src]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        omega = np.where(distant, dom * ss2, dom * ss2 / np.where(ok, dist, 1.0) ** 2)
-    ok &= distant | (dom > 1e-4)
-    dist = np.where(distant, FHUGE, dist)
-    # srcray: glow radius and spotlight cone
-    ok &= distant | ((flags & PROX) == 0) | (dist <= table.prox[src])
+    if all_distant:
+        omega = dom * ss2
+        dist = np.full(len(dist), FHUGE)
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            omega = np.where(distant, dom * ss2, dom * ss2 / np.where(ok, dist, 1.0) ** 2)
+        ok &= distant | (dom > 1e-4)
+        dist = np.where(distant, FHUGE, dist)
+        # srcray: glow radius
+        ok &= distant | ((flags & PROX) == 0) | (dist <= table.prox[src])
+    # srcray: spotlight cone
     spot = (flags & SPOT) != 0
     if spot.any():
         cos_aim = np.einsum("ij,ij->i", table.spot_aim[src], direction)
         ok &= ~spot | (table.spot_size[src] >= 2 * np.pi * (1.0 + cos_aim))
         focus = dist + table.spot_flen[src]
         omega = np.where(spot & ~distant, omega * dist ** 2 / focus ** 2, omega)
+    if ok.all():
+        return Samples(row, src, direction, dist, omega)
     keep = np.flatnonzero(ok)
     return Samples(row[keep], src[keep], direction[keep], dist[keep], omega[keep])
 

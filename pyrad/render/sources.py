@@ -83,6 +83,7 @@ class SourceSet:
         for s, i in self._surface_to_source.items():
             self._lookup[s] = i
         self.table = self._build_table()
+        self._source_surface = None      # surface of each source, made when first needed
         # Radiance starts every source at a 50% hit probability (newsource)
         self.tests = np.full(len(self.sources), 2.0)
         self.hits = np.full(len(self.sources), 1.0)
@@ -379,20 +380,28 @@ class SourceSet:
         meets its source's surface (and only it), which is shaded by its own modifiers."""
         from pyrad.materials import Shading
         m = len(batch)
-        hit = np.zeros(m, bool)
-        t = np.zeros(m)
-        point = np.zeros((m, 3))
-        normal = np.zeros((m, 3))
-        for index in np.unique(src).tolist():
-            group = np.flatnonzero(src == index) if len(self.sources) > 1 else np.arange(m)
-            source = self.sources[index]
-            h, tt, p, nn = shapes.aim(source.shape, batch.origin[group], batch.direction[group])
-            hit[group], t[group], point[group], normal[group] = h, tt, p, nn
-            self._count_aims(index, h)
+        if m and src.min() == src.max():        # one source: no grouping, no copies
+            index = int(src[0])
+            hit, t, point, normal = shapes.aim(self.sources[index].shape, batch.origin,
+                                               batch.direction)
+            self._count_aims(index, hit)
+        else:
+            hit = np.zeros(m, bool)
+            t = np.zeros(m)
+            point = np.zeros((m, 3))
+            normal = np.zeros((m, 3))
+            for index in np.unique(src).tolist():
+                group = np.flatnonzero(src == index)
+                h, tt, p, nn = shapes.aim(self.sources[index].shape, batch.origin[group],
+                                          batch.direction[group])
+                hit[group], t[group], point[group], normal[group] = h, tt, p, nn
+                self._count_aims(index, h)
         value = np.zeros((m, 3))
         if not hit.any():
             return value
-        surface = np.array([s.surface for s in self.sources], np.int64)[src]
+        if self._source_surface is None:
+            self._source_surface = np.array([s.surface for s in self.sources], np.int64)
+        surface = self._source_surface[src]
         if hit.all():
             shading = Shading(batch, point, normal, t, surface, np.zeros((m, 2)))
             return self.ctx.shade_hits(shading)
