@@ -151,8 +151,8 @@ class AmbientEngine:
             pending = pending[~covered]
             if not len(pending):
                 break
-            chosen = pending if cell <= finest else self._spread(shading.point[pending],
-                                                                  normal[pending], cell)
+            chosen = pending if cell <= finest else pending[
+                self._spread(shading.point[pending], normal[pending], cell)]
             made, made_ok = self._make_records(shading.subset(chosen), coef[chosen],
                                                normal[chosen], ron[chosen])
             value[chosen[made_ok]] = made[made_ok]
@@ -164,7 +164,8 @@ class AmbientEngine:
         return value, ok
 
     def _spread(self, points, normal, cell):
-        """One row per occupied (cell, dominant normal direction), picked at random."""
+        """Positions (into ``points``) of one row per occupied (cell, dominant normal
+        direction), picked at random."""
         order = self.ctx.rng.permutation(len(points))
         key_cells = np.floor((points[order] - self.cache.origin) / cell).astype(np.int64)
         axis = np.argmax(np.abs(normal[order]), axis=1)
