@@ -47,6 +47,7 @@ class Shading:
             self.pcol = np.ones((n, 3))
         if self.pert is None:
             self.pert = np.zeros((n, 3))
+        self._rod = None        # computed on first use (rays and normals do not change)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -58,7 +59,9 @@ class Shading:
     @property
     def rod(self) -> np.ndarray:
         """-cos of the angle between ray and geometric normal (Radiance's rod): > 0 front."""
-        return -np.einsum("ij,ij->i", self.rays.direction, self.normal)
+        if self._rod is None:
+            self._rod = -np.einsum("ij,ij->i", self.rays.direction, self.normal)
+        return self._rod
 
     def perturbed_normal(self) -> tuple[np.ndarray, np.ndarray]:
         """(normal with texture perturbation, its -cos with the ray): Radiance's raynormal()."""
@@ -70,8 +73,11 @@ class Shading:
         selecting every row counts as a slice."""
         from pyrad.render.rays import selection, take_rows
         index = selection(index)
-        return Shading(self.rays.subset(index), *(take_rows(a, index) for a in (
+        sub = Shading(self.rays.subset(index), *(take_rows(a, index) for a in (
             self.point, self.normal, self.t, self.surface, self.uv, self.pcol, self.pert)))
+        if self._rod is not None:
+            sub._rod = take_rows(self._rod, index)
+        return sub
 
 
 def raynormal(normal: np.ndarray, pert: np.ndarray, direction: np.ndarray,

@@ -137,10 +137,22 @@ class RenderContext:
         fresh.coef = np.ones((len(batch), 3))
         return self.trace(fresh, slots=len(batch))
 
+    def evaluate_traced(self, batch: RayBatch, hits) -> np.ndarray:
+        """Like evaluate(), for rays already intersected: ``hits`` is the tracer's answer
+        (Tracer.nearest) for exactly these rays. Hits and misses are shaded in one work
+        list, without tracing the batch again (the ambient calculation traces its sample
+        rays itself: it needs their first-hit distances)."""
+        fresh = batch.subset(slice(None))
+        fresh.slot = np.arange(len(batch), dtype=np.int64)
+        fresh.coef = np.ones((len(batch), 3))
+        return self.run_isolated(lambda: self._shade_step(fresh, hits), len(batch))
+
     # ----- what materials call --------------------------------------------------------------
 
     def add(self, shading: Shading, value: np.ndarray) -> None:
         """Add light leaving the hit points toward the rays (value (N,3), before coef)."""
+        if not np.any(value):
+            return        # nothing to add (e.g. the ambient term with -av 0 0 0)
         contribution = shading.rays.coef * value
         add_to_slots(self._result, shading.rays.slot, contribution)
 
