@@ -32,7 +32,7 @@ import numpy as np
 
 from pyrad.materials import Shading
 from pyrad.render.ambient.records import AVGREFL
-from pyrad.render.rays import AMBIENT, extinction, intensity, spawn
+from pyrad.render.rays import AMBIENT, intensity, spawn
 
 FTINY = 1e-6
 FHUGE = 1e10
@@ -142,26 +142,12 @@ def trace_samples(ctx, shading: Shading, rows: np.ndarray, directions: np.ndarra
 
 
 def _first_hits(ctx, rays):
-    """Values and first-hit distances of rays: hits shaded directly, misses traced."""
-    n = len(rays)
+    """Values and first-hit distances of rays, each traced once: the integrator shades
+    the hits and the misses (distant sources, glow skies) in one work list."""
     hits = ctx.tracer.nearest(rays.origin, rays.direction, rays.tmax)
-    ctx.ray_count += n
-    value = np.zeros((n, 3))
+    ctx.ray_count += len(rays)
     distance = np.where(hits.hit, hits.t, FHUGE)
-    hit = np.flatnonzero(hits.hit)
-    if len(hit):
-        sub = rays.subset(hit)
-        shading = Shading(sub, hits.point[hit], hits.normal[hit], hits.t[hit],
-                          hits.surface[hit], hits.uv[hit])
-        v = ctx.shade_hits(shading)
-        if sub.cext.any():
-            v = v * extinction(sub.cext, hits.t[hit])
-        value[hit] = v
-    miss = np.flatnonzero(~hits.hit)
-    if len(miss):
-        value[miss] = ctx.evaluate(rays.subset(miss))   # distant sources, glow skies
-        ctx.ray_count -= 0
-    return value, distance
+    return ctx.evaluate_traced(rays, hits), distance
 
 
 # ----- the hemisphere calculation -------------------------------------------------------------
