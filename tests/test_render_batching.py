@@ -1,0 +1,111 @@
+"""The integrator's batching machinery: summing into slots, row selections, and tracing the
+next batch while the current one is shaded must not change what a render computes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+import pyrad.render.integrator as integrator
+from pyrad.render.integrator import RenderContext, add_to_slots, modifier_order
+from pyrad.render.params import RenderParams
+from pyrad.render.rays import RayBatch, selection, take_rows
+from pyrad.scene.compile import compile_scene
+from pyrad.scene.reader import read_scene_text
+
+# Every material family on the renderer's hot path, lit by a distant source, with nothing
+# random left: no source jitter, mirror-like specular sampling (-ss 0), no Russian roulette.
+SCENE = """
+void light sun 0 0 3 5000 5000 5000
+sun source sky 0 0 4 0.3 0.4 1 2
+void plastic red 0 0 5 .7 .1 .1 .06 .1
+void metal steel 0 0 5 .6 .62 .68 1 0
+void metal gold 0 0 5 .75 .55 .25 .85 .2
+void dielectric crystal 0 0 5 .5 .5 .5 1.5 0
+void plastic floor_mat 0 0 5 .3 .3 .3 0 0
+red sphere a 0 0 4 1.2 0 0.5 0.5
+steel sphere b 0 0 4 -1.2 0 0.5 0.5
+gold sphere c 0 0 4 0 1.2 0.5 0.5
+crystal sphere d 0 0 4 0 -1.2 0.6 0.6
+floor_mat polygon floor 0 0 12  -6 -6 0  6 -6 0  6 6 0  -6 6 0
+"""
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 40), st.integers(0, 30000), st.integers(0, 2 ** 31 - 1))
+def test_add_to_slots_sums_like_add_at(slots, rows, seed):
+    rng = np.random.default_rng(seed)
+    slot = rng.integers(0, slots, rows)
+    value = rng.normal(size=(rows, 3))
+    expected = np.zeros((slots, 3))
+    np.add.at(expected, slot, value)
+    result = np.zeros((slots, 3))
+    add_to_slots(result, slot, value)
+    np.testing.assert_allclose(result, expected, rtol=1e-12, atol=1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.booleans(), max_size=40))
+def test_selection_takes_the_rows_of_the_mask(flags):
+    mask = np.array(flags, bool)
+    data = np.arange(3 * len(mask), dtype=np.float64).reshape(-1, 3)
+    np.testing.assert_array_equal(take_rows(data, selection(mask)), data[mask])
+    rows = np.flatnonzero(mask)
+    np.testing.assert_array_equal(take_rows(data, selection(rows)), data[rows])
+
+
+def test_selection_of_one_run_is_a_view():
+    data = np.zeros((10, 3))
+    mask = np.zeros(10, bool)
+    mask[3:7] = True
+    picked = take_rows(data, selection(mask))
+    assert np.shares_memory(picked, data) and picked.shape == (4, 3)
+    mask[8] = True
+    assert not np.shares_memory(take_rows(data, selection(mask)), data)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.integers(-1, 40000), max_size=60), st.integers(0, 2 ** 31 - 1))
+def test_modifier_order_is_a_stable_sort_with_shadows_last(mods, seed):
+    modifiers = np.array(mods, np.int64)
+    last = np.random.default_rng(seed).random(len(mods)) < 0.5
+    order = modifier_order(modifiers, last)
+    expected = np.lexsort((np.arange(len(mods)), last, modifiers))
+    np.testing.assert_array_equal(order, expected)
+
+
+def _render(monkeypatch, overlap_min: int) -> tuple[np.ndarray, int]:
+    monkeypatch.setattr(integrator, "OVERLAP_MIN", overlap_min)
+    scene = compile_scene(read_scene_text(SCENE, "batching.rad"))
+    params = RenderParams.for_rpict()
+    params.direct_jitter = 0.0
+    params.specular_sampling = 0.0
+    params.max_depth = 7                  # no Russian roulette
+    ctx = RenderContext(scene, params)
+    rng = np.random.default_rng(7)
+    n = 20000
+    origin = np.tile([0.0, -6.0, 3.0], (n, 1))
+    target = np.column_stack([rng.uniform(-3, 3, n), rng.uniform(-3, 3, n), np.zeros(n)])
+    direction = target - origin
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    values = ctx.trace(RayBatch.primary(origin, direction))
+    return values, ctx.ray_count
+
+
+def test_tracing_ahead_changes_nothing(monkeypatch):
+    """Halved batches traced on the helper thread while the other half is shaded give the
+    values of whole batches traced one after another (only summation order differs)."""
+    whole, whole_rays = _render(monkeypatch, 1 << 30)
+    halved, halved_rays = _render(monkeypatch, 1 << 10)
+    assert whole_rays == halved_rays > 20000
+    assert whole.max() > 0.0
+    np.testing.assert_allclose(halved, whole, rtol=1e-9, atol=1e-12)
+
+
+def test_tracer_errors_reach_the_caller():
+    scene = compile_scene(read_scene_text(SCENE, "batching.rad"))
+    ctx = RenderContext(scene)
+    origin = np.array([[0.0, 0.0, np.nan]])
+    with pytest.raises(Exception, match="finite"):
+        ctx.trace(RayBatch.primary(origin, np.array([[0.0, 0.0, -1.0]])))
