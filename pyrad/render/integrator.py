@@ -102,6 +102,7 @@ class RenderContext:
         self.sources = SourceSet(self)
         self._result: np.ndarray | None = None
         self._pending: list[RayBatch] = []
+        self._collectors: dict = {}       # gather(): per work list, flushed at its end
         self.ray_count = 0
 
     # ----- the public entry ---------------------------------------------------------------
@@ -117,15 +118,21 @@ class RenderContext:
 
         The caller's own work list and sums are left untouched, so this nests: shadow tests
         with -dt/-dc, ambient records and rtrace -I all use it."""
-        saved = (self._result, self._pending)
+        saved = (self._result, self._pending, self._collectors)
         self._result = np.zeros((slots, 3))
         self._pending = []
+        self._collectors = {}
         try:
             start()
             self._run_pending()
+            while self._collectors:                 # gather(): flushed when no ray is left
+                collectors, self._collectors = self._collectors, {}
+                for collector in collectors.values():
+                    collector.flush()
+                self._run_pending()
             return self._result
         finally:
-            self._result, self._pending = saved
+            self._result, self._pending, self._collectors = saved
 
     def evaluate(self, batch: RayBatch) -> np.ndarray:
         """The value of each ray of ``batch`` (N,3), traced to completion now.
@@ -146,6 +153,17 @@ class RenderContext:
         fresh.slot = np.arange(len(batch), dtype=np.int64)
         fresh.coef = np.ones((len(batch), 3))
         return self.run_isolated(lambda: self._shade_step(fresh, hits), len(batch))
+
+    def gather(self, key, factory):
+        """The current work list's collector for ``key`` (made by ``factory()`` on first
+        use in this work list). Its ``flush()`` is called once the work list has no rays
+        left, before its sums are returned; it may add() to them and queue rays. A
+        calculation that gathers its requests from many groups and steps this way runs
+        them as one batch (the ambient calculation does)."""
+        collector = self._collectors.get(key)
+        if collector is None:
+            collector = self._collectors[key] = factory()
+        return collector
 
     # ----- what materials call --------------------------------------------------------------
 
@@ -260,8 +278,8 @@ class RenderContext:
         hit = hits.hit
         if rays.cext.any():     # absorbing medium along the ray (Radiance's rayparticipate)
             rays.coef = rays.coef * extinction(rays.cext, np.where(hit, hits.t, np.inf))
-        if (~hit).any():
-            self._shade_misses(rays.subset(~hit))
+        if not hit.all() and self.sources.has_distant:
+            self._shade_misses(rays, np.flatnonzero(~hit))
         if hit.any():
             # one gather puts the hits in modifier order: every group is then a slice (views)
             index = np.flatnonzero(hit)
@@ -275,17 +293,19 @@ class RenderContext:
                 hits.point, hits.normal, hits.t, hits.surface, hits.uv)))
             self._shade_sorted(shading, modifiers)
 
-    def _shade_misses(self, rays: RayBatch) -> None:
-        """Rays that hit no surface may still see a distant source (Radiance's sourcehit).
+    def _shade_misses(self, rays: RayBatch, rows: np.ndarray) -> None:
+        """Rays (these rows of the batch) that hit no surface may still see a distant source
+        (Radiance's sourcehit); only those that do are gathered.
 
         A ray with a distance limit (rtrace -ld, view -va) ends at Radiance's aft clipping
         plane instead and sees nothing."""
-        rays = rays.subset(np.isinf(rays.tmax))
-        surface = self.sources.distant_hit(rays)
+        rows = rows[np.isinf(rays.tmax[rows])]
+        surface = self.sources.distant_surfaces(take_rows(rays.direction, rows),
+                                                rays.source[rows])
         seen = surface >= 0
         if not seen.any():
             return
-        rays = rays.subset(seen)
+        rays = rays.subset(rows[seen])
         surface = surface[seen]
         n = len(rays)
         shading = Shading(rays, rays.origin + FHUGE * rays.direction, -rays.direction,

@@ -280,18 +280,27 @@ class SourceSet:
         A ray aimed at a source (shadow ray) checks only that source. Otherwise the first
         distant source whose solid angle contains the ray wins; glows (SKIP) serve only as
         a fallback, and a transparent illum (no alternate) is seen by no such ray."""
-        n = len(rays)
+        return self.distant_surfaces(rays.direction, rays.source)
+
+    @property
+    def has_distant(self) -> bool:
+        return len(self._distant_index) > 0
+
+    def distant_surfaces(self, direction: np.ndarray, source: np.ndarray) -> np.ndarray:
+        """distant_hit for rays given by their directions (N,3) and aimed sources (N,)."""
+        n = len(source)
         result = np.full(n, -1, np.int64)
         if not len(self._distant_index) or n == 0:
             return result
-        cosines = rays.direction @ self._distant_dir.T                   # (n, k)
+        cosines = direction @ self._distant_dir.T                        # (n, k)
         inside = 2 * np.pi * (1 - cosines) <= self._distant_omega          # (n, k)
-        aimed = rays.source >= 0
+        rays_source = source
+        aimed = rays_source >= 0
         if aimed.any():
             k_of_source = np.full(len(self.sources), -1, np.int64)
             k_of_source[self._distant_index] = np.arange(len(self._distant_index))
             rows = np.flatnonzero(aimed)
-            k = k_of_source[rays.source[rows]]
+            k = k_of_source[rays_source[rows]]
             ok = k >= 0
             rows, k = rows[ok], k[ok]
             seen = inside[rows, k]
