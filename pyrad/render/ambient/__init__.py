@@ -32,6 +32,7 @@ from pyrad.render.ambient.sampling import pbright, sample_hemispheres
 
 FTINY = 1e-6
 MAX_ROUNDS = 40
+MAX_HEMISPHERES = 4096    # hemispheres sampled at once (about 0.8M rays at -ad 128)
 
 
 class AmbientEngine:
@@ -42,30 +43,44 @@ class AmbientEngine:
         # -af: the ambient file's records join the cache (pyrad.render.ambient.ambfile)
         self.ambient_file = attach_ambient_file(ctx, self.cache)
         self.level = 0                  # Radiance's static rdepth in multambient
+        self.gathered = True            # requests of a work list computed together
         self._listed = None
 
     # ----- the entry --------------------------------------------------------------------------
 
     def multambient(self, shading: Shading, coef: np.ndarray, normal: np.ndarray) -> np.ndarray:
+        """The ambient light (N,3) for the rows; with ``gathered`` (the default) the rows that
+        need the cache get zeros here and their light is added to the rays' sums when the
+        work list has no rays left (RenderContext.gather), all such rows of the work list
+        together: a few large batches of sample rays instead of one small batch per
+        material group and step. Callers must only ctx.add() the value (the materials do)."""
         n = len(shading)
         coef = np.asarray(coef, np.float64).reshape(n, 3)
         normal = np.asarray(normal, np.float64).reshape(n, 3)
-        result = np.zeros((n, 3))
         compute = self._computes(shading)
+        result = np.zeros((n, 3))
         todo = np.flatnonzero(compute)
-        done = np.zeros(n, bool)
-        if len(todo):
-            sub = shading.subset(todo)
-            if self.params.ambient_accuracy <= FTINY:
-                value, ok = self._uncached(sub, coef[todo], normal[todo])
-            else:
-                value, ok = self._cached(sub, coef[todo], normal[todo])
-            result[todo[ok]] = value[ok]
-            done[todo[ok]] = True
-        rest = ~done
+        gather = getattr(self.ctx, "gather", None) if self.gathered else None
+        if len(todo) and gather is not None:
+            gather(("ambient", id(self)), lambda: _GatheredRequests(self)).add(
+                shading.subset(todo), coef[todo], normal[todo])
+        elif len(todo):
+            result[todo] = self.compute(shading.subset(todo), coef[todo], normal[todo])
+        rest = ~compute
         if rest.any():
             result[rest] = self._default(coef[rest])
         return result
+
+    def compute(self, shading: Shading, coef: np.ndarray, normal: np.ndarray) -> np.ndarray:
+        """The computed ambient light (N,3) of rows that need it: the cache (or with -aa 0
+        every value sampled); rows whose hemisphere gives nothing get the -av default."""
+        if self.params.ambient_accuracy <= FTINY:
+            value, ok = self._uncached(shading, coef, normal)
+        else:
+            value, ok = self._cached(shading, coef, normal)
+        if not ok.all():
+            value[~ok] = self._default(coef[~ok])
+        return value
 
     def _computes(self, shading: Shading) -> np.ndarray:
         p = self.params
@@ -153,10 +168,12 @@ class AmbientEngine:
                 break
             chosen = pending if cell <= finest else pending[
                 self._spread(shading.point[pending], normal[pending], cell)]
-            made, made_ok = self._make_records(shading.subset(chosen), coef[chosen],
-                                               normal[chosen], ron[chosen])
-            value[chosen[made_ok]] = made[made_ok]
-            ok[chosen[made_ok]] = True
+            for first in range(0, len(chosen), MAX_HEMISPHERES):   # bounded memory
+                part = chosen[first:first + MAX_HEMISPHERES]
+                made, made_ok = self._make_records(shading.subset(part), coef[part],
+                                                   normal[part], ron[part])
+                value[part[made_ok]] = made[made_ok]
+                ok[part[made_ok]] = True
             pending = np.setdiff1d(pending, chosen, assume_unique=True)
             if not len(pending):
                 break
@@ -218,6 +235,35 @@ def _oriented_normal(shading: Shading) -> np.ndarray:
     """The unperturbed normal turned toward the ray (Radiance's r->ron after flipsurface)."""
     flip = shading.rod < 0.0
     return np.where(flip[:, None], -shading.normal, shading.normal)
+
+
+class _GatheredRequests:
+    """The ambient requests of one work list (RenderContext.gather): computed as one batch
+    when the work list has no rays left, their light added to the requesting rays' sums."""
+
+    def __init__(self, engine: AmbientEngine):
+        self.engine = engine
+        self.parts: list[tuple[Shading, np.ndarray, np.ndarray]] = []
+
+    def add(self, shading: Shading, coef: np.ndarray, normal: np.ndarray) -> None:
+        self.parts.append((shading, coef, normal))
+
+    def flush(self) -> None:
+        shading = concatenate_shading([p[0] for p in self.parts])
+        coef = np.concatenate([p[1] for p in self.parts])
+        normal = np.concatenate([p[2] for p in self.parts])
+        self.parts = []
+        self.engine.ctx.add(shading, self.engine.compute(shading, coef, normal))
+
+
+def concatenate_shading(parts: list[Shading]) -> Shading:
+    """The rows of several Shading groups as one (copies)."""
+    from pyrad.render.rays import RayBatch
+    rays = RayBatch.concatenate([p.rays for p in parts])
+    if len(parts) == 1:
+        rays = rays.subset(np.arange(len(rays)))
+    return Shading(rays, *(np.concatenate([getattr(p, name) for p in parts])
+                           for name in ("point", "normal", "t", "surface", "uv", "pcol", "pert")))
 
 
 __all__ = ["AmbientEngine", "AmbientCache", "AmbientRecords"]
