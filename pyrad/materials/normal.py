@@ -33,7 +33,7 @@ import numpy as np
 from pyrad.diagnostics import warn
 from pyrad.errors import PyradError, SceneError
 from pyrad.materials import Shading, register_material
-from pyrad.render.rays import REFLECTED, SHADOW, SPECULAR, TRANS, spawn
+from pyrad.render.rays import REFLECTED, SHADOW, SPECULAR, TRANS, selection, spawn, take_rows
 
 FTINY = 1e-6
 FRESNEL_THRESHOLD = 0.017999     # Radiance's FRESTHRESH: least specularity for the estimate
@@ -221,9 +221,8 @@ class NormalMaterial:
         reflects = rspec > FTINY
         scolor = self._specular_color(mcolor, rspec, fest)
         kinds = ctx.scene.arrays["surface_type"][shading.surface]
-        from pyrad.scene.compiled import SURFACE_TYPE_CODE
         # Radiance 6: a textured surface is not treated as flat (its normal varies)
-        flat = np.isin(kinds, [SURFACE_TYPE_CODE[k] for k in FLAT_SURFACES]) & ~has_texture
+        flat = _FLAT_TYPE[kinds] & ~has_texture
         below = (not self.pure) and ctx.params.specular_threshold >= self.specularity - FTINY
         return _NormalData(shading, ron, rod, pnorm, pdot, has_texture, mcolor, scolor,
                            rspec, 1.0 - rspec, reflects, flat, self.alpha2, self.pure,
@@ -252,8 +251,10 @@ class NormalMaterial:
         rows = nd.reflects
         if not rows.any():
             return
+        rows = selection(rows)
         sub = nd.shading.subset(rows)
-        ctx.spawn(sub, REFLECTED, self._reflection(nd)[rows], nd.scolor[rows])
+        ctx.spawn(sub, REFLECTED, take_rows(self._reflection(nd), rows),
+                  take_rows(nd.scolor, rows))
 
     def _ambient(self, ctx, nd: _NormalData) -> None:
         rows = nd.rdiff > FTINY
@@ -262,8 +263,9 @@ class NormalMaterial:
         coef = nd.mcolor * nd.rdiff[:, None]
         if nd.below_threshold:
             coef = coef + np.where(nd.reflects[:, None], nd.scolor, 0.0)
+        rows = selection(rows)
         sub = nd.shading.subset(rows)
-        ctx.add(sub, multambient(ctx, sub, coef[rows], nd.pnorm[rows]))
+        ctx.add(sub, multambient(ctx, sub, take_rows(coef, rows), take_rows(nd.pnorm, rows)))
 
     # ----- specular sampling (Radiance's gaussamp) -----------------------------------------
 
@@ -345,6 +347,17 @@ class NormalMaterial:
             return np.zeros((0, 3)), np.zeros(0, np.int64), np.zeros(0), attempts
         return (np.concatenate(out_dirs), np.concatenate(out_rows), np.concatenate(out_cos),
                 attempts)
+
+
+def _flat_types() -> np.ndarray:
+    """Which surface type codes are flat (Radiance's isflat), as a lookup table."""
+    from pyrad.scene.compiled import SURFACE_TYPE_CODE
+    table = np.zeros(max(SURFACE_TYPE_CODE.values()) + 1, bool)
+    table[[SURFACE_TYPE_CODE[k] for k in FLAT_SURFACES]] = True
+    return table
+
+
+_FLAT_TYPE = _flat_types()
 
 
 def _perpendiculars(normal: np.ndarray):
