@@ -236,6 +236,49 @@ def test_division_differences_match_getambdiffs():
         assert np.allclose(got[g], _getambdiffs_literal(v[g], acoef[g]))
 
 
+def _hemisphere_grid(rng, g, ns):
+    """Sample points of g jittered hemispheres as sample_hemispheres lays them out."""
+    from pyrad.render.ambient.sampling import _lift, tangent_axes
+    onrm = rng.normal(size=(g, 3))
+    onrm /= np.linalg.norm(onrm, axis=1)[:, None]
+    ux, uy = tangent_axes(rng, onrm)
+    jitter = rng.random((g, ns, ns, 2))
+    i, j = np.arange(ns)[None, :, None], np.arange(ns)[None, None, :]
+    sx, sy = square_to_disk((j + jitter[..., 1]) / ns, (i + jitter[..., 0]) / ns)
+    dist = rng.uniform(0.05, 20.0, (g, ns, ns))
+    origin = rng.normal(size=(g, 3))
+    points = origin[:, None, None, :] + _lift(sx, sy, ux, uy, onrm) * dist[..., None]
+    return points, origin, onrm, rng.random((g, ns, ns)), 1.0 / dist
+
+
+@pytest.mark.parametrize("ns", [7, 11, 16])
+def test_hessian_kernel_matches_numpy_reference(ns):
+    """The compiled ambHessian (sampling_kernels) against the array version it repeats."""
+    from pyrad.render.ambient import sampling_kernels
+    from pyrad.render.ambient.sampling import hessian_and_gradient_numpy
+    args = _hemisphere_grid(np.random.default_rng(ns), 20, ns)
+    h0, g0 = hessian_and_gradient_numpy(*args)
+    h1, g1 = sampling_kernels.hessian_and_gradient(*args)
+    assert np.all(np.isfinite(h1)) and np.all(np.isfinite(g1))
+    assert np.allclose(h1, h0, rtol=1e-9, atol=1e-12 * np.abs(h0).max())
+    assert np.allclose(g1, g0, rtol=1e-9, atol=1e-12 * np.abs(g0).max())
+
+
+@pytest.mark.parametrize("gathered", [True, False])
+def test_gathered_and_immediate_requests_give_the_analytic_sky(gathered):
+    """Requests gathered per work list (RenderContext.gather) or computed when made: both
+    give E = pi L under a uniform sky and make records."""
+    from pyrad.render.ambient import AmbientEngine
+    ctx = context(SKY_PLANE, ambient_bounces=1, ambient_accuracy=0.1, ambient_divisions=256,
+                  ambient_supersamples=0)
+    ctx._ambient_engine = AmbientEngine(ctx)
+    ctx._ambient_engine.gathered = gathered
+    values = ctx.trace(down_rays(300))
+    assert np.all(np.isfinite(values))
+    assert np.allclose(values, 0.5, rtol=3e-3)
+    assert len(ctx._ambient_engine.cache) > 0
+
+
 # ----- against Radiance's rtrace ----------------------------------------------------------------
 
 def _rtrace_both(radiance, tmp_path, options, n, seed):

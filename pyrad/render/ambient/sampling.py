@@ -392,7 +392,22 @@ def _farthest(vals, recip, a, b, c):
     return np.where(ra <= rb, np.where(ra <= rc, va, vc), np.where(rb <= rc, vb, vc))
 
 
+USE_KERNELS = True      # the compiled Hessian (sampling_kernels); False: the numpy reference
+
+
 def hessian_and_gradient(points, origin, onrm, single, recip):
+    """ambHessian: Hessian (g,3,3) and displacement gradient (g,3) of g hemispheres, by the
+    compiled kernel (pyrad.render.ambient.sampling_kernels, imported on first use) or, with
+    USE_KERNELS off, the numpy reference below."""
+    if USE_KERNELS and points.shape[1] >= 2:
+        from pyrad.render.ambient import sampling_kernels
+        return sampling_kernels.hessian_and_gradient(
+            *(np.ascontiguousarray(a, np.float64) for a in (points, origin, onrm, single,
+                                                              recip)))
+    return hessian_and_gradient_numpy(points, origin, onrm, single, recip)
+
+
+def hessian_and_gradient_numpy(points, origin, onrm, single, recip):
     """ambHessian's sums over the triangles of the sample grid: Hessian (g,3,3) and
     displacement gradient (g,3). points (g,ns,ns,3); single (g,ns,ns) the one-channel values."""
     r = points - origin[:, None, None, :]
