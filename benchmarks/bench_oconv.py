@@ -1,9 +1,9 @@
 """Benchmark: parse + compile a 1,000,800-polygon scene with pyrad oconv and Radiance's oconv.
 
 The scene is the brief's ``!genbox m b 1 1 1 | xform -a 400 -t 2 0 0 -a 417 -t 0 2 0`` (400 x 417
-boxes of 6 faces). It is written out once as .rad text (by pyrad's generators when present, else
-by Radiance's genbox and xform from pyradiance), then both oconvs read the same file, in the same
-run. Each command runs in its own process; time is wall clock, memory the child's peak RSS
+boxes of 6 faces), measured two ways in the same run: as that inline command in the scene file
+(pyrad runs genbox and xform in-process; Radiance's oconv runs them through a shell pipe), and
+written out once as .rad text by Radiance's genbox and xform, which both oconvs then read. Each command runs in its own process; time is wall clock, memory the child's peak RSS
 (wait4). Usage: python benchmarks/bench_oconv.py [--boxes-x 400 --boxes-y 417]
 """
 
@@ -48,6 +48,22 @@ def make_scene(path: Path, nx: int, ny: int, radiance) -> str:
     return pipeline
 
 
+def compare(label: str, scene: Path, tmp: Path, radiance) -> None:
+    """One row pair: pyrad oconv and Radiance's oconv on the same scene file."""
+    ours_t, ours_m = run_measured([sys.executable, "-m", "pyrad", "oconv", str(scene)],
+                                  stdout_path=tmp / "ours.oct")
+    print(f"{label}: pyrad oconv    {ours_t:7.2f} s  peak {ours_m:7.0f} MB  "
+          f"output {(tmp / 'ours.oct').stat().st_size / 1e6:.0f} MB")
+    if radiance is None:
+        return
+    theirs_t, theirs_m = run_measured([str(radiance.bindir / "oconv"), str(scene)],
+                                      stdout_path=tmp / "theirs.oct", env=radiance.env())
+    print(f"{label}: Radiance oconv {theirs_t:7.2f} s  peak {theirs_m:7.0f} MB  "
+          f"output {(tmp / 'theirs.oct').stat().st_size / 1e6:.0f} MB")
+    print(f"{label}: ratio pyrad/Radiance: time {ours_t / theirs_t:.2f}x, "
+          f"memory {ours_m / theirs_m:.2f}x")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--boxes-x", type=int, default=400)
@@ -63,18 +79,10 @@ def main() -> None:
         polygons = 6 * args.boxes_x * args.boxes_y
         print(f"scene: {pipeline}  ({polygons:,} polygons, "
               f"{scene.stat().st_size / 1e6:.0f} MB of .rad text)")
-        ours_t, ours_m = run_measured([sys.executable, "-m", "pyrad", "oconv", str(scene)],
-                                      stdout_path=tmp / "ours.oct")
-        print(f"pyrad oconv:    {ours_t:7.2f} s  peak {ours_m:7.0f} MB  "
-              f"output {(tmp / 'ours.oct').stat().st_size / 1e6:.0f} MB")
-        if radiance is not None:
-            theirs_t, theirs_m = run_measured([str(radiance.bindir / "oconv"), str(scene)],
-                                              stdout_path=tmp / "theirs.oct",
-                                              env=radiance.env())
-            print(f"Radiance oconv: {theirs_t:7.2f} s  peak {theirs_m:7.0f} MB  "
-                  f"output {(tmp / 'theirs.oct').stat().st_size / 1e6:.0f} MB")
-            print(f"ratio pyrad/Radiance: time {ours_t / theirs_t:.2f}x, "
-                  f"memory {ours_m / theirs_m:.2f}x")
+        inline = tmp / "inline.rad"
+        inline.write_text("void plastic m\n0\n0\n5 .5 .5 .5 0 0\n!" + pipeline + "\n")
+        compare("inline command", inline, tmp, radiance)
+        compare("written-out text", scene, tmp, radiance)
         start = time.perf_counter()
         from pyrad.scene.compiled import load
         loaded = load(tmp / "ours.oct")
