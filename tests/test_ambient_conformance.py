@@ -7,7 +7,7 @@ the same settings or to Radiance's spread between seeds (DESIGN.md, "Conformance
 
 1. The tutorial's IBL scene (scenes/scene_ibl.rad) lit by an overcast-sky angular-map probe
    that Radiance makes (tests/ibl_probe.py), at the tutorial's settings and converged.
-2. -ab 2 and -ab 3 on the traditional scene (scenes/scene.rad), converged.
+2. -ab 2 and -ab 3 on the traditional scene (scenes/scene.rad) at fine cache settings.
 3. Stability over five -u+ seeds at the tutorial's settings; no NaN or Inf anywhere.
 
 Sizes (the slow pass must stay well under 30 minutes on 2 cores): final pictures -x 128 -y 128
@@ -17,8 +17,6 @@ keyed by command line) and shared by the tests.
 """
 
 from __future__ import annotations
-
-import itertools
 
 import numpy as np
 import pytest
@@ -164,11 +162,13 @@ def test_ibl_converged_matches_radiances_seed_spread(radiance, store, ibl_scene)
 
 # ---------------------------------------------------------------------------------------------
 # 2. more bounces on the traditional scene
-# Converged here means the cache at fine settings rather than none: without a cache -ab 3
-# costs ~ad^3 rays a pixel. -pj 0 (stratified pixels) for the reason given in
-# tests/test_tutorial_conformance.py (the sun seen through specular chains).
-MULTIBOUNCE = ["-aa", "0.05", "-ad", "1024", "-as", "512", "-ar", "1024", "-lw", "1e-4",
-               "-ss", "8", "-pj", "0"]
+# "Converged" here is the cache at finer settings than the tutorial's, rendered at the final
+# size with one stratified sample per pixel (-ps 1 -pj 0: see tests/test_tutorial_conformance.py
+# for the sun seen through specular chains). No cache (-aa 0) costs ~ad^ab rays a pixel, and
+# even -aa 0.1 -ad 512 -as 256 -ar 64 took Radiance 134 s at -ab 3 (pyrad ~10x that): beyond the
+# slow pass's budget. The tolerance is Radiance's own spread at these settings.
+MULTIBOUNCE = ["-aa", "0.2", "-ad", "256", "-as", "128", "-ar", "16", "-lw", "1e-4",
+               "-ss", "8", "-ps", "1", "-pj", "0", *ibl.final_view(SIZE)]
 
 
 @pytest.mark.slow
@@ -176,15 +176,14 @@ MULTIBOUNCE = ["-aa", "0.05", "-ad", "1024", "-as", "512", "-ar", "1024", "-lw",
 def test_traditional_scene_more_bounces_converged(radiance, store, traditional_scene, bounces):
     s = traditional_scene
     settings = ["-ab", bounces, *MULTIBOUNCE]
-    first = store.converged(s.radiance_octree, s.digest, [*settings, "-u-"], SIZE)
-    second = store.converged(s.radiance_octree, s.digest, [*settings, "-u+"], SIZE,
-                             tag="seed 1")
-    ours = pyrad_converged(s, [*settings, "-u-"], f"ab{bounces}_converged_pyrad")
+    first = store.rpict(s.radiance_octree, s.digest, [*settings, "-u-"])
+    second = store.rpict(s.radiance_octree, s.digest, [*settings, "-u+"], tag="seed 1")
+    ours = pyrad_picture(s, [*settings, "-u-"], f"ab{bounces}_pyrad")
     assert_finite_picture(radiance, ours)
     spread = s.compare(radiance, first, second)
     against = [s.compare(radiance, ref, ours) for ref in (first, second)]
     ours_rms = float(np.mean([c.rms for c in against]))
-    print(f"\n-ab {bounces} converged {SIZE}px: Radiance seeds {spread}; pyrad vs Radiance "
+    print(f"\n-ab {bounces} fine cache {SIZE}px: Radiance seeds {spread}; pyrad vs Radiance "
           f"{[str(c) for c in against]}; ratio {ours_rms / spread.rms:.3f}")
     assert all(c.passes() for c in against)
     assert ours_rms <= 1.2 * spread.rms

@@ -1,0 +1,152 @@
+"""Benchmark: the ambient calculation, pyrad rpict against Radiance's rpict (a script, not a test).
+
+    python benchmarks/bench_ambient.py [--size 800] [--ref-size 128] [--profile]
+
+The tutorial's IBL scene (scenes/scene_ibl.rad) lit by an overcast-sky angular-map probe that
+Radiance makes (tests/ibl_probe.py), rendered at the tutorial's settings
+(-ab 1 -ar 5000 -aa 0.08 -ad 128 -as 64 -st 0 -ss 1 -lw 0 -lr 8, -vf camera.vp -x N -y N) by
+both engines in fresh processes in the same run. For each: wall seconds, rays (rpict -t's
+count), ambient records (the -af file each writes, counted from Radiance 6's record format),
+peak resident memory (GNU time) and the error against a converged Radiance reference (no
+cache: -aa 0 -ad 1024 -as 0 -lw 1e-4 -ss 8, 3x supersampled, pfilt -1 -x /3 -y /3 -r 0.6, at
+--ref-size): both reduced by the oracle's pfilt -1 -r 1 -x 128 -y 128 -pa 1 and measured with
+radcompare's rule (tests/picture_compare.py). --profile then runs pyrad's render once more
+under cProfile (at --profile-size) and prints its most expensive functions.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import io
+import os
+import pstats
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO / "tests"))
+
+import ibl_probe as ibl            # noqa: E402  (tests/ helpers: the probe, the settings)
+import picture_compare as pc       # noqa: E402
+
+TIME = "/usr/bin/time"
+
+
+class Oracle:
+    """Radiance's binaries from pyradiance, the same way tests/conftest.py runs them."""
+
+    def __init__(self):
+        spec = importlib.util.find_spec("pyradiance")
+        if spec is None or spec.origin is None:
+            sys.exit("pyradiance is not installed: no Radiance rpict to compare with")
+        base = Path(spec.origin).parent
+        self.bindir, self.libdir = base / "bin", base / "lib"
+
+    def env(self) -> dict[str, str]:
+        env = dict(os.environ)
+        env["RAYPATH"] = os.pathsep.join([".", str(self.libdir), str(REPO / "cal")])
+        env["PATH"] = f"{self.bindir}{os.pathsep}{env.get('PATH', '')}"
+        return env
+
+    def run(self, program, *args, cwd=None, input=None):
+        result = subprocess.run([str(self.bindir / program), *map(str, args)], cwd=cwd,
+                                input=input, capture_output=True, env=self.env())
+        if result.returncode != 0:
+            sys.exit(f"Radiance {program} failed: {result.stderr.decode(errors='replace')}")
+        return result
+
+
+def timed_render(command: list[str], output: Path, cwd: Path, env=None) -> dict:
+    """Run one render under GNU time: wall seconds, peak MiB, rays (the last -t report)."""
+    with tempfile.NamedTemporaryFile() as mem, open(output, "wb") as out:
+        start = time.perf_counter()
+        proc = subprocess.run([TIME, "-f", "%M", "-o", mem.name, *command], stdout=out,
+                              stderr=subprocess.PIPE, cwd=cwd, env=env)
+        seconds = time.perf_counter() - start
+        err = proc.stderr.decode(errors="replace")
+        if proc.returncode != 0:
+            sys.exit(f"{' '.join(command)} failed:\n{err}")
+        peak = float(Path(mem.name).read_text().split()[-1]) / 1024.0
+    counts = re.findall(r"(\d+) rays, 100\.00%", err)
+    return {"seconds": seconds, "peak": peak, "rays": int(counts[-1]) if counts else 0}
+
+
+def tutorial_words(size: int, ambfile: str) -> list[str]:
+    return [*ibl.TUTORIAL, *map(str, ibl.final_view(size)), "-t", "100000", "-af", ambfile]
+
+
+def profile_pyrad(work: Path, size: int, top: int = 25) -> str:
+    """pyrad's rpict under cProfile (python -m cProfile, a fresh process): the top functions
+    by own time and by cumulative time."""
+    words = [*ibl.TUTORIAL, *map(str, ibl.final_view(size)), "pyrad.oct"]
+    with open(work / "profile.hdr", "wb") as out:
+        subprocess.run([sys.executable, "-m", "cProfile", "-o", "pyrad.prof", "-m", "pyrad",
+                        "rpict", *words], cwd=work, stdout=out, check=True)
+    text = io.StringIO()
+    stats = pstats.Stats(str(work / "pyrad.prof"), stream=text)
+    stats.sort_stats("tottime").print_stats(top)
+    stats.sort_stats("cumulative").print_stats(top)
+    return text.getvalue()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", type=int, default=800, help="picture size (tutorial: 800)")
+    parser.add_argument("--ref-size", type=int, default=128,
+                        help="converged reference's final size (3x that is rendered)")
+    parser.add_argument("--probe-size", type=int, default=ibl.PROBE_SIZE)
+    parser.add_argument("--profile", action="store_true", help="profile pyrad's render")
+    parser.add_argument("--profile-size", type=int, default=200)
+    parser.add_argument("--keep", type=Path, help="work in this directory and keep it")
+    args = parser.parse_args()
+    oracle = Oracle()
+    with tempfile.TemporaryDirectory() as tmp:
+        work = args.keep or Path(tmp)
+        work.mkdir(parents=True, exist_ok=True)
+        scene = ibl.stage_ibl_scene(oracle, work, args.probe_size)
+        pc.radiance_oconv(oracle, work, scene.name, name="radiance.oct")
+        with open(work / "pyrad.oct", "wb") as out:
+            subprocess.run([sys.executable, "-m", "pyrad", "oconv", scene.name], cwd=work,
+                           stdout=out, check=True)
+        started = time.perf_counter()
+        reference = pc.radiance_pfilt(
+            oracle, pc.radiance_rpict(oracle, work / "radiance.oct",
+                                      ["-ab", "1", *ibl.CONVERGED_AMBIENT,
+                                       *ibl.converged_view(args.ref_size)],
+                                      work / "reference_big.hdr"),
+            ibl.CONVERGED_FILTER, work / "reference.hdr")
+        print(f"converged reference ({args.ref_size}px final, Radiance): "
+              f"{time.perf_counter() - started:.1f} s")
+        ref_values = pc.reduce_picture(oracle, reference, work)
+        print(f"rpict {' '.join(ibl.TUTORIAL)} -vf camera.vp -x {args.size} -y {args.size}")
+        print(f"{'':10}{'seconds':>9}{'rays':>12}{'rays/s':>10}{'records':>9}"
+              f"{'peak MiB':>10}{'RMS vs ref':>12}{'max':>8}")
+        results = {}
+        for name, command, octree, env in (
+                ("pyrad", [sys.executable, "-m", "pyrad", "rpict"], "pyrad.oct", None),
+                ("Radiance", [str(oracle.bindir / "rpict")], "radiance.oct", oracle.env())):
+            ambfile = work / f"{name}.amb"
+            ambfile.unlink(missing_ok=True)
+            picture = work / f"{name}.hdr"
+            r = timed_render([*command, *tutorial_words(args.size, ambfile.name), octree],
+                             picture, work, env)
+            r["records"] = ibl.ambient_file_records(ambfile)
+            error = pc.compare_arrays(ref_values, pc.reduce_picture(oracle, picture, work))
+            results[name] = r
+            print(f"{name:10}{r['seconds']:9.2f}{r['rays']:12d}"
+                  f"{r['rays'] / r['seconds']:10.0f}{r['records']:9d}{r['peak']:10.0f}"
+                  f"{error.rms:12.4f}{error.max:8.3f}")
+        print(f"pyrad/Radiance wall time: "
+              f"{results['pyrad']['seconds'] / results['Radiance']['seconds']:.1f}x")
+        if args.profile:
+            print(f"\npyrad profile at {args.profile_size}px:")
+            print(profile_pyrad(work, args.profile_size))
+
+
+if __name__ == "__main__":
+    main()
