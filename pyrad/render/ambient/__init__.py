@@ -28,11 +28,11 @@ from pyrad.materials import Shading
 from pyrad.render.ambient.ambfile import attach_ambient_file, save_records
 from pyrad.render.ambient.cache import AmbientCache
 from pyrad.render.ambient.records import AVGREFL, AmbientRecords
-from pyrad.render.ambient.sampling import pbright, sample_hemispheres
+from pyrad.render.ambient.sampling import MINADIV, pbright, sample_hemispheres
 
 FTINY = 1e-6
 MAX_ROUNDS = 40
-MAX_HEMISPHERES = 4096    # hemispheres sampled at once (about 0.8M rays at -ad 128)
+MAX_SAMPLE_RAYS = 1 << 19   # first sample rays traced at once (bounds memory): 4096 x -ad 128
 
 
 class AmbientEngine:
@@ -75,7 +75,11 @@ class AmbientEngine:
         """The computed ambient light (N,3) of rows that need it: the cache (or with -aa 0
         every value sampled); rows whose hemisphere gives nothing get the -av default."""
         if self.params.ambient_accuracy <= FTINY:
-            value, ok = self._uncached(shading, coef, normal)
+            value, ok = np.zeros((len(shading), 3)), np.zeros(len(shading), bool)
+            for first in range(0, len(shading), self._chunk):     # bounded memory
+                part = slice(first, first + self._chunk)
+                value[part], ok[part] = self._uncached(shading.subset(part), coef[part],
+                                                       normal[part])
         else:
             value, ok = self._cached(shading, coef, normal)
         if not ok.all():
@@ -117,6 +121,11 @@ class AmbientEngine:
             d = (math.log(lum) * vwt + self.cache.log_sum + log_absorb * count) / (vwt + count)
             return coef * (math.exp(d) / lum) * av
         return coef * math.exp(self.cache.log_sum / count + log_absorb)
+
+    @property
+    def _chunk(self) -> int:
+        """Hemispheres sampled at once: at most MAX_SAMPLE_RAYS first samples."""
+        return max(1, MAX_SAMPLE_RAYS // max(self.params.ambient_divisions, MINADIV * MINADIV))
 
     # ----- -aa 0: every value computed ---------------------------------------------------------
 
@@ -168,8 +177,8 @@ class AmbientEngine:
                 break
             chosen = pending if cell <= finest else pending[
                 self._spread(shading.point[pending], normal[pending], cell)]
-            for first in range(0, len(chosen), MAX_HEMISPHERES):   # bounded memory
-                part = chosen[first:first + MAX_HEMISPHERES]
+            for first in range(0, len(chosen), self._chunk):   # bounded memory
+                part = chosen[first:first + self._chunk]
                 made, made_ok = self._make_records(shading.subset(part), coef[part],
                                                    normal[part], ron[part])
                 value[part[made_ok]] = made[made_ok]

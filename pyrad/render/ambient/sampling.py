@@ -169,30 +169,53 @@ def sample_hemispheres(ctx, shading: Shading, normal: np.ndarray, rcol: np.ndarr
     if h == 0:
         return result
     n, wt = division_count(ctx, rcol, weight, shading.rays.weight, cached)
-    for ns in np.unique(n[n > 0]):
-        group = np.flatnonzero(n == ns)
-        _sample_group(ctx, shading, group, int(ns), normal[group], rcol[group], wt[group],
-                      cached, None if want_dirgrad is None else want_dirgrad[group],
+    # the first samples of every division count are traced as one batch (one work list)
+    groups = [_GroupSamples(ctx, np.flatnonzero(n == ns), int(ns), normal, rcol, cached)
+              for ns in np.unique(n[n > 0])]
+    if not groups:
+        return result
+    traced = trace_samples(ctx, shading, np.concatenate([gs.rows for gs in groups]),
+                           np.concatenate([gs.directions.reshape(-1, 3) for gs in groups]),
+                           np.concatenate([gs.wc for gs in groups]))
+    first = 0
+    for gs in groups:
+        part = slice(first, first + len(gs.rows))
+        first = part.stop
+        group = gs.group
+        _finish_group(ctx, shading, gs, *(a[part] for a in traced), wt[group], cached,
+                      None if want_dirgrad is None else want_dirgrad[group],
                       minarad, maxarad, scene_size, result)
     return result
 
 
-def _sample_group(ctx, shading, group, ns, onrm, rcol, wt, cached, want_dirgrad,
-                  minarad, maxarad, scene_size, result: HemisphereResult) -> None:
+class _GroupSamples:
+    """The first samples of the hemispheres with ``ns`` x ``ns`` divisions: one jittered
+    direction per division (i rows (y), j columns (x)), about a random tangent frame."""
+
+    def __init__(self, ctx, group, ns, normal, rcol, cached):
+        g = len(group)
+        self.group, self.ns = group, ns
+        self.onrm = normal[group]
+        self.acoef = rcol[group] / (ns * ns)                   # (g,3)
+        self.ux, self.uy = tangent_axes(ctx.rng, self.onrm)
+        jitter = ctx.rng.random((g, ns, ns, 2))
+        i_idx = np.arange(ns)[None, :, None]
+        j_idx = np.arange(ns)[None, None, :]
+        sx, sy = square_to_disk((j_idx + jitter[..., 1]) / ns, (i_idx + jitter[..., 0]) / ns)
+        self.directions = _lift(sx, sy, self.ux, self.uy, self.onrm)      # (g,ns,ns,3)
+        self.rows = np.repeat(group, ns * ns)
+        self.weight_coef = np.full((g, 3), AVGREFL) if cached else self.acoef
+        self.wc = np.repeat(self.weight_coef, ns * ns, axis=0)
+
+
+def _finish_group(ctx, shading, gs: _GroupSamples, ok, value, distance, wt, cached,
+                  want_dirgrad, minarad, maxarad, scene_size, result: HemisphereResult) -> None:
+    """doambient() after the first samples of one division count: super-samples, then the
+    value, radii and gradients written into ``result``."""
     p = ctx.params
-    g = len(group)
-    acoef = rcol / (ns * ns)                               # (g,3)
-    ux, uy = tangent_axes(ctx.rng, onrm)
-    # one sample per division: i rows (y), j columns (x)
-    jitter = ctx.rng.random((g, ns, ns, 2))
-    i_idx = np.arange(ns)[None, :, None]
-    j_idx = np.arange(ns)[None, None, :]
-    sx, sy = square_to_disk((j_idx + jitter[..., 1]) / ns, (i_idx + jitter[..., 0]) / ns)
-    directions = _lift(sx, sy, ux, uy, onrm)               # (g,ns,ns,3)
-    rows = np.repeat(group, ns * ns)
-    weight_coef = np.full((g, 3), AVGREFL) if cached else acoef
-    wc = np.repeat(weight_coef, ns * ns, axis=0)
-    ok, value, distance = trace_samples(ctx, shading, rows, directions.reshape(-1, 3), wc)
+    group, ns, g = gs.group, gs.ns, len(gs.group)
+    acoef, weight_coef, directions = gs.acoef, gs.weight_coef, gs.directions
+    ux, uy, onrm = gs.ux, gs.uy, gs.onrm
     coef = np.repeat(acoef, ns * ns, axis=0)
     value = np.where(ok[:, None], value * coef, 0.0).reshape(g, ns, ns, 3)
     ok = ok.reshape(g, ns, ns)
