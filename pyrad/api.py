@@ -136,9 +136,7 @@ def render_words(scene: Scene, words: list[str]) -> tuple[np.ndarray, Header]:
     """render() for rpict's option words as typed (``['-vf', 'camera.vp', '-x', '400']``),
     no scene word; used by render() and by pyrad rview."""
     from pyrad.commands.rpict import Rpict
-    from pyrad.diagnostics import warn
     from pyrad.render.integrator import RenderContext
-    from pyrad.render.picture_sampler import PixelTracer, render_rows
     from pyrad.render.rpict_options import parse_rpict_args
 
     opts = parse_rpict_args(list(words))
@@ -151,15 +149,12 @@ def render_words(scene: Scene, words: list[str]) -> tuple[np.ndarray, Header]:
         if value is not None:
             raise UsageError(f"render() returns the picture: {name} is for pyrad rpict")
     rpict = Rpict(opts)                      # rpict's own checks (-ab, -pm, -pd, ...)
-    picture_view, hres, vres, pixel_aspect = rpict._picture_geometry(None)
-    header = rpict._header(scene, picture_view, pixel_aspect)
+    picture_view, hres, vres, pixel_aspect = rpict.picture_geometry()
+    header = rpict.header(scene, picture_view, pixel_aspect)
     if hres <= 0 or vres <= 0:
         return np.zeros((max(vres, 0), max(hres, 0), 3), np.float32), header
     ctx = RenderContext(scene, opts.params.copy())
-    tracer = PixelTracer(ctx, picture_view.prepared(), hres, vres, opts.pixel_jitter,
-                         seed=opts.params.seed, warn=warn)
-    blocks = [block.rgb for block in render_rows(tracer, hres, vres, opts.pixel_sample,
-                                                 opts.pixel_threshold)]
+    blocks = [block.rgb for block in rpict.blocks(ctx, picture_view, hres, vres)]
     rgb = np.concatenate(blocks).astype(np.float32)
     return rgb, header
 

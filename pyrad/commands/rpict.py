@@ -160,32 +160,20 @@ class Rpict:
         if opts.output is not None and Path(opts.output).exists():
             raise PyradError(f"cannot open output file '{opts.output}': it exists (rpict never "
                              f"overwrites a picture; remove it or recover it with -ro)")
-        view, hres, vres, pixel_aspect = self._picture_geometry(recover)
+        view, hres, vres, pixel_aspect = self.picture_geometry(recover)
         from pyrad.render.integrator import RenderContext
         started = time.time()
         ctx = RenderContext(scene, opts.params.copy())
         from pyrad.render.ambient.ambfile import open_for_render
         open_for_render(ctx, "rpict", opts.scene)   # -af: a wrong file is refused now
-        header = self._header(scene, view, pixel_aspect)
-        tracer = PixelTracer(ctx, view.prepared(), hres, vres, opts.pixel_jitter,
-                             want_distance=opts.zfile is not None, seed=opts.params.seed,
-                             warn=warn)
+        header = self.header(scene, view, pixel_aspect)
         progress = Progress(opts.report_interval, ctx, vres, started)
         with _SignalsAsInterrupts(), Outputs(opts, header, hres, vres) as out:
             try:
                 first_row = out.salvage(recover)
                 if hres > 0 and vres > 0:
                     progress.report_start(first_row)
-                    # Radiance's drawsources: paint light sources smaller than -ps pixels
-                    # into each finished block (pyrad.render.srcdraw; None with -dv-)
-                    drawer = source_drawer(ctx, tracer.view, hres, vres, opts.pixel_sample,
-                                           first_row)
-                    for block in render_rows(tracer, hres, vres, opts.pixel_sample,
-                                             opts.pixel_threshold, opts.zfile is not None,
-                                             first_row):
-                        if drawer is not None:
-                            drawer.draw(block.rgb, block.rows_done - len(block.rgb),
-                                        block.distance if opts.zfile is not None else None)
+                    for block in self.blocks(ctx, view, hres, vres, first_row):
                         out.write(block.rgb, block.distance)
                         progress.update(block.rows_done)
                 progress.finish()
@@ -200,7 +188,24 @@ class Rpict:
             recover.remove()
         return 3 if out.interrupted else 0
 
-    def _picture_geometry(self, recover: "Recovery | None"):
+    def blocks(self, ctx, view: View, hres: int, vres: int, first_row: int = 0):
+        """The picture's scanlines in finished blocks, top first, from ``first_row`` on.
+
+        Radiance's drawsources is applied to each block: light sources smaller than the -ps
+        spacing are painted in (pyrad.render.srcdraw; nothing with -dv-)."""
+        opts = self.opts
+        want_distance = opts.zfile is not None
+        tracer = PixelTracer(ctx, view.prepared(), hres, vres, opts.pixel_jitter,
+                             want_distance=want_distance, seed=opts.params.seed, warn=warn)
+        drawer = source_drawer(ctx, tracer.view, hres, vres, opts.pixel_sample, first_row)
+        for block in render_rows(tracer, hres, vres, opts.pixel_sample, opts.pixel_threshold,
+                                 want_distance, first_row):
+            if drawer is not None:
+                drawer.draw(block.rgb, block.rows_done - len(block.rgb),
+                            block.distance if want_distance else None)
+            yield block
+
+    def picture_geometry(self, recover: "Recovery | None" = None):
         """The view and picture size (Radiance: a recovered file's own view and size win)."""
         opts = self.opts
         view = opts.view.copy()
@@ -215,7 +220,7 @@ class Rpict:
         hres, vres, aspect = fit_resolution(prepared.aspect, hres, vres, aspect)
         return view, hres, vres, aspect
 
-    def _header(self, scene, view: View, pixel_aspect: float) -> Header:
+    def header(self, scene, view: View, pixel_aspect: float) -> Header:
         header = Header()
         command = scene.info.get("command") if isinstance(scene.info, dict) else None
         if command:

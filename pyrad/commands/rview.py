@@ -119,9 +119,9 @@ def _refuse_unsupported_settings(render_words: list[str]) -> None:
 
 def _rpict_option_length(words: list[str], i: int) -> int:
     """How many words rpict's own parser takes for the option at words[i] (errors as rpict)."""
-    from pyrad.render.rpict_options import RpictOptions, _apply_one
+    from pyrad.render.rpict_options import RpictOptions, apply_rpict_option
 
-    return _apply_one(RpictOptions(), words, i)
+    return apply_rpict_option(RpictOptions(), words, i)
 
 
 def pass_sizes(xres: int, yres: int, passes: int | None) -> list[tuple[int, int]]:

@@ -113,7 +113,7 @@ def parse_rpict_args(argv: list[str]) -> RpictOptions:
         reject_environment_options(word)
         if not word.startswith("-") or word == "-":
             break
-        used = _apply_one(opts, words, i)
+        used = apply_rpict_option(opts, words, i)
         if opts.print_defaults or opts.print_version:
             return opts
         i += used
@@ -137,7 +137,7 @@ def reject_environment_options(word: str) -> None:
                          "supported; let the shell expand it (write it unquoted)")
 
 
-def _apply_one(opts: RpictOptions, words: list[str], i: int) -> int:
+def apply_rpict_option(opts: RpictOptions, words: list[str], i: int) -> int:
     word = words[i]
     if word == "-features":
         raise UsageError("-features (listing the renderer's features) is not supported")
