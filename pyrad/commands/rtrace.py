@@ -556,7 +556,10 @@ def make_context(opts: Options, scene):
     if opts.params.irradiance and "plastic" not in MATERIALS:
         raise PyradError("-i needs the plastic material model, which is not available")
     opts.params.draw_seed()
-    return RenderContext(scene, opts.params, threads=opts.threads)
+    ctx = RenderContext(scene, opts.params, threads=opts.threads)
+    from pyrad.render.ambient.ambfile import open_for_render
+    open_for_render(ctx, "rtrace", opts.octree)   # -af: a wrong file is refused now
+    return ctx
 
 
 def main(argv: list[str]) -> int:
