@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 import subprocess
 
 import numpy as np
@@ -52,14 +53,18 @@ def _run_script(tmp_path, script_text: str, radiance):
     script = tmp_path / "tutorial.sh"
     script.write_text(script_text)
     env = dict(os.environ, PATH=f"{shims}{os.pathsep}{os.environ['PATH']}")
-    # the script finds scene.rad etc. beside itself: run a copy placed in scenes/
-    copy = SCENES / f".tutorial-test-{os.getpid()}.sh"
+    # the script finds scene.rad etc. beside itself (and angmap.cal in ../cal): run a copy
+    # in a copied layout, so the checkout is never written to
+    scenes, cal = tmp_path / "scenes", tmp_path / "cal"
+    scenes.mkdir()
+    cal.mkdir()
+    for name in ("scene.rad", "camera.vp", "sunset_sky.rad"):
+        shutil.copy(SCENES / name, scenes / name)
+    shutil.copy(SCENES.parent / "cal" / "angmap.cal", cal / "angmap.cal")
+    copy = scenes / "tutorial.sh"
     copy.write_text(script_text)
-    try:
-        result = subprocess.run(["sh", str(copy), str(tmp_path / "run")], env=env,
-                                stdin=subprocess.DEVNULL, capture_output=True, timeout=7200)
-    finally:
-        copy.unlink()
+    result = subprocess.run(["sh", str(copy), str(tmp_path / "run")], env=env,
+                            stdin=subprocess.DEVNULL, capture_output=True, timeout=7200)
     assert result.returncode == 0, result.stderr.decode()[-3000:]
     run = tmp_path / "run"
     sizes = {}
