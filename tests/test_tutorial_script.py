@@ -50,8 +50,6 @@ def test_shims_run_pyrad_and_never_overwrite_other_files(tmp_path):
 def _run_script(tmp_path, script_text: str, radiance):
     shims = tmp_path / "shims"
     run_pyrad("shims", shims, check=True)
-    script = tmp_path / "tutorial.sh"
-    script.write_text(script_text)
     env = dict(os.environ, PATH=f"{shims}{os.pathsep}{os.environ['PATH']}")
     # the script finds scene.rad etc. beside itself (and angmap.cal in ../cal): run a copy
     # in a copied layout, so the checkout is never written to
