@@ -9,8 +9,8 @@ both engines in fresh processes in the same run. For each: wall seconds, rays (r
 count), ambient records (the -af file each writes, counted from Radiance 6's record format),
 peak resident memory (GNU time) and the error against a converged Radiance reference (no
 cache: -aa 0 -ad 1024 -as 0 -lw 1e-4 -ss 8, 3x supersampled, pfilt -1 -x /3 -y /3 -r 0.6, at
---ref-size): both reduced by the oracle's pfilt -1 -r 1 -x 128 -y 128 -pa 1 and measured with
-radcompare's rule (tests/picture_compare.py). --profile then runs pyrad's render once more
+--ref-size): the reference reduced by the oracle's pfilt -1 -r 1 -x 128 -y 128 -pa 1, each
+render by pfilt -1 -r 1 to exactly that size, then radcompare's rule (tests/picture_compare.py). --profile then runs pyrad's render once more
 under cProfile (at --profile-size) and prints its most expensive functions.
 """
 
@@ -94,6 +94,17 @@ def profile_pyrad(work: Path, size: int, top: int = 25) -> str:
     return text.getvalue()
 
 
+def reduce_like(oracle, picture: Path, reference, work: Path):
+    """The measure's reduction (pfilt -1 -r 1) of a picture to exactly the reduced reference's
+    size: a picture of another resolution rounds the 128 reduction to another height
+    (200x133 -> 128x80, the reference's 384x256 -> 128x81), so the size is given (-pa 0)."""
+    height, width = reference.shape[:2]
+    out = work / (picture.stem + ".reduced.hdr")
+    out.write_bytes(oracle.run("pfilt", "-1", "-r", "1", "-x", width, "-y", height, "-pa", "0",
+                               picture.resolve()).stdout)
+    return pc.picture_values(oracle, out)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", type=int, default=800, help="picture size (tutorial: 800)")
@@ -102,7 +113,8 @@ def main() -> None:
     parser.add_argument("--probe-size", type=int, default=ibl.PROBE_SIZE)
     parser.add_argument("--profile", action="store_true", help="profile pyrad's render")
     parser.add_argument("--profile-size", type=int, default=200)
-    parser.add_argument("--keep", type=Path, help="work in this directory and keep it")
+    parser.add_argument("--keep", type=Path, help="work in this directory and keep it (a "
+                        "reference.hdr there is reused: same --ref-size and probe!)")
     args = parser.parse_args()
     oracle = Oracle()
     with tempfile.TemporaryDirectory() as tmp:
@@ -114,12 +126,13 @@ def main() -> None:
             subprocess.run([sys.executable, "-m", "pyrad", "oconv", scene.name], cwd=work,
                            stdout=out, check=True)
         started = time.perf_counter()
-        reference = pc.radiance_pfilt(
-            oracle, pc.radiance_rpict(oracle, work / "radiance.oct",
-                                      ["-ab", "1", *ibl.CONVERGED_AMBIENT,
-                                       *ibl.converged_view(args.ref_size)],
-                                      work / "reference_big.hdr"),
-            ibl.CONVERGED_FILTER, work / "reference.hdr")
+        reference = work / "reference.hdr"
+        if not (args.keep and reference.exists()):    # --keep: a kept reference is reused
+            big = pc.radiance_rpict(oracle, work / "radiance.oct",
+                                    ["-ab", "1", *ibl.CONVERGED_AMBIENT,
+                                     *ibl.converged_view(args.ref_size)],
+                                    work / "reference_big.hdr")
+            pc.radiance_pfilt(oracle, big, ibl.CONVERGED_FILTER, reference)
         print(f"converged reference ({args.ref_size}px final, Radiance): "
               f"{time.perf_counter() - started:.1f} s")
         ref_values = pc.reduce_picture(oracle, reference, work)
@@ -136,7 +149,7 @@ def main() -> None:
             r = timed_render([*command, *tutorial_words(args.size, ambfile.name), octree],
                              picture, work, env)
             r["records"] = ibl.ambient_file_records(ambfile)
-            error = pc.compare_arrays(ref_values, pc.reduce_picture(oracle, picture, work))
+            error = pc.compare_arrays(ref_values, reduce_like(oracle, picture, ref_values, work))
             results[name] = r
             print(f"{name:10}{r['seconds']:9.2f}{r['rays']:12d}"
                   f"{r['rays'] / r['seconds']:10.0f}{r['records']:9d}{r['peak']:10.0f}"

@@ -126,20 +126,40 @@ def test_ibl_scene_deterministic_settings_agree(radiance, ibl_scene):
 
 # ---------------------------------------------------------------------------------------------
 # 1. the tutorial's IBL scene
+SEEDS = 5
+
+
+@pytest.fixture(scope="module")
+def ibl_seed_runs(radiance, store, ibl_scene):
+    """Five -u+ renders at the tutorial's settings by each engine (shared by two tests)."""
+    s = ibl_scene
+    args = [*TUTORIAL_FINAL, "-u+"]
+    theirs = [store.rpict(s.radiance_octree, s.digest, args, tag=f"seed {i}")
+              for i in range(SEEDS)]
+    ours = [pyrad_picture(s, args, f"ibl_seed{i}_pyrad") for i in range(SEEDS)]
+    return theirs, ours
+
+
 @pytest.mark.slow
-def test_ibl_tutorial_settings_error_no_worse_than_radiances(radiance, store, ibl_scene):
+def test_ibl_tutorial_settings_error_no_worse_than_radiances(radiance, store, ibl_scene,
+                                                            ibl_seed_runs):
     """At the tutorial's settings pyrad's distance to the converged reference is no larger
-    than Radiance's own tutorial-settings render's."""
+    than Radiance's own tutorial-settings renders'. One render's error varies by a few percent
+    from seed to seed (measured: pyrad 0.1137 and 0.1185, Radiance 0.1152, at -u-), as much as
+    the engines differ, so the error is the mean over the five -u+ renders of each engine."""
     s = ibl_scene
     reference = store.converged(s.radiance_octree, s.digest, [*IBL_CONVERGED, "-u-"], SIZE)
-    theirs = store.rpict(s.radiance_octree, s.digest, [*TUTORIAL_FINAL, "-u-"])
-    ours = pyrad_picture(s, [*TUTORIAL_FINAL, "-u-"], "ibl_tutorial_pyrad")
-    assert_finite_picture(radiance, ours)
-    radiance_error = s.compare(radiance, reference, theirs)
-    pyrad_error = s.compare(radiance, reference, ours)
-    print(f"\nIBL tutorial settings {SIZE}px vs converged: Radiance {radiance_error}  "
-          f"pyrad {pyrad_error}  ratio {pyrad_error.rms / radiance_error.rms:.3f}")
-    assert pyrad_error.rms <= radiance_error.rms
+    theirs, ours = ibl_seed_runs
+    radiance_errors = [s.compare(radiance, reference, p) for p in theirs]
+    pyrad_errors = [s.compare(radiance, reference, p) for p in ours]
+    radiance_rms = float(np.mean([c.rms for c in radiance_errors]))
+    pyrad_rms = float(np.mean([c.rms for c in pyrad_errors]))
+    print(f"\nIBL tutorial settings {SIZE}px vs converged, {SEEDS} seeds: RMS Radiance "
+          f"{[round(c.rms, 4) for c in radiance_errors]} pyrad "
+          f"{[round(c.rms, 4) for c in pyrad_errors]}; mean ratio {pyrad_rms / radiance_rms:.3f}"
+          f"; max Radiance {max(c.max for c in radiance_errors):.3f} "
+          f"pyrad {max(c.max for c in pyrad_errors):.3f}")
+    assert pyrad_rms <= radiance_rms
 
 
 @pytest.mark.slow
@@ -191,9 +211,6 @@ def test_traditional_scene_more_bounces_converged(radiance, store, traditional_s
 
 # ---------------------------------------------------------------------------------------------
 # 3. stability over seeds
-SEEDS = 5
-
-
 def seed_spreads(reduced: list[np.ndarray]) -> list[float]:
     """Each run's RMS relative difference from the mean of the runs (all reduced pictures)."""
     mean = np.mean(reduced, axis=0)
@@ -201,14 +218,11 @@ def seed_spreads(reduced: list[np.ndarray]) -> list[float]:
 
 
 @pytest.mark.slow
-def test_ibl_tutorial_settings_stable_over_seeds(radiance, store, ibl_scene):
+def test_ibl_tutorial_settings_stable_over_seeds(radiance, ibl_scene, ibl_seed_runs):
     """Five -u+ runs each: pyrad's per-run spread (RMS from the runs' mean) is no larger than
     Radiance's, on average and at its worst; every pyrad picture is finite."""
     s = ibl_scene
-    args = [*TUTORIAL_FINAL, "-u+"]
-    theirs = [store.rpict(s.radiance_octree, s.digest, args, tag=f"seed {i}")
-              for i in range(SEEDS)]
-    ours = [pyrad_picture(s, args, f"ibl_seed{i}_pyrad") for i in range(SEEDS)]
+    theirs, ours = ibl_seed_runs
     for picture in ours:
         assert_finite_picture(radiance, picture)
     radiance_spread = seed_spreads([s.reduced(radiance, p) for p in theirs])
