@@ -279,6 +279,36 @@ def test_gathered_and_immediate_requests_give_the_analytic_sky(gathered):
     assert len(ctx._ambient_engine.cache) > 0
 
 
+def test_node_search_kernel_matches_numpy_reference():
+    """The compiled node search (cache_kernels) visits the same (query, node) pairs in the
+    same order as the array version, for records of many sizes in one sphere's cube."""
+    scene = compile_scene(read_scene_text("void plastic w 0 0 5 .5 .5 .5 0 0\n"
+                                          "w sphere s 0 0 4 0 0 0 3\n", "t.rad"))
+    params = RenderParams.for_rtrace()
+    params.ambient_accuracy, params.ambient_resolution = 0.1, 256
+    cache = AmbientCache(scene, params)
+    rng = np.random.default_rng(1)
+    r = 1500
+    normal = rng.normal(size=(r, 3))
+    normal /= np.linalg.norm(normal, axis=1)[:, None]
+    udir = np.cross(normal, [0.3, 0.5, 0.8])
+    udir /= np.linalg.norm(udir, axis=1)[:, None]
+    r0 = rng.uniform(cache.minarad, cache.maxarad, r)
+    radius = np.column_stack([r0, np.minimum(r0 * rng.uniform(1, 2, r), cache.maxarad)])
+    cache.add_records(AmbientRecords(
+        position=rng.uniform(-3, 3, (r, 3)), normal=normal, udir=udir, level=np.zeros(r),
+        weight=np.ones(r), radius=radius, gpos=np.zeros((r, 2)), gdir=np.zeros((r, 2)),
+        corral=np.zeros(r), value=np.ones((r, 3))))
+    cache._build_index()
+    points = np.vstack([rng.uniform(-3.5, 3.5, (4000, 3)), cache.records.position[:50]])
+    reference = cache._visited_nodes_numpy(points)
+    compiled = cache._visited_nodes(points)
+    assert len(reference) == len(compiled) == cache._max_depth + 1 > 3
+    assert sum(len(q) for q, _ in reference) > 10 * len(points)
+    for (q0, k0), (q1, k1) in zip(reference, compiled):
+        assert np.array_equal(q0, q1) and np.array_equal(k0, k1)
+
+
 # ----- against Radiance's rtrace ----------------------------------------------------------------
 
 def _rtrace_both(radiance, tmp_path, options, n, seed):

@@ -35,6 +35,8 @@ FTINY = 1e-6
 MIN_ANGLE = 10.0 * math.pi / 180.0
 MAX_DEPTH = 19
 COS70_SQ = 0.1169778
+LOOKUP_CHUNK = 1 << 15   # query points searched at once
+USE_KERNELS = True       # compiled node search (cache_kernels); False: numpy reference
 TRANSPARENT_TYPES = {"glass", "dielectric", "interface", "trans", "trans2", "transfunc",
                      "transdata", "transpict", "mist"}
 
@@ -165,11 +167,33 @@ class AmbientCache:
             return acol, wsum
         if self._index_dirty:
             self._build_index()
+        if n > LOOKUP_CHUNK:                        # bounded memory: (n,64,3) candidates
+            for first in range(0, n, LOOKUP_CHUNK):
+                part = slice(first, first + LOOKUP_CHUNK)
+                acol[part], wsum[part] = self.lookup(ctx, point[part], ron[part], rn[part],
+                                                     ray_weight[part], level)
+            return acol, wsum
         pairs = self._visited_nodes(point)          # list per depth of (query, node key)
         own_w, own_c = self._own_sums(ctx, pairs, point, ron, rn, ray_weight, level)
         return self._combine(pairs, own_w, own_c, n)
 
     def _visited_nodes(self, point):
+        """For every depth 0..max: (query index, node key) of the tree nodes visited (the
+        compiled kernel, or with USE_KERNELS off the numpy reference)."""
+        if not USE_KERNELS:
+            return self._visited_nodes_numpy(point)
+        from pyrad.render.ambient import cache_kernels
+        n = len(point)
+        point = np.ascontiguousarray(point, np.float64)
+        origin = np.ascontiguousarray(self.origin, np.float64)
+        out = [(np.arange(n), np.zeros(n, np.int64))]             # the root
+        for depth in range(1, self._max_depth + 1):
+            cells = 1 << depth
+            out.append(cache_kernels.nodes_at_depth(point, origin, self.size / cells, cells,
+                                                    depth, self._tree_keys))
+        return out
+
+    def _visited_nodes_numpy(self, point):
         """For every depth 0..max: (query index, node key) of the tree nodes visited."""
         out = []
         n = len(point)
