@@ -138,11 +138,11 @@ class AmbientCache:
         order = np.argsort(keys, kind="stable")
         self._order = order
         self._keys_sorted = keys[order]
-        self._node_keys, self._node_start = np.unique(self._keys_sorted, return_index=True)
+        first = _run_starts(self._keys_sorted)            # the keys are sorted already
+        self._node_keys, self._node_start = self._keys_sorted[first], first
         self._node_end = np.append(self._node_start[1:], len(keys))
         self._node_minlevel = np.minimum.reduceat(rec.level[order], self._node_start) \
             if len(keys) else np.zeros(0, np.int16)
-        self._depths = np.unique(depth)
         # every node on the way from the root to a record node (the tree Radiance walks)
         tree = [keys]
         d, c = depth.copy(), coords.copy()
@@ -150,7 +150,8 @@ class AmbientCache:
             up = d > 0
             d, c = d[up] - 1, c[up] >> 1
             tree.append(_node_key(d, c[:, 0], c[:, 1], c[:, 2]))
-        self._tree_keys = np.unique(np.concatenate(tree))
+        tree = np.sort(np.concatenate(tree))
+        self._tree_keys = tree[_run_starts(tree)]
         self._max_depth = int(depth.max()) if len(depth) else 0
         self._index_dirty = False
 
@@ -415,6 +416,14 @@ class AmbientCache:
             kind = mods[index].type if index >= 0 else "void"
             self._material_cache[modifier] = kind
         return kind
+
+
+def _run_starts(sorted_keys: np.ndarray) -> np.ndarray:
+    """Positions where a new value starts in a sorted array (np.unique's return_index, without
+    its hash table or sort)."""
+    if not len(sorted_keys):
+        return np.zeros(0, np.int64)
+    return np.flatnonzero(np.concatenate(([True], sorted_keys[1:] != sorted_keys[:-1])))
 
 
 def _far_root(a, b, c):
