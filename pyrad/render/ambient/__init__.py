@@ -16,6 +16,12 @@ leaving a batch of diffuse hits for material coefficients ``coef`` and (perturbe
   its records stored, and the remaining rows searched again, until every row has a value.
   A row that made a record uses that record's value (extrapolated to its perturbed normal),
   as Radiance's makeambient() returns it.
+
+Rows that need the calculation are gathered per work list (RenderContext.gather): the materials
+get zeros back, and when the work list has no rays left all its rows (of every material group
+and step) are computed as one batch and their light added to the rays' sums. Hemispheres are
+sampled in chunks of at most MAX_SAMPLE_RAYS first samples; their sample rays are traced once
+and shaded, hits and misses together, by RenderContext.evaluate_traced.
 """
 
 from __future__ import annotations
