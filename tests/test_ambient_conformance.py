@@ -18,6 +18,7 @@ keyed by command line) and shared by the tests.
 
 from __future__ import annotations
 
+import itertools
 import numpy as np
 import pytest
 
@@ -196,17 +197,22 @@ MULTIBOUNCE = ["-aa", "0.2", "-ad", "256", "-as", "128", "-ar", "16", "-lw", "1e
 def test_traditional_scene_more_bounces_converged(radiance, store, traditional_scene, bounces):
     s = traditional_scene
     settings = ["-ab", bounces, *MULTIBOUNCE]
-    first = store.rpict(s.radiance_octree, s.digest, [*settings, "-u-"])
-    second = store.rpict(s.radiance_octree, s.digest, [*settings, "-u+"], tag="seed 1")
+    # three Radiance renders (-u- and two -u+ seeds): the spread is the mean over the three
+    # pairs. One pair is too few here: the differences sit in a few dark pixels by the crystal
+    # ball (values ~0.005, where radcompare's 0.007 floor makes every difference large).
+    refs = [store.rpict(s.radiance_octree, s.digest, [*settings, "-u-"])]
+    refs += [store.rpict(s.radiance_octree, s.digest, [*settings, "-u+"], tag=f"seed {i}")
+             for i in (1, 2)]
     ours = pyrad_picture(s, [*settings, "-u-"], f"ab{bounces}_pyrad")
     assert_finite_picture(radiance, ours)
-    spread = s.compare(radiance, first, second)
-    against = [s.compare(radiance, ref, ours) for ref in (first, second)]
+    spreads = [s.compare(radiance, a, b) for a, b in itertools.combinations(refs, 2)]
+    against = [s.compare(radiance, ref, ours) for ref in refs]
+    spread_rms = float(np.mean([c.rms for c in spreads]))
     ours_rms = float(np.mean([c.rms for c in against]))
-    print(f"\n-ab {bounces} fine cache {SIZE}px: Radiance seeds {spread}; pyrad vs Radiance "
-          f"{[str(c) for c in against]}; ratio {ours_rms / spread.rms:.3f}")
+    print(f"\n-ab {bounces} fine cache {SIZE}px: Radiance seeds {[str(c) for c in spreads]}; "
+          f"pyrad vs Radiance {[str(c) for c in against]}; ratio {ours_rms / spread_rms:.3f}")
     assert all(c.passes() for c in against)
-    assert ours_rms <= 1.2 * spread.rms
+    assert ours_rms <= 1.2 * spread_rms
 
 
 # ---------------------------------------------------------------------------------------------
