@@ -330,21 +330,30 @@ class AmbientCache:
             parent = _node_key(np.full(len(q), d), ix >> 1, iy >> 1, iz >> 1)
             if d == 0:
                 parent = np.zeros(len(q), np.int64)
-            order = np.lexsort((pkeys, pq))
-            sorted_q, sorted_k = pq[order], pkeys[order]
-            # locate each child's (query, parent) pair by a two-key search
-            lo = np.searchsorted(sorted_q, q, side="left")
-            hi = np.searchsorted(sorted_q, q, side="right")
-            found = _search_within(sorted_k, lo, hi, parent)
-            target = order[found]
-            np.add.at(kid_w[d], target, total_w)
-            np.add.at(kid_c[d], target, total_c)
+            target = self._pair_positions(pq, pkeys, q, parent)
+            m = len(pq)
+            kid_w[d] += np.bincount(target, weights=total_w, minlength=m)
+            for channel in range(3):
+                kid_c[d][:, channel] += np.bincount(target, weights=total_c[:, channel],
+                                                    minlength=m)
         wsum = np.zeros(n)
         acol = np.zeros((n, 3))
         q0 = pairs[0][0]
         wsum[q0] = total_w
         acol[q0] = total_c
         return acol, wsum
+
+    def _pair_positions(self, pq, pkeys, q, keys):
+        """Positions in the pair list (pq, pkeys) of the pairs (q, keys), all present: each
+        pair as one number, query x tree size + the node's rank among the tree's keys, and
+        one search (the lists come in query, then key order; sorted here if not)."""
+        size = len(self._tree_keys)
+        pair_id = pq * size + np.searchsorted(self._tree_keys, pkeys)
+        wanted = q * size + np.searchsorted(self._tree_keys, keys)
+        if len(pair_id) > 1 and (pair_id[1:] < pair_id[:-1]).any():
+            order = np.argsort(pair_id, kind="stable")
+            return order[np.searchsorted(pair_id[order], wanted)]
+        return np.searchsorted(pair_id, wanted)
 
     # ----- light leaks ---------------------------------------------------------------------------
 
@@ -441,17 +450,3 @@ def _far_root(a, b, c):
     root = np.where(ok, np.maximum(r1, r2), 0.0)
     two[ok] = True
     return root, two
-
-
-def _search_within(sorted_keys, lo, hi, keys):
-    """Index of ``keys[i]`` in sorted_keys[lo[i]:hi[i]] (each segment sorted)."""
-    left, right = lo.copy(), hi.copy()
-    while True:
-        active = left < right
-        if not active.any():
-            break
-        mid = (left + right) // 2
-        less = active & (sorted_keys[np.minimum(mid, len(sorted_keys) - 1)] < keys)
-        left = np.where(less, mid + 1, left)
-        right = np.where(active & ~less, mid, right)
-    return left
