@@ -236,6 +236,23 @@ def test_division_differences_match_getambdiffs():
         assert np.allclose(got[g], _getambdiffs_literal(v[g], acoef[g]))
 
 
+def test_evaluate_traced_shades_hits_and_misses_without_tracing_again():
+    """RenderContext.evaluate_traced (the ambient sample rays' entry): rays up see the glow
+    sky (radiance 1), rays down the white floor lit by -av only (0.5 x 0.2); the batch is
+    not traced again (no rays counted: these shadings spawn none)."""
+    ctx = context(SKY_PLANE, ambient_value=(0.2, 0.2, 0.2))
+    n = 40
+    origin = np.column_stack([np.linspace(-3, 3, n), np.zeros(n), np.ones(n)])
+    direction = np.tile([0.0, 0.0, 1.0], (n, 1))
+    direction[::2, 2] = -1.0
+    batch = RayBatch.primary(origin, direction)
+    hits = ctx.tracer.nearest(batch.origin, batch.direction, batch.tmax)
+    before = ctx.ray_count
+    values = ctx.evaluate_traced(batch, hits)
+    assert ctx.ray_count == before
+    assert np.allclose(values[::2], 0.1) and np.allclose(values[1::2], 1.0)
+
+
 def _hemisphere_grid(rng, g, ns):
     """Sample points of g jittered hemispheres as sample_hemispheres lays them out."""
     from pyrad.render.ambient.sampling import _lift, tangent_axes
