@@ -53,12 +53,9 @@ def _run_script(tmp_path, script_text: str, radiance):
     env = dict(os.environ, PATH=f"{shims}{os.pathsep}{os.environ['PATH']}")
     # the script finds scene.rad etc. beside itself (and angmap.cal in ../cal): run a copy
     # in a copied layout, so the checkout is never written to
-    scenes, cal = tmp_path / "scenes", tmp_path / "cal"
-    scenes.mkdir()
-    cal.mkdir()
-    for name in ("scene.rad", "camera.vp", "sunset_sky.rad"):
-        shutil.copy(SCENES / name, scenes / name)
-    shutil.copy(SCENES.parent / "cal" / "angmap.cal", cal / "angmap.cal")
+    scenes = tmp_path / "scenes"
+    shutil.copytree(SCENES, scenes)
+    shutil.copytree(SCENES.parent / "cal", tmp_path / "cal")
     copy = scenes / "tutorial.sh"
     copy.write_text(script_text)
     result = subprocess.run(["sh", str(copy), str(tmp_path / "run")], env=env,
