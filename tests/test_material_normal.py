@@ -293,17 +293,6 @@ def test_bad_number_of_arguments(args):
         pyrad_trace(text, np.array([[0, 0, 1, 0, 0, -1.0]]), NOISE_FREE)
 
 
-def test_ambient_bounces_rejected_until_the_ambient_engine_exists():
-    text = sun_text() + "void plastic p 0 0 5 .5 .5 .5 0 0\n" \
-        "p polygon floor 0 0 12 -1 -1 0 1 -1 0 1 1 0 -1 1 0\n"
-    ctx = RenderContext(compile_scene(read_scene_text(text, "scene.rad")),
-                        pyrad_params(["-ab", "1"]))
-    if getattr(ctx, "multambient", None) is not None:
-        pytest.skip("the integrator has an ambient engine now")
-    with pytest.raises(PyradError, match="-ab"):
-        ctx.trace(RayBatch.primary([[0, 0, 1]], [[0, 0, -1]]))
-
-
 def test_models_are_registered_opaque():
     load_plugins()
     for name in ("plastic", "metal"):

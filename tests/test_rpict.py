@@ -442,15 +442,6 @@ def test_bad_or_unsupported_options_are_named(scenes, args, message, capsys):
     assert message in err and "Traceback" not in err
 
 
-def test_ambient_bounces_need_the_ambient_module(scenes, capsys):
-    import importlib.util
-    if importlib.util.find_spec("pyrad.render.ambient") is not None:
-        pytest.skip("the ambient calculation exists")
-    poct, _ = scenes["glow"]
-    assert run_command("rpict", ["-ab", "2", str(poct)]) != 0
-    assert "-ab 2: ambient bounces are not implemented yet" in capsys.readouterr().err
-
-
 def test_output_file_is_never_overwritten(scenes, tmp_path, capsys):
     poct, _ = scenes["glow"]
     out = tmp_path / "exists.hdr"

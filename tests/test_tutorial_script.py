@@ -13,6 +13,9 @@ import pytest
 from tests.conftest import SCENES, run_pyrad
 from tests.first_run_helpers import AMBIENT_REASON, ambient_available
 
+import ibl_probe as ibl          # tests/ is on sys.path (pytest's rootdir-less conftest import)
+import picture_compare as pc
+
 TUTORIAL_LINES = [  # scenes/commands.sh's steps 4-7, which tutorial.sh must run word for word
     "oconv scene.rad > scene.oct",
     "rview -vf camera.vp scene.oct",
@@ -47,7 +50,14 @@ def test_shims_run_pyrad_and_never_overwrite_other_files(tmp_path):
     assert run_pyrad("shims", "--bogus", tmp_path).returncode == 2
 
 
-def _run_script(tmp_path, script_text: str, radiance):
+def _run_script(tmp_path, script_text: str, radiance, probe=None):
+    """Run the script through pyrad's shims in tmp_path/run and check its pictures; with
+    `probe`, that picture is put in the work directory as beach_probe.hdr first (the script
+    must then use it, not make its stand-in). Returns the work directory."""
+    run = tmp_path / "run"
+    if probe is not None:
+        run.mkdir()
+        shutil.copy(probe, run / "beach_probe.hdr")
     shims = tmp_path / "shims"
     run_pyrad("shims", shims, check=True)
     env = dict(os.environ, PATH=f"{shims}{os.pathsep}{os.environ['PATH']}")
@@ -61,7 +71,9 @@ def _run_script(tmp_path, script_text: str, radiance):
     result = subprocess.run(["sh", str(copy), str(tmp_path / "run")], env=env,
                             stdin=subprocess.DEVNULL, capture_output=True, timeout=7200)
     assert result.returncode == 0, result.stderr.decode()[-3000:]
-    run = tmp_path / "run"
+    if probe is not None:
+        assert b"stand-in" not in result.stderr
+        assert (run / "beach_probe.hdr").read_bytes() == probe.read_bytes()
     sizes = {}
     for name in ("render.hdr", "filtered.hdr", "beach_probe.hdr"):
         info = radiance.run("getinfo", "-d", run / name).stdout.decode()
@@ -82,13 +94,84 @@ def _run_script(tmp_path, script_text: str, radiance):
     import imageio.v3 as iio
     for png in ("rview.png", "beach_probe.png"):
         assert iio.imread(run / png).max() > 0
+    return run
 
 
 @pytest.mark.slow
 @pytest.mark.oracle
 @pytest.mark.xfail(not ambient_available(), reason=AMBIENT_REASON, strict=True)
 def test_tutorial_script_as_written(tmp_path, radiance):
-    _run_script(tmp_path, (SCENES / "tutorial.sh").read_text(), radiance)
+    """The script as written, through pyrad's shims, lit by Radiance's overcast probe (put in
+    its work directory as beach_probe.hdr); then issue "First run"'s measure: pyrad's
+    filtered.hdr is no further from a converged Radiance reference of the same scene and view
+    than Radiance's own filtered.hdr from the same lines (-ss for -sj, which Radiance lacks;
+    -t 30 dropped: progress reports only), RMS after the 128-px reduction (128x81 for both),
+    at most 1.1x. Radiance's error varies with its seed, so it is the mean over RADIANCE_RUNS
+    renders: the lines as written (-u-) and one -u+ render."""
+    (tmp_path / "probe").mkdir()
+    probe = ibl.make_probe(radiance, tmp_path / "probe")
+    run = _run_script(tmp_path, (SCENES / "tutorial.sh").read_text(), radiance, probe=probe)
+    theirs_dir = _radiance_from_the_same_lines(radiance, run, tmp_path / "radiance")
+    octree = theirs_dir / "scene.oct"
+    store = ibl.ReferenceStore(radiance, tmp_path / "references")
+    digest = ibl.scene_digest(theirs_dir, ["scene.rad", "beach_probe.hdr", "camera.vp"])
+    reference = store.converged(octree, digest, ["-ab", "1", *ibl.CONVERGED_AMBIENT, "-u-"],
+                                COMPARE_SIZE)
+    reduced_reference = _reduced(radiance, reference, tmp_path)
+    ours = _reduced(radiance, run / "filtered.hdr", tmp_path)
+    theirs = [_reduced(radiance, p, tmp_path) for p in sorted(theirs_dir.glob("filtered*.hdr"))]
+    assert len(theirs) == RADIANCE_RUNS
+    assert all(t.shape == ours.shape == reduced_reference.shape for t in theirs), \
+        (ours.shape, reduced_reference.shape, [t.shape for t in theirs])
+    pyrad_error = pc.compare_arrays(reduced_reference, ours)
+    radiance_errors = [pc.compare_arrays(reduced_reference, t) for t in theirs]
+    radiance_rms = float(np.mean([c.rms for c in radiance_errors]))
+    print(f"\ntutorial.sh vs converged Radiance ({ours.shape[1]}x{ours.shape[0]}): pyrad "
+          f"{pyrad_error}; Radiance {[str(c) for c in radiance_errors]} (mean RMS "
+          f"{radiance_rms:.4f}); ratio {pyrad_error.rms / radiance_rms:.3f} (limit 1.1)")
+    assert pyrad_error.rms <= 1.1 * radiance_rms
+
+
+COMPARE_SIZE = 128          # the reference: 384 px, 1 sample a pixel, pfilt'd to 128 px
+RADIANCE_RUNS = 2           # Radiance renders from the tutorial's lines (seeds -u-, -u+)
+
+
+def _radiance_lines() -> tuple[list, list]:
+    """The tutorial's rpict and pfilt words for Radiance: -ss for -sj, no -t, no redirection."""
+    rpict = TUTORIAL_LINES[4].replace("-sj 1", "-ss 1").replace("-t 30 ", "")
+    rpict_words = rpict.split(">")[0].split()[1:-1]          # options, not the octree
+    pfilt_words = TUTORIAL_LINES[5].split(">")[0].split()[1:-1]
+    assert "-ss" in rpict_words and "-sj" not in rpict_words and "-ab" in rpict_words
+    return rpict_words, pfilt_words
+
+
+def _radiance_from_the_same_lines(radiance, run, work):
+    """Radiance's oconv, rpict and pfilt of the script's final scene.rad (the IBL scene with
+    the probe) in a copy of its work directory: filtered.hdr (-u-) and filtered_u<i>.hdr."""
+    work.mkdir()
+    for name in ("scene.rad", "camera.vp", "beach_probe.hdr", "angmap.cal"):
+        if (run / name).exists():
+            shutil.copy(run / name, work / name)
+    (work / "scene.oct").write_bytes(radiance.run("oconv", "scene.rad", cwd=work).stdout)
+    rpict_words, pfilt_words = _radiance_lines()
+    for i in range(RADIANCE_RUNS):
+        suffix = "" if i == 0 else f"_u{i}"
+        seed = [] if i == 0 else ["-u+"]
+        render = work / f"render{suffix}.hdr"
+        render.write_bytes(radiance.run("rpict", *rpict_words, *seed, "scene.oct",
+                                        cwd=work).stdout)
+        (work / f"filtered{suffix}.hdr").write_bytes(
+            radiance.run("pfilt", *pfilt_words, render.name, cwd=work).stdout)
+    return work
+
+
+def _reduced(radiance, picture, work):
+    """The measure's 128-px reduction (Radiance's pfilt -pa 1, decoded by pvalue), finite."""
+    out = work / "reduced" / picture.parent.name      # the stems repeat across directories
+    out.mkdir(parents=True, exist_ok=True)
+    values = pc.reduce_picture(radiance, picture, out)
+    assert np.all(np.isfinite(values)), picture
+    return values
 
 
 @pytest.mark.slow

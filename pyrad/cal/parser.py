@@ -203,7 +203,7 @@ def _syntax_error(err: lark.exceptions.UnexpectedInput, text: str, filename: str
         char = text[err.pos_in_stream] if err.pos_in_stream < len(text) else "?"
         return SceneError(f"syntax error: unexpected character {char!r}; expected "
                           f"{_describe_expected(err.allowed)}", filename, line)
-    return SceneError(f"syntax error: unexpected end of input", filename, line)
+    return SceneError("syntax error: unexpected end of input", filename, line)
 
 
 def parse_text(text: str, filename: str = "<string>") -> list[Definition]:

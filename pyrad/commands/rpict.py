@@ -16,7 +16,6 @@ interrupted run (Ctrl-C, SIGTERM, SIGHUP) is different: its complete scanlines a
 from __future__ import annotations
 
 import contextlib
-import importlib.util
 import os
 import signal
 import socket
@@ -29,7 +28,7 @@ import numpy as np
 
 from pyrad import __version__
 from pyrad.diagnostics import set_warnings_enabled, warn
-from pyrad.errors import PyradError, UsageError
+from pyrad.errors import PyradError
 from pyrad.image import Header, open_picture
 from pyrad.image.header import PIXSTANDARD, RGBE_FORMAT, Resolution
 from pyrad.image.rgbe import encode_scanlines, float_to_rgbe
@@ -132,16 +131,9 @@ class Rpict:
     def __init__(self, opts: RpictOptions):
         self.opts = opts
         opts.check()
-        self._check_ambient(opts)
         if opts.pixel_sample > MAXDIV:
             warn(f"pixel sampling reduced from {opts.pixel_sample} to {MAXDIV}")
             opts.pixel_sample = MAXDIV
-
-    @staticmethod
-    def _check_ambient(opts: RpictOptions) -> None:
-        bounces = opts.params.ambient_bounces
-        if bounces > 0 and importlib.util.find_spec("pyrad.render.ambient") is None:
-            raise UsageError(f"-ab {bounces}: ambient bounces are not implemented yet")
 
     def run(self) -> int:
         opts = self.opts

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from typing import Sequence
 
-from pyrad.errors import PyradError, UsageError
+from pyrad.errors import PyradError
 from pyrad.generators.xform import ArgFileComment, Job, copy_headers, plan, transform_primitives
 from pyrad.scene.primitive import Primitive
 from pyrad.scene.writer import format_primitive

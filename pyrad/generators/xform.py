@@ -128,7 +128,6 @@ def _read_argfile(name: str, stdin_text) -> list[str]:
         if stdin_text is None:
             raise UsageError("xform: -f - needs standard input")
         return stdin_text().splitlines()
-    from pyrad.searchpath import find_file
     try:
         with open(name) as handle:
             lines = handle.read().splitlines()

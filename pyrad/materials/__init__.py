@@ -17,7 +17,7 @@ checks, .cal compilation, picture loading) happens before any ray is shaded.
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Protocol
 
 import numpy as np

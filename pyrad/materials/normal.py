@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pyrad.diagnostics import warn
-from pyrad.errors import PyradError, SceneError
+from pyrad.errors import SceneError
 from pyrad.materials import Shading, register_material
 from pyrad.render.rays import REFLECTED, SHADOW, SPECULAR, TRANS, selection, spawn, take_rows
 
@@ -54,20 +54,11 @@ def fresnel_estimate(cosine: np.ndarray) -> np.ndarray:
 
 
 def multambient(ctx, shading: Shading, coef: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """Ambient light leaving toward the rays for a diffuse coefficient ``coef`` (N,3).
-
-    Radiance's multambient(): with -ab 0 (or at the last bounce) this is the -av value times
-    the coefficient; -aw only matters once ambient values have been computed, and without any
-    Radiance returns -av unchanged. ``normal`` is the (perturbed) normal the ambient
-    calculation would use. When the integrator offers an irradiance cache
-    (``ctx.multambient``), it takes over."""
-    engine = getattr(ctx, "multambient", None)
-    if engine is not None:
-        return engine(shading, coef, normal)
-    if ctx.params.ambient_bounces > 0:
-        raise PyradError("-ab > 0 (the ambient calculation) is not supported by pyrad's "
-                         "renderer yet")
-    return coef * ctx.ambient_value(shading)
+    """Ambient light leaving toward the rays for a diffuse coefficient ``coef`` (N,3):
+    Radiance's multambient(), computed by the integrator's ambient engine (-av times the
+    coefficient with -ab 0 or at the last bounce; the irradiance cache otherwise). ``normal``
+    is the (perturbed) normal the ambient calculation uses."""
+    return ctx.multambient(shading, coef, normal)
 
 
 def oriented_normal(shading: Shading, flip: np.ndarray):

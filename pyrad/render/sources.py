@@ -41,8 +41,8 @@ from pyrad.diagnostics import warn
 from pyrad.errors import SceneError
 from pyrad.render import source_shapes as shapes
 from pyrad.render.rays import SHADOW, RayBatch, intensity as largest
-from pyrad.render.source_samples import FHUGE, SourceTable, sample_sources
-from pyrad.render.source_shapes import DISTANT, FLAT, PROX, SKIP, SPOT
+from pyrad.render.source_samples import SourceTable, sample_sources
+from pyrad.render.source_shapes import FLAT, PROX, SKIP, SPOT
 
 LIGHT_TYPES = ("light", "illum", "spotlight", "glow")
 LIGHT_REALS = {"light": 3, "illum": 3, "spotlight": 7, "glow": 4}

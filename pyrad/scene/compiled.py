@@ -46,7 +46,6 @@ import json
 import mmap
 import os
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import BinaryIO
 
 import numpy as np

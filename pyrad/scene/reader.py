@@ -46,7 +46,7 @@ def _load_terminals() -> dict[str, str]:
 
 _T = _load_terminals()
 _SPACE = "[ \t\n\r\f\v]"
-_END = f"(?=[ \t\n\r\f\v]|\\Z)"          # a word ends at white space or the end of the text
+_END = "(?=[ \t\n\r\f\v]|\\Z)"          # a word ends at white space or the end of the text
 
 _SKIP_SPACE = re.compile(f"{_SPACE}*")
 _COMMAND = re.compile(_T["COMMAND"])

@@ -228,7 +228,6 @@ class AmbientCache:
         """The weight and weighted colour each visited node's own records give (per pair)."""
         acc = self.accuracy
         own_w, own_c = [], []
-        rec = self.records
         for q, keys in pairs:
             w = np.zeros(len(q))
             c = np.zeros((len(q), 3))
