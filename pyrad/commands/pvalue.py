@@ -24,7 +24,7 @@ from pyrad.image import (
     open_picture,
     write_bytes,
 )
-from pyrad.image.header import leading_float, leading_floats, parse_resolution
+from pyrad.image.header import leading_float, leading_floats, parse_resolution, split_header
 from pyrad.image.rgbe import float_to_rgbe, rgbe_to_float
 from pyrad.options import expand_option_files
 from pyrad.streams import read_input_bytes
@@ -345,27 +345,13 @@ def picture_to_values(s: Settings, source) -> None:
 
 # ---------------------------------------------------------------------------------------------
 # values -> picture
-def _split_lines(data: bytes, name: str) -> tuple[list[str], int]:
-    lines = []
-    pos = 0
-    while True:
-        end = data.find(b"\n", pos)
-        if end < 0:
-            raise PyradError(f"{name}: header does not end (no empty line)")
-        line = data[pos:end]
-        pos = end + 1
-        if line in (b"", b"\r"):
-            return lines, pos
-        lines.append(line.decode("latin-1").rstrip("\r"))
-
-
 def values_to_picture(s: Settings, source, target=None) -> None:
     name = source or "<stdin>"
     data = read_input_bytes(source)
     offset = 0
     lines = ["#?RADIANCE"]
     if s.header:
-        header_lines, offset = _split_lines(data, name)
+        header_lines, offset = split_header(data, name)
         lines = []
         for line in header_lines:
             if line.startswith("FORMAT="):
