@@ -35,6 +35,8 @@ MAX_BATCH = 1 << 18   # rays traced at once: bounds the memory of one step
 IRRADIANCE_MATERIAL = ("plastic", (np.pi, np.pi, np.pi, 0.0, 0.0))   # Radiance's "Lamb"
 OVERLAP_MIN = 1 << 13  # batches of twice this are halved: one half traced, one shaded
 _HELPER: list = []
+_HELPER_LOCK = threading.Lock()
+SCATTER_MIN = 8192    # rows from which summing into slots by bincount beats np.add.at
 
 
 def _helper() -> concurrent.futures.ThreadPoolExecutor:
@@ -46,10 +48,6 @@ def _helper() -> concurrent.futures.ThreadPoolExecutor:
                 _HELPER.append(concurrent.futures.ThreadPoolExecutor(
                     1, thread_name_prefix="pyrad-ahead"))
     return _HELPER[0]
-
-
-_HELPER_LOCK = threading.Lock()
-SCATTER_MIN = 8192    # rows from which summing into slots by bincount beats np.add.at
 
 
 def modifier_order(modifiers: np.ndarray, last=None) -> np.ndarray:
