@@ -105,9 +105,11 @@ def test_tutorial_script_as_written(tmp_path, radiance):
     its work directory as beach_probe.hdr); then issue "First run"'s measure: pyrad's
     filtered.hdr is no further from a converged Radiance reference of the same scene and view
     than Radiance's own filtered.hdr from the same lines (-ss for -sj, which Radiance lacks;
-    -t 30 dropped: progress reports only), RMS after the 128-px reduction (128x81 for both),
-    at most 1.1x. Radiance's error varies with its seed, so it is the mean over RADIANCE_RUNS
-    renders: the lines as written (-u-) and one -u+ render."""
+    -t 30 dropped: progress reports only), RMS after the measure's 128-px reduction (of
+    267x168 pictures: 128x80 for all), at most 1.1x. Radiance's error varies with its seed, so it is the mean over RADIANCE_RUNS
+    renders: the lines as written (-u-) and one -u+ render. Measured (2-core machine):
+    pyrad 0.0414, Radiance 0.0412 and 0.0418, ratio 1.000; the test takes ~7 min (pyrad's
+    script ~2 min, Radiance's two renders ~35 s each, the 800-px reference ~3 min)."""
     (tmp_path / "probe").mkdir()
     probe = ibl.make_probe(radiance, tmp_path / "probe")
     run = _run_script(tmp_path, (SCENES / "tutorial.sh").read_text(), radiance, probe=probe)
@@ -115,8 +117,12 @@ def test_tutorial_script_as_written(tmp_path, radiance):
     octree = theirs_dir / "scene.oct"
     store = ibl.ReferenceStore(radiance, tmp_path / "references")
     digest = ibl.scene_digest(theirs_dir, ["scene.rad", "beach_probe.hdr", "camera.vp"])
-    reference = store.converged(octree, digest, ["-ab", "1", *ibl.CONVERGED_AMBIENT, "-u-"],
-                                COMPARE_SIZE)
+    # the reference has the tutorial render's own geometry (800 px wide, one sample a pixel,
+    # pfilt'd /3 to 267x168 like filtered.hdr), so all three reductions end at the same size:
+    # ibl.converged_view(128)'s 384x242 reduces to 128x81 but a 267x168 picture to 128x80
+    reference = store.filtered(octree, digest,
+                               ["-ab", "1", *ibl.CONVERGED_AMBIENT, "-u-", "-vf", "camera.vp",
+                                "-x", 800, "-y", 800, "-ps", 1], ibl.CONVERGED_FILTER)
     reduced_reference = _reduced(radiance, reference, tmp_path)
     ours = _reduced(radiance, run / "filtered.hdr", tmp_path)
     theirs = [_reduced(radiance, p, tmp_path) for p in sorted(theirs_dir.glob("filtered*.hdr"))]
@@ -132,7 +138,6 @@ def test_tutorial_script_as_written(tmp_path, radiance):
     assert pyrad_error.rms <= 1.1 * radiance_rms
 
 
-COMPARE_SIZE = 128          # the reference: 384 px, 1 sample a pixel, pfilt'd to 128 px
 RADIANCE_RUNS = 2           # Radiance renders from the tutorial's lines (seeds -u-, -u+)
 
 
