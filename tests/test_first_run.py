@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 
 from pyrad.commands.demo import PROBE_FLIP, PROBE_VIEW
-from tests.conftest import CAL, REPO, SCENES, run_pyrad
-from tests.first_run_helpers import AMBIENT_REASON, ambient_available
+from tests.conftest import REPO, run_pyrad
 
 # Four small coloured glows in gensky's world (x east, y north, z up) and where angmap.cal
 # must find them in the tutorial's y-up world (tutorial +z = south, +y = zenith, +x = east).
@@ -127,7 +126,6 @@ def test_readme_quick_start_is_setup_plus_demo_then_the_ci_test_command():
 
 @pytest.mark.slow
 @pytest.mark.oracle
-@pytest.mark.xfail(not ambient_available(), reason=AMBIENT_REASON, strict=True)
 def test_readme_commands_in_a_fresh_clone(tmp_path, radiance):
     clone = tmp_path / "pyrad"
     subprocess.run(["git", "clone", "-q", str(REPO), str(clone)], check=True)

@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from tests.conftest import SCENES, run_pyrad
-from tests.first_run_helpers import AMBIENT_REASON, ambient_available
 
 import ibl_probe as ibl          # tests/ is on sys.path (pytest's rootdir-less conftest import)
 import picture_compare as pc
@@ -99,7 +98,6 @@ def _run_script(tmp_path, script_text: str, radiance, probe=None):
 
 @pytest.mark.slow
 @pytest.mark.oracle
-@pytest.mark.xfail(not ambient_available(), reason=AMBIENT_REASON, strict=True)
 def test_tutorial_script_as_written(tmp_path, radiance):
     """The script as written, through pyrad's shims, lit by Radiance's overcast probe (put in
     its work directory as beach_probe.hdr); then issue "First run"'s measure: pyrad's
@@ -177,12 +175,3 @@ def _reduced(radiance, picture, work):
     values = pc.reduce_picture(radiance, picture, out)
     assert np.all(np.isfinite(values)), picture
     return values
-
-
-@pytest.mark.slow
-@pytest.mark.oracle
-@pytest.mark.skipif(ambient_available(), reason="-ab works: the script runs as written")
-def test_tutorial_script_with_ab0(tmp_path, radiance):
-    text = (SCENES / "tutorial.sh").read_text()
-    assert text.count("-ab 1") == 2
-    _run_script(tmp_path, text.replace("-ab 1", "-ab 0"), radiance)
