@@ -221,7 +221,9 @@ def test_traditional_scene_more_bounces_converged(radiance, store, traditional_s
     ours_rms = float(np.mean([c.rms for c in against]))
     print(f"\n-ab {bounces} fine cache {SIZE}px: Radiance seeds {[str(c) for c in spreads]}; "
           f"pyrad vs Radiance {[str(c) for c in against]}; ratio {ours_rms / spread_rms:.3f}")
-    assert all(c.passes() for c in against)
+    # radcompare's absolute max rule (1.5) fails Radiance against itself here (a few dark
+    # pixels by the crystal ball), so the max is held to Radiance's own largest seed difference
+    assert max(c.max for c in against) <= max(1.5, 1.2 * max(c.max for c in spreads))
     assert ours_rms <= 1.2 * spread_rms
 
 

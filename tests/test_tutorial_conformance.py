@@ -104,16 +104,22 @@ def radiance_converged(radiance, work, octree, name, extra=()):
 @pytest.mark.slow
 @pytest.mark.oracle
 def test_converged_picture_matches_radiances_converged_pictures(radiance, tutorial):
-    """pyrad's distance to Radiance's converged pictures is held to Radiance's own spread
-    (three Radiance renders: -u- and two -u+ seeds; mean over pairs)."""
+    """pyrad's distance to Radiance's converged pictures is held to Radiance's own spread.
+
+    Five Radiance renders (-u- and four -u+ seeds; the mean over their ten pairs) against two
+    pyrad renders (-u- and -u+; the mean over the ten pyrad-Radiance pairs): with only three
+    Radiance renders and one pyrad render the ratio of the means moved between 1.08 and 1.23
+    from run to run by seed luck alone."""
     work, r_oct, p_oct = tutorial
     refs = [radiance_converged(radiance, work, r_oct, "ref0")]
-    refs += [radiance_converged(radiance, work, r_oct, f"ref{i}", ["-u+"]) for i in (1, 2)]
-    big = pc.pyrad_rpict(p_oct, CONVERGED, work / "pyrad_big.hdr")
-    mine = pc.pyrad_pfilt(big, REDUCE3, work / "pyrad_converged.hdr")
-    reduced = {p: pc.reduce_picture(radiance, p, work) for p in [*refs, mine]}
+    refs += [radiance_converged(radiance, work, r_oct, f"ref{i}", ["-u+"]) for i in (1, 2, 3, 4)]
+    mine = []
+    for name, extra in (("pyrad_converged", []), ("pyrad_converged_u", ["-u+"])):
+        big = pc.pyrad_rpict(p_oct, [*extra, *CONVERGED], work / f"{name}_big.hdr")
+        mine.append(pc.pyrad_pfilt(big, REDUCE3, work / f"{name}.hdr"))
+    reduced = {p: pc.reduce_picture(radiance, p, work) for p in [*refs, *mine]}
     spread = [pc.compare_arrays(reduced[a], reduced[b]) for a, b in itertools.combinations(refs, 2)]
-    ours = [pc.compare_arrays(reduced[r], reduced[mine]) for r in refs]
+    ours = [pc.compare_arrays(reduced[r], reduced[m]) for r in refs for m in mine]
     spread_rms = float(np.mean([c.rms for c in spread]))
     ours_rms = float(np.mean([c.rms for c in ours]))
     print(f"\nconverged {SIZE}px: Radiance seeds {[str(c) for c in spread]}"
