@@ -193,7 +193,9 @@ MULTIBOUNCE = ["-aa", "0.2", "-ad", "256", "-as", "128", "-ar", "16", "-lw", "1e
                "-ss", "8", "-ps", "1", "-pj", "0", *ibl.final_view(SIZE)]
 
 
-AB3_XFAIL = pytest.mark.xfail(strict=True, reason=(
+# Not strict: the ratio's estimate moves with Radiance's seeds (it has come out 1.1x-1.4x),
+# so an occasional pass says nothing; the issue stays open until -ab 3 agrees reliably.
+AB3_XFAIL = pytest.mark.xfail(strict=False, reason=(
     "pyrad bug (measured 2026-12-12): at -ab 3 pyrad's picture differs from three Radiance "
     "seeds by mean RMS 0.0239 = 1.34x Radiance's own seed spread 0.0179 (limit 1.2x). No "
     "overall bias (mean grey pyrad/Radiance 0.9997); the excess is in a dark pocket (grey "
@@ -207,12 +209,13 @@ AB3_XFAIL = pytest.mark.xfail(strict=True, reason=(
 def test_traditional_scene_more_bounces_converged(radiance, store, traditional_scene, bounces):
     s = traditional_scene
     settings = ["-ab", bounces, *MULTIBOUNCE]
-    # three Radiance renders (-u- and two -u+ seeds): the spread is the mean over the three
-    # pairs. One pair is too few here: the differences sit in a few dark pixels by the crystal
-    # ball (values ~0.005, where radcompare's 0.007 floor makes every difference large).
+    # six Radiance renders (-u- and five -u+ seeds): the spread is the mean over their 15
+    # pairs. Fewer are too few here: the differences sit in a few dark pixels by the crystal
+    # ball (values ~0.005, where radcompare's 0.007 floor makes every difference large), and
+    # with three renders the spread alone moved between 0.019 and 0.037 from run to run.
     refs = [store.rpict(s.radiance_octree, s.digest, [*settings, "-u-"])]
     refs += [store.rpict(s.radiance_octree, s.digest, [*settings, "-u+"], tag=f"seed {i}")
-             for i in (1, 2)]
+             for i in range(1, 6)]
     ours = pyrad_picture(s, [*settings, "-u-"], f"ab{bounces}_pyrad")
     assert_finite_picture(radiance, ours)
     spreads = [s.compare(radiance, a, b) for a, b in itertools.combinations(refs, 2)]
