@@ -23,6 +23,10 @@ import itertools
 import numpy as np
 import pytest
 
+# Statistical comparisons with Radiance's seed spread: run by `pytest -m conformance`
+# (see .ci/run for why CI leaves the slow ones out for now).
+pytestmark = pytest.mark.conformance
+
 import ibl_probe as ibl
 import picture_compare as pc
 from conftest import SCENES

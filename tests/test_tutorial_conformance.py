@@ -22,6 +22,10 @@ import os
 import numpy as np
 import pytest
 
+# Statistical comparisons with Radiance's seed spread: run by `pytest -m conformance`
+# (see .ci/run for why CI leaves the slow ones out for now).
+pytestmark = pytest.mark.conformance
+
 import picture_compare as pc
 from conftest import SCENES
 
