@@ -21,7 +21,6 @@ import importlib.util
 import io
 import os
 import pstats
-import re
 import subprocess
 import sys
 import tempfile
@@ -33,8 +32,8 @@ sys.path.insert(0, str(REPO / "tests"))
 
 import ibl_probe as ibl            # noqa: E402  (tests/ helpers: the probe, the settings)
 import picture_compare as pc       # noqa: E402
+import timing                      # noqa: E402  (benchmarks/timing.py)
 
-TIME = "/usr/bin/time"
 
 
 class Oracle:
@@ -62,18 +61,9 @@ class Oracle:
 
 
 def timed_render(command: list[str], output: Path, cwd: Path, env=None) -> dict:
-    """Run one render under GNU time: wall seconds, peak MiB, rays (the last -t report)."""
-    with tempfile.NamedTemporaryFile() as mem, open(output, "wb") as out:
-        start = time.perf_counter()
-        proc = subprocess.run([TIME, "-f", "%M", "-o", mem.name, *command], stdout=out,
-                              stderr=subprocess.PIPE, cwd=cwd, env=env)
-        seconds = time.perf_counter() - start
-        err = proc.stderr.decode(errors="replace")
-        if proc.returncode != 0:
-            sys.exit(f"{' '.join(command)} failed:\n{err}")
-        peak = float(Path(mem.name).read_text().split()[-1]) / 1024.0
-    counts = re.findall(r"(\d+) rays, 100\.00%", err)
-    return {"seconds": seconds, "peak": peak, "rays": int(counts[-1]) if counts else 0}
+    """timing.timed_render as a dict: seconds, peak (MiB), rays."""
+    seconds, peak, rays = timing.timed_render(command, output, cwd, env)
+    return {"seconds": seconds, "peak": peak, "rays": rays}
 
 
 def tutorial_words(size: int, ambfile: str) -> list[str]:

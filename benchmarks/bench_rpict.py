@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import os
-import re
 import subprocess
 import sys
 import tempfile
@@ -27,9 +26,11 @@ import numpy as np
 
 from pyrad.image import read_picture
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from timing import timed_render  # noqa: E402  (benchmarks/timing.py)
+
 REPO = Path(__file__).resolve().parent.parent
 SCENES = REPO / "scenes"
-TIME = "/usr/bin/time"
 GREY = np.array([0.2651, 0.6701, 0.0648])   # Radiance's CIE RGB brightness weights
 
 
@@ -61,18 +62,8 @@ def compile_scenes(workdir: Path) -> tuple[Path, Path]:
 
 
 def render(command: list[str], output: Path, env=None) -> tuple[float, float, int]:
-    """(wall seconds, peak resident MiB, rays traced) of one render."""
-    with tempfile.NamedTemporaryFile() as mem, open(output, "wb") as out:
-        start = time.perf_counter()
-        proc = subprocess.run([TIME, "-f", "%M", "-o", mem.name, *command], stdout=out,
-                              stderr=subprocess.PIPE, cwd=SCENES, env=env)
-        seconds = time.perf_counter() - start
-        err = proc.stderr.decode(errors="replace")
-        if proc.returncode != 0:
-            sys.exit(f"{' '.join(command)} failed:\n{err}")
-        peak = float(Path(mem.name).read_text().split()[-1]) / 1024.0
-    counts = re.findall(r"(\d+) rays, 100\.00%", err)
-    return seconds, peak, int(counts[-1]) if counts else 0
+    """(wall seconds, peak resident MiB, rays traced) of one render run in scenes/."""
+    return timed_render(command, output, SCENES, env)
 
 
 def startup_seconds(scene: Path) -> tuple[float, float]:

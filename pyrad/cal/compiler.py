@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from pyrad.cal import library
-from pyrad.cal.parser import Bin, Call, Chan, Definition, Neg, Num, Var
+from pyrad.cal.parser import Bin, Call, Chan, Definition, Neg, Num, Var, iter_nodes
 from pyrad.errors import SceneError
 
 # Ray variables: $1..$27 in Radiance's func.c order, and the ones materials set by name.
@@ -513,22 +513,11 @@ class Linker:
 
     def _referenced(self, node, scope):
         found = []
-
-        def walk(n):
+        for n in iter_nodes(node):
             if isinstance(n, (Var, Call)) and self._param_index(n.name, scope) is None:
                 definition = self.lookup(n.name)
                 if definition is not None:
                     found.append(definition)
-            if isinstance(n, Call):
-                for a in n.args:
-                    walk(a)
-            elif isinstance(n, Bin):
-                walk(n.left)
-                walk(n.right)
-            elif isinstance(n, Neg):
-                walk(n.operand)
-
-        walk(node)
         return found
 
     def _dependencies(self, definition):

@@ -58,6 +58,20 @@ class Neg:
     operand: object
 
 
+def iter_nodes(node):
+    """Every node of an expression tree, the node itself first (depth first)."""
+    stack = [node]
+    while stack:
+        current = stack.pop()
+        yield current
+        if isinstance(current, Call):
+            stack.extend(reversed(current.args))
+        elif isinstance(current, Bin):
+            stack.extend((current.right, current.left))
+        elif isinstance(current, Neg):
+            stack.append(current.operand)
+
+
 @dataclass
 class Definition:
     """One statement: ``name = body;``, ``name : body;`` or ``name(p1, p2) = body;``.
@@ -234,22 +248,11 @@ def parameter_uses(definition: Definition) -> dict:
     if not definition.params:
         return {}
     uses = {p: set() for p in definition.params}
-
-    def walk(node):
+    for node in iter_nodes(definition.body):
         if isinstance(node, Var) and node.name in uses:
             uses[node.name].add("value")
-        elif isinstance(node, Call):
-            if node.name in uses:
-                uses[node.name].add("function")
-            for arg in node.args:
-                walk(arg)
-        elif isinstance(node, Bin):
-            walk(node.left)
-            walk(node.right)
-        elif isinstance(node, Neg):
-            walk(node.operand)
-
-    walk(definition.body)
+        elif isinstance(node, Call) and node.name in uses:
+            uses[node.name].add("function")
     return uses
 
 

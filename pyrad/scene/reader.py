@@ -141,14 +141,7 @@ def _read_numbers(sc: _Scanner, count: int, kind: str, owner: str,
     label = "integer" if kind == "int" else "real"
     values = []
     for index in range(1, count + 1):
-        try:
-            word, _, start = sc.word(f"{label} argument {index} of {count}", owner)
-        except SceneError as exc:
-            if "end of file" in exc.bare_message:
-                raise sc.error(f"{owner}: the {label} argument count (line "
-                               f"{sc.line_at(count_pos)}) says {count}, but the file ends "
-                               f"after {index - 1}", len(sc.text)) from None
-            raise
+        word, start = _argument_word(sc, label, index, count, owner, count_pos)
         if not check.match(word):
             wanted = "an integer" if kind == "int" else "a number"
             message = f"{owner}: {label} argument {index} of {count} is '{word}', not {wanted}"
@@ -166,18 +159,24 @@ def _starts_later_line(text: str, pos: int, count_pos: int) -> bool:
     return line_start > count_pos and not text[line_start:pos].strip(" \t\r\f\v")
 
 
+def _argument_word(sc: _Scanner, label: str, index: int, count: int, owner: str,
+                   count_pos: int) -> tuple[str, int]:
+    """(word, its position) of argument ``index``; a file ending early names the count."""
+    try:
+        word, _, start = sc.word(f"{label} argument {index} of {count}", owner)
+    except SceneError as exc:
+        if "end of file" in exc.bare_message:
+            raise sc.error(f"{owner}: the {label} argument count (line "
+                           f"{sc.line_at(count_pos)}) says {count}, but the file ends "
+                           f"after {index - 1}", len(sc.text)) from None
+        raise
+    return word, start
+
+
 def _read_strings(sc: _Scanner, count: int, owner: str, count_pos: int) -> tuple[str, ...]:
     values = []
     for index in range(1, count + 1):
-        try:
-            word, _, _ = sc.word(f"string argument {index} of {count}", owner)
-        except SceneError as exc:
-            if "end of file" in exc.bare_message:
-                raise sc.error(f"{owner}: the string argument count (line "
-                               f"{sc.line_at(count_pos)}) says {count}, but the file ends "
-                               f"after {index - 1}", len(sc.text)) from None
-            raise
-        values.append(word)
+        values.append(_argument_word(sc, "string", index, count, owner, count_pos)[0])
     return tuple(values)
 
 
