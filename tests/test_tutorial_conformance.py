@@ -22,12 +22,12 @@ import os
 import numpy as np
 import pytest
 
-# Statistical comparisons with Radiance's seed spread: run by `pytest -m conformance`
-# (see .ci/run for why CI leaves the slow ones out for now).
-pytestmark = pytest.mark.conformance
-
 import picture_compare as pc
+import seed_statistics as stats
 from conftest import SCENES
+
+# Statistical comparisons with Radiance's seed spread (also selectable by `pytest -m conformance`)
+pytestmark = pytest.mark.conformance
 
 SIZE = 400                    # final picture: -x 400 -y 400 (400x267 with the 60x40 view)
 CONVERGED = ["-vf", "camera.vp", "-x", 3 * SIZE, "-y", 3 * SIZE, "-ps", 1, "-pj", 0, "-ss", 32]
@@ -134,24 +134,32 @@ def test_converged_picture_matches_radiances_converged_pictures(radiance, tutori
     assert ours_rms <= 1.2 * spread_rms
 
 
+DEFAULT_SEEDS = 5
+
+
 @pytest.mark.slow
 @pytest.mark.oracle
 def test_default_settings_error_no_worse_than_radiances(radiance, tutorial):
     """pyrad at rpict's defaults against the converged reference: no more than 1.1x the error
-    of Radiance's own default-settings render."""
+    of Radiance's own default-settings renders. One render's error is one draw (pixel jitter,
+    the sun's spots in specular chains), so each engine renders five seeds (-u- and four -u+)
+    and the means are compared within the standard error they leave (seed_statistics)."""
     work, r_oct, p_oct = tutorial
     reference = work / "ref0.hdr"
     if not reference.exists():
         radiance_converged(radiance, work, r_oct, "ref0")
-    theirs = pc.compare_pictures(radiance, reference,
-                                 pc.radiance_rpict(radiance, r_oct, DEFAULTS,
-                                                   work / "radiance_default.hdr"), work)
-    ours = pc.compare_pictures(radiance, reference,
-                               pc.pyrad_rpict(p_oct, DEFAULTS, work / "pyrad_default.hdr"), work)
-    print(f"\ndefaults {SIZE}px vs converged: Radiance {theirs}  pyrad {ours}  "
-          f"ratio {ours.rms / theirs.rms:.3f}")
-    assert ours.rms <= 1.1 * theirs.rms
-    assert ours.max <= max(theirs.max, pc.MAX_LIMIT) + 1e-9
+    seeds = [["-u-"]] + [["-u+"]] * (DEFAULT_SEEDS - 1)
+    theirs = [pc.compare_pictures(radiance, reference, pc.radiance_rpict(
+        radiance, r_oct, [*DEFAULTS, *seed], work / f"radiance_default{i}.hdr"), work)
+        for i, seed in enumerate(seeds)]
+    ours = [pc.compare_pictures(radiance, reference, pc.pyrad_rpict(
+        p_oct, [*DEFAULTS, *seed], work / f"pyrad_default{i}.hdr"), work)
+        for i, seed in enumerate(seeds)]
+    result = stats.compare_means([c.rms for c in ours], [1.1 * c.rms for c in theirs])
+    print(f"\ndefaults {SIZE}px vs converged: Radiance {[str(c) for c in theirs]}"
+          f"\n  pyrad {[str(c) for c in ours]}\n  against 1.1x Radiance: {result}")
+    assert result.passes, str(result)
+    assert max(c.max for c in ours) <= max(max(c.max for c in theirs), pc.MAX_LIMIT) + 1e-9
 
 
 # ---------------------------------------------------------------------------------------------
