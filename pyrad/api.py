@@ -136,7 +136,6 @@ def render_words(scene: Scene, words: list[str]) -> tuple[np.ndarray, Header]:
     """render() for rpict's option words as typed (``['-vf', 'camera.vp', '-x', '400']``),
     no scene word; used by render() and by pyrad rview."""
     from pyrad.commands.rpict import Rpict
-    from pyrad.render.integrator import RenderContext
     from pyrad.render.rpict_options import parse_rpict_args
 
     opts = parse_rpict_args(list(words))
@@ -153,8 +152,8 @@ def render_words(scene: Scene, words: list[str]) -> tuple[np.ndarray, Header]:
     header = rpict.header(scene, picture_view, pixel_aspect)
     if hres <= 0 or vres <= 0:
         return np.zeros((max(vres, 0), max(hres, 0), 3), np.float32), header
-    ctx = RenderContext(scene, opts.params.copy())
-    blocks = [block.rgb for block in rpict.blocks(ctx, picture_view, hres, vres)]
+    with rpict.integrators(scene, picture_view, hres, vres) as (ctx, farm):
+        blocks = [block.rgb for block in rpict.blocks(ctx, picture_view, hres, vres, 0, farm)]
     rgb = np.concatenate(blocks).astype(np.float32)
     return rgb, header
 

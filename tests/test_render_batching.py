@@ -75,8 +75,8 @@ def test_modifier_order_is_a_stable_sort_with_shadows_last(mods, seed):
     np.testing.assert_array_equal(order, expected)
 
 
-def _render(monkeypatch, overlap_min: int) -> tuple[np.ndarray, int]:
-    monkeypatch.setattr(integrator, "OVERLAP_MIN", overlap_min)
+def _render(monkeypatch, max_batch: int) -> tuple[np.ndarray, int]:
+    monkeypatch.setattr(integrator, "MAX_BATCH", max_batch)
     scene = compile_scene(read_scene_text(SCENE, "batching.rad"))
     params = RenderParams.for_rpict()
     params.direct_jitter = 0.0
@@ -93,14 +93,14 @@ def _render(monkeypatch, overlap_min: int) -> tuple[np.ndarray, int]:
     return values, ctx.ray_count
 
 
-def test_tracing_ahead_changes_nothing(monkeypatch):
-    """Halved batches traced on the helper thread while the other half is shaded give the
-    values of whole batches traced one after another (only summation order differs)."""
+def test_the_batch_size_limit_changes_nothing(monkeypatch):
+    """A work list traced in batches of at most 1024 rays gives the values of whole batches
+    (only summation order differs; no random numbers are drawn here)."""
     whole, whole_rays = _render(monkeypatch, 1 << 30)
-    halved, halved_rays = _render(monkeypatch, 1 << 10)
-    assert whole_rays == halved_rays > 20000
+    pieces, pieces_rays = _render(monkeypatch, 1 << 10)
+    assert whole_rays == pieces_rays > 20000
     assert whole.max() > 0.0
-    np.testing.assert_allclose(halved, whole, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(pieces, whole, rtol=1e-9, atol=1e-12)
 
 
 def test_tracer_errors_reach_the_caller():

@@ -35,6 +35,7 @@ from pyrad.image.rgbe import encode_scanlines, float_to_rgbe
 from pyrad.render.options_help import (RENDER_NOT_SUPPORTED, RENDER_OPTIONS_HELP,
                                       VIEW_OPTIONS_HELP)
 from pyrad.render.picture_sampler import PixelTracer, render_rows
+from pyrad.render.pixel_farm import ChunkTracer, LocalFarm, start_farm
 from pyrad.render.rpict_options import MAXDIV, RpictOptions, parse_rpict_args
 from pyrad.render.srcdraw import source_drawer
 from pyrad.render.view import View, fit_resolution
@@ -65,6 +66,9 @@ output and reports:
   -e file       append error messages and reports to file
   -w[+-]        warnings     -defaults  print the option values    -version  print the version
   @file         read options from file
+
+Environment: PYRAD_PROCESSES=N worker processes (default: one per CPU, at most 8; 1: none).
+Renders with a shared ambient cache (-ab with -aa > 0) use one process.
 
 Not supported (rejected with a message): -pm frac (motion blur, when non-zero), -pd dia (depth
 of field, when non-zero), -pc xr yr xg yg xb yb xw yw (other primaries), -pXYZ (XYZ output),
@@ -153,44 +157,68 @@ class Rpict:
             raise PyradError(f"cannot open output file '{opts.output}': it exists (rpict never "
                              f"overwrites a picture; remove it or recover it with -ro)")
         view, hres, vres, pixel_aspect = self.picture_geometry(recover)
-        from pyrad.render.integrator import RenderContext
         started = time.time()
-        ctx = RenderContext(scene, opts.params.copy())
-        from pyrad.render.ambient.ambfile import open_for_render
-        open_for_render(ctx, "rpict", opts.scene)   # -af: a wrong file is refused now
-        header = self.header(scene, view, pixel_aspect)
-        progress = Progress(opts.report_interval, ctx, vres, started)
-        with _SignalsAsInterrupts(), Outputs(opts, header, hres, vres) as out:
-            try:
-                first_row = out.salvage(recover)
-                if hres > 0 and vres > 0:
-                    progress.report_start(first_row)
-                    for block in self.blocks(ctx, view, hres, vres, first_row):
-                        out.write(block.rgb, block.distance)
-                        progress.update(block.rows_done)
-                progress.finish()
-            except (KeyboardInterrupt, RenderInterrupted) as exc:
-                out.interrupted = True
-                name = exc.name if isinstance(exc, RenderInterrupted) else "Interrupt"
-                progress.clear()
-                print(f"pyrad rpict: {name}: stopped after {out.rows} of {vres} scanlines"
-                      + (f"; recover with -ro {opts.output}" if opts.output else ""),
-                      file=sys.stderr)
+        with self.integrators(scene, view, hres, vres) as (ctx, farm):
+            from pyrad.render.ambient.ambfile import open_for_render
+            open_for_render(ctx, "rpict", opts.scene)   # -af: a wrong file is refused now
+            header = self.header(scene, view, pixel_aspect)
+            progress = Progress(opts.report_interval, ctx, farm, vres, started)
+            with _SignalsAsInterrupts(), Outputs(opts, header, hres, vres) as out:
+                try:
+                    first_row = out.salvage(recover)
+                    if hres > 0 and vres > 0:
+                        progress.report_start(first_row)
+                        for block in self.blocks(ctx, view, hres, vres, first_row, farm):
+                            out.write(block.rgb, block.distance)
+                            progress.update(block.rows_done)
+                    progress.finish()
+                except (KeyboardInterrupt, RenderInterrupted) as exc:
+                    out.interrupted = True
+                    name = exc.name if isinstance(exc, RenderInterrupted) else "Interrupt"
+                    progress.clear()
+                    print(f"pyrad rpict: {name}: stopped after {out.rows} of {vres} scanlines"
+                          + (f"; recover with -ro {opts.output}" if opts.output else ""),
+                          file=sys.stderr)
         if recover is not None:
             recover.remove()
         return 3 if out.interrupted else 0
 
-    def blocks(self, ctx, view: View, hres: int, vres: int, first_row: int = 0):
-        """The picture's scanlines in finished blocks, top first, from ``first_row`` on.
+    @contextlib.contextmanager
+    def integrators(self, scene, view: View, hres: int, vres: int):
+        """(this process's integrator, worker processes or None) for a picture.
+
+        The integrator is made first (its quadric tree, sources and compiled kernels are
+        then shared with the workers, not rebuilt in each), the workers forked from it
+        before this process builds Embree or starts a thread (pyrad.render.pixel_farm says
+        when a picture gets workers); each worker builds its own Embree scene."""
+        from pyrad.render.integrator import RenderContext
+        ctx = RenderContext(scene, self.opts.params.copy())
+        farm = start_farm(lambda: self.chunk_tracer(ctx.for_worker_process(), view, hres, vres),
+                          ctx.params, hres * vres, prepare=ctx.tracer.load_kernels)
+        try:
+            yield ctx, farm
+        finally:
+            if farm is not None:
+                farm.close()
+
+    def chunk_tracer(self, ctx, view: View, hres: int, vres: int) -> ChunkTracer:
+        opts = self.opts
+        pixels = PixelTracer(ctx, view.prepared(), hres, vres, opts.pixel_jitter,
+                             want_distance=opts.zfile is not None, warn=warn)
+        return ChunkTracer(ctx, pixels, opts.params.seed)
+
+    def blocks(self, ctx, view: View, hres: int, vres: int, first_row: int = 0,
+               farm: LocalFarm | None = None):
+        """The picture's scanlines in finished blocks, top first, from ``first_row`` on,
+        traced by ``farm`` (worker processes) or in this process with ``ctx``.
 
         Radiance's drawsources is applied to each block: light sources smaller than the -ps
         spacing are painted in (pyrad.render.srcdraw; nothing with -dv-)."""
         opts = self.opts
         want_distance = opts.zfile is not None
-        tracer = PixelTracer(ctx, view.prepared(), hres, vres, opts.pixel_jitter,
-                             want_distance=want_distance, seed=opts.params.seed, warn=warn)
-        drawer = source_drawer(ctx, tracer.view, hres, vres, opts.pixel_sample, first_row)
-        for block in render_rows(tracer, hres, vres, opts.pixel_sample, opts.pixel_threshold,
+        sample = farm if farm is not None else LocalFarm(self.chunk_tracer(ctx, view, hres, vres))
+        drawer = source_drawer(ctx, view.prepared(), hres, vres, opts.pixel_sample, first_row)
+        for block in render_rows(sample, hres, vres, opts.pixel_sample, opts.pixel_threshold,
                                  want_distance, first_row):
             if drawer is not None:
                 drawer.draw(block.rgb, block.rows_done - len(block.rgb),
@@ -401,8 +429,9 @@ class Outputs:
 class Progress:
     """Radiance's -t reports, and a progress bar when stderr is a terminal."""
 
-    def __init__(self, interval: int, ctx, vres: int, started: float):
-        self.interval, self.ctx, self.vres, self.started = interval, ctx, vres, started
+    def __init__(self, interval: int, ctx, farm, vres: int, started: float):
+        self.interval, self.vres, self.started = interval, vres, started
+        self.ctx, self.farm = ctx, farm           # rays and processor time: both, when workers
         self.last = 0.0
         self.percent = 0.0
         self.bar = sys.stderr.isatty()
@@ -433,10 +462,14 @@ class Progress:
     def _report(self) -> None:
         self.last = time.time()
         times = os.times()
+        rays, user, system = self.ctx.ray_count, times.user, times.system
+        if self.farm is not None:
+            rays, user, system = (rays + self.farm.rays, user + self.farm.user,
+                                  system + self.farm.system)
         self.clear()
         hours = 1.0 / 3600.0
-        print(f"pyrad rpict: {self.ctx.ray_count} rays, {self.percent:4.2f}% after "
-              f"{times.user * hours:.3f}u {times.system * hours:.3f}s "
+        print(f"pyrad rpict: {rays} rays, {self.percent:4.2f}% after "
+              f"{user * hours:.3f}u {system * hours:.3f}s "
               f"{(self.last - self.started) * hours:.3f}r hours on {socket.gethostname()} "
               f"(PID {os.getpid()})", file=sys.stderr, flush=True)
 

@@ -59,10 +59,10 @@ def _roots(a, h, c, disc):
 
 
 @njit(**JIT)
-def sphere_t(row, o0, o1, o2, d0, d1, d2, tmin, tmax):
+def sphere_t(data, j, o0, o1, o2, d0, d1, d2, tmin, tmax):
     """Spheres.intersect: nearest t in (tmin, tmax], inf on a miss."""
-    oc0, oc1, oc2 = o0 - row[0], o1 - row[1], o2 - row[2]
-    r = row[3]
+    oc0, oc1, oc2 = o0 - data[j, 0], o1 - data[j, 1], o2 - data[j, 2]
+    r = data[j, 3]
     a = d0 * d0 + d1 * d1 + d2 * d2
     h = d0 * oc0 + d1 * oc1 + d2 * oc2
     c = oc0 * oc0 + oc1 * oc1 + oc2 * oc2 - r * r
@@ -79,12 +79,12 @@ def sphere_t(row, o0, o1, o2, d0, d1, d2, tmin, tmax):
 
 
 @njit(**JIT)
-def cone_t(row, o0, o1, o2, d0, d1, d2, tmin, tmax):
+def cone_t(data, j, o0, o1, o2, d0, d1, d2, tmin, tmax):
     """Cones.intersect (the side between the end planes)."""
-    a0, a1, a2 = row[3], row[4], row[5]
-    length, r0 = row[6], row[7]
-    slope = (row[8] - r0) / length
-    w0, w1, w2 = o0 - row[0], o1 - row[1], o2 - row[2]
+    a0, a1, a2 = data[j, 3], data[j, 4], data[j, 5]
+    length, r0 = data[j, 6], data[j, 7]
+    slope = (data[j, 8] - r0) / length
+    w0, w1, w2 = o0 - data[j, 0], o1 - data[j, 1], o2 - data[j, 2]
     wz = w0 * a0 + w1 * a1 + w2 * a2
     dz = d0 * a0 + d1 * a1 + d2 * a2
     wr0, wr1, wr2 = w0 - wz * a0, w1 - wz * a1, w2 - wz * a2
@@ -107,15 +107,15 @@ def cone_t(row, o0, o1, o2, d0, d1, d2, tmin, tmax):
 
 
 @njit(**JIT)
-def ring_t(row, o0, o1, o2, d0, d1, d2, tmin, tmax):
+def ring_t(data, j, o0, o1, o2, d0, d1, d2, tmin, tmax):
     """Rings.intersect (crossing of the plane inside the annulus)."""
-    n0, n1, n2 = row[3], row[4], row[5]
+    n0, n1, n2 = data[j, 3], data[j, 4], data[j, 5]
     dn = d0 * n0 + d1 * n1 + d2 * n2
-    c0, c1, c2 = row[0], row[1], row[2]
+    c0, c1, c2 = data[j, 0], data[j, 1], data[j, 2]
     t = ((c0 - o0) * n0 + (c1 - o1) * n1 + (c2 - o2) * n2) / dn
     f0, f1, f2 = o0 + t * d0 - c0, o1 + t * d1 - c1, o2 + t * d2 - c2
     rr = f0 * f0 + f1 * f1 + f2 * f2
-    r0, r1 = row[6], row[7]
+    r0, r1 = data[j, 6], data[j, 7]
     if abs(dn) > FTINY and t > tmin and t <= tmax and rr >= r0 * r0 and rr <= r1 * r1:
         return t
     return np.inf
@@ -152,21 +152,34 @@ def quadric_normal(family, row, inward, p0, p1, p2, out):
 
 # ---- traversal ----------------------------------------------------------------------------
 @njit(**JIT)
-def _box_entry(box, o0, o1, o2, i0, i1, i2, tmin, limit):
+def _box_entry(box, node, o0, o1, o2, i0, i1, i2, tmin, limit):
     """Entry t of the ray into box (lo xyz, hi xyz), or inf when it misses the box or the box
     lies outside (tmin, limit].  A NaN slab (origin in the plane of a face, direction parallel
     to it) constrains nothing, which keeps the test conservative; the boxes are padded far
     beyond float64 rounding, and the small slack below only ever admits more boxes."""
     t_enter, t_exit = -np.inf, np.inf
-    for axis in range(3):
-        o, inv = (o0, i0) if axis == 0 else ((o1, i1) if axis == 1 else (o2, i2))
-        ta, tb = (box[axis] - o) * inv, (box[axis + 3] - o) * inv
-        if ta > tb:
-            ta, tb = tb, ta
-        if ta > t_enter:      # comparisons with NaN are false: a NaN slab is skipped
-            t_enter = ta
-        if tb < t_exit:
-            t_exit = tb
+    # the three slabs written out: a loop choosing (o, inv) per axis costs twice as much
+    ta, tb = (box[node, 0] - o0) * i0, (box[node, 3] - o0) * i0
+    if ta > tb:
+        ta, tb = tb, ta
+    if ta > t_enter:          # comparisons with NaN are false: a NaN slab is skipped
+        t_enter = ta
+    if tb < t_exit:
+        t_exit = tb
+    ta, tb = (box[node, 1] - o1) * i1, (box[node, 4] - o1) * i1
+    if ta > tb:
+        ta, tb = tb, ta
+    if ta > t_enter:
+        t_enter = ta
+    if tb < t_exit:
+        t_exit = tb
+    ta, tb = (box[node, 2] - o2) * i2, (box[node, 5] - o2) * i2
+    if ta > tb:
+        ta, tb = tb, ta
+    if ta > t_enter:
+        t_enter = ta
+    if tb < t_exit:
+        t_exit = tb
     slack = 1e-9 * (abs(t_enter) + abs(t_exit)) + 1e-12
     if t_enter <= t_exit + slack and t_exit + slack > tmin and t_enter - slack <= limit:
         return t_enter
@@ -183,7 +196,7 @@ def traverse(box, left, right, first, count, data, family, row, o0, o1, o2, d0, 
     if box.shape[0] == 0:
         return best_t, best
     i0, i1, i2 = 1.0 / d0, 1.0 / d1, 1.0 / d2
-    entry = _box_entry(box[0], o0, o1, o2, i0, i1, i2, tmin, limit)
+    entry = _box_entry(box, 0, o0, o1, o2, i0, i1, i2, tmin, limit)
     if entry == np.inf:
         return best_t, best
     stack[0], stack_t[0], top = 0, entry, 1
@@ -196,11 +209,11 @@ def traverse(box, left, right, first, count, data, family, row, o0, o1, o2, d0, 
             for j in range(first[node], first[node] + count[node]):
                 kind = family[j]
                 if kind == SPHERE_FAMILY:
-                    t = sphere_t(data[j], o0, o1, o2, d0, d1, d2, tmin, limit)
+                    t = sphere_t(data, j, o0, o1, o2, d0, d1, d2, tmin, limit)
                 elif kind == CONE_FAMILY:
-                    t = cone_t(data[j], o0, o1, o2, d0, d1, d2, tmin, limit)
+                    t = cone_t(data, j, o0, o1, o2, d0, d1, d2, tmin, limit)
                 else:
-                    t = ring_t(data[j], o0, o1, o2, d0, d1, d2, tmin, limit)
+                    t = ring_t(data, j, o0, o1, o2, d0, d1, d2, tmin, limit)
                 if t < best_t or (best >= 0 and t == best_t and (
                         kind < family[best] or (kind == family[best] and row[j] < row[best]))):
                     best_t, best, limit = t, j, t
@@ -208,8 +221,8 @@ def traverse(box, left, right, first, count, data, family, row, o0, o1, o2, d0, 
                         return best_t, best
             continue
         a, b = left[node], right[node]
-        ta = _box_entry(box[a], o0, o1, o2, i0, i1, i2, tmin, limit)
-        tb = _box_entry(box[b], o0, o1, o2, i0, i1, i2, tmin, limit)
+        ta = _box_entry(box, a, o0, o1, o2, i0, i1, i2, tmin, limit)
+        tb = _box_entry(box, b, o0, o1, o2, i0, i1, i2, tmin, limit)
         if tb < ta:                      # visit the nearer child first: push it last
             a, b, ta, tb = b, a, tb, ta
         if tb != np.inf:

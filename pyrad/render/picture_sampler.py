@@ -138,16 +138,29 @@ def render_rows(sample: SampleFunction, hres: int, vres: int, pixel_sample: int,
 
 
 def _every_pixel(sample: SampleFunction, hres: int, vres: int, first_row: int):
+    """-ps 1: every pixel, a band of scanlines at a time. A sampler that can take requests
+    ahead (``submit``/``collect``, pyrad.render.pixel_farm) gets the next band before the
+    current one is collected, so its workers never wait for this process."""
     rows_per_band = max(1, BAND_PIXELS // max(hres, 1))
-    row = first_row
-    while row < vres:
+    starts = list(range(first_row, vres, rows_per_band))
+    submit = getattr(sample, "submit", None)
+    collect = getattr(sample, "collect", None)
+    if submit is None or collect is None:
+        submit, collect = (lambda x, y: (x, y)), (lambda request: sample(*request))
+
+    def finish(row, count, request) -> RowBlock:
+        rgb, distance = collect(request)
+        return RowBlock(rgb.reshape(count, hres, 3), distance.reshape(count, hres), row + count)
+
+    pending = []
+    for row in starts:
         count = min(rows_per_band, vres - row)
         y = vres - 1 - (row + np.arange(count))
-        ys = np.repeat(y, hres)
-        xs = np.tile(np.arange(hres), count)
-        rgb, distance = sample(xs, ys)
-        row += count
-        yield RowBlock(rgb.reshape(count, hres, 3), distance.reshape(count, hres), row)
+        pending.append((row, count, submit(np.tile(np.arange(hres), count), np.repeat(y, hres))))
+        if len(pending) > 1:
+            yield finish(*pending.pop(0))
+    while pending:
+        yield finish(*pending.pop(0))
 
 
 def _bigdiff(a: np.ndarray, b: np.ndarray, limit: float) -> np.ndarray:

@@ -84,9 +84,7 @@ class SourceSet:
             self._lookup[s] = i
         self.table = self._build_table()
         self._source_surface = None      # surface of each source, made when first needed
-        # Radiance starts every source at a 50% hit probability (newsource)
-        self.tests = np.full(len(self.sources), 2.0)
-        self.hits = np.full(len(self.sources), 1.0)
+        self.reset_statistics()
         # aiming credit (Radiance's sa.success): the second failure is reported (fourth for
         # cylinders)
         self.aim_credit = np.array([(4 if s.kind == "cylinder" else 2) * AIM_REQUIRED - 1
@@ -419,6 +417,14 @@ class SourceSet:
                           surface[index], np.zeros((len(index), 2)))
         value[index] = self.ctx.shade_hits(shading)
         return value
+
+    def reset_statistics(self) -> None:
+        """Forget the shadow tests' hit counts (Radiance keeps them over a whole picture; rpict
+        restarts them for each chunk of pixels, which is what keeps a picture the same however
+        many processes trace its chunks, pyrad.render.pixel_farm). Radiance starts every
+        source at a 50% hit probability (newsource)."""
+        self.tests = np.full(len(self.sources), 2.0)
+        self.hits = np.full(len(self.sources), 1.0)
 
     def _count_aims(self, index: int, hit: np.ndarray) -> None:
         """srcvalue's aiming check: each hit earns one credit, each miss costs AIMREQT; the

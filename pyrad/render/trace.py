@@ -56,6 +56,7 @@ BACKENDS = ("auto", "numba", "numpy")
 AUTO_SWITCH_RAYS = 100_000
 AUTO_QUERY_RAYS = 250
 _auto_effort = 0
+_embree_started = False     # Embree (and its TBB threads) used in this process
 EMBREE_FAR = np.float32(3e38)
 
 
@@ -155,12 +156,25 @@ class Tracer:
             with np.errstate(invalid="ignore", divide="ignore"):
                 given = given / length[:, None]
             self.report_normal = np.where((length > 0)[:, None], given, self.tri_normal)
-        self.embree = None
-        if len(self.indices):
-            from embreex import rtcore_scene
-            from embreex.mesh_construction import TriangleMesh
-            self.embree = rtcore_scene.EmbreeScene()
-            TriangleMesh(self.embree, self.vertices, self.indices)
+        self._embree = None
+        self._embree_lock = threading.Lock()
+
+    @property
+    def embree(self):
+        """Embree's scene of the triangles (None without triangles), built on first use, so
+        that a tracer made before fork() gives each process its own: Embree's TBB threads do
+        not survive a fork."""
+        if self._embree is None and len(self.indices):
+            with self._embree_lock:
+                if self._embree is None:
+                    from embreex import rtcore_scene
+                    from embreex.mesh_construction import TriangleMesh
+                    global _embree_started
+                    _embree_started = True
+                    scene = rtcore_scene.EmbreeScene()
+                    TriangleMesh(scene, self.vertices, self.indices)
+                    self._embree = scene
+        return self._embree
 
     # ---- public queries -----------------------------------------------------------------
     def nearest(self, origins, dirs, tmax=None) -> Hits:
@@ -292,6 +306,22 @@ class Tracer:
         _auto_effort += n + AUTO_QUERY_RAYS
         return _auto_effort >= AUTO_SWITCH_RAYS
 
+    def load_kernels(self) -> None:
+        """Load the compiled backend now, without tracing a ray or building Embree: a process
+        about to fork workers does it once for all of them (numba's first kernel costs about
+        half a second to load). The "numpy" backend stays as it is."""
+        if self.backend == "numpy":
+            return
+        k = self._kernels()
+        rays, none = np.zeros((0, 3)), np.zeros(0)
+        hits = Hits.allocate(0)
+        k.finish_nearest(rays, rays, none, none, np.zeros(0, np.int64),
+                         self.quadrics.kernel_arguments(), self._triangle_arguments(),
+                         hits.kind, hits.primitive, hits.surface, hits.t, hits.point,
+                         hits.normal, hits.uv)
+        k.finish_occluded(rays, rays, none, none, self.quadrics.kernel_arguments(),
+                          np.zeros(0, bool))
+
     @staticmethod
     def _kernels():
         from pyrad.render import trace_kernels   # imports numba: only when first needed
@@ -334,6 +364,11 @@ class Tracer:
             t_best[todo], tri_best[todo] = t, tri
             todo = todo[retry]
         return t_best, tri_best
+
+
+def embree_started() -> bool:
+    """Whether this process has built an Embree scene (after which fork() is unsafe)."""
+    return _embree_started
 
 
 _POOLS: dict[int, concurrent.futures.ThreadPoolExecutor] = {}

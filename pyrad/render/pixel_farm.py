@@ -1,0 +1,292 @@
+"""rpict's pixel samples traced in chunks, in worker processes when there are cores to use.
+
+Why processes: the tracer's Embree and numba kernels release the GIL and scale over threads,
+but shading is numpy on arrays of a few thousand rays, run from Python one step at a time,
+and that holds the GIL: profiled at -ab 0, one process keeps a little over one core busy
+however many threads it has. Two processes, each tracing and shading its own chunks, keep
+two.
+
+The picture never depends on how many workers render it. The sampler's requests are cut into
+chunks by their size alone (``chunk_bounds``), numbered in the order the sampler makes them,
+and chunk k is traced with random streams seeded from (seed, k): the pixel jitter and the
+integrator's generator (specular and source sampling, ambient jitter); the light sources'
+shadow-test statistics (-dc) start afresh with each chunk. A chunk traced here and the same
+chunk traced by a worker give the same numbers.
+
+When the picture stays in this process (``start_farm``):
+  * a shared ambient cache (-ab with -aa > 0): every value depends on the records made
+    before it, in one cache; a worker's cache would differ from another's;
+  * a small picture (fewer than ``MIN_PARALLEL_PIXELS`` pixels): starting workers costs more;
+  * a process that has already started threads or built an Embree scene (a notebook that has
+    rendered before): Embree's TBB is not safe across fork(), and forking is what lets a
+    worker share the loaded scene without copying it;
+  * PYRAD_PROCESSES=1 (the variable sets the number of workers; default: the CPUs this
+    process may use, at most MAX_WORKERS).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+import traceback
+from collections import deque
+from multiprocessing.connection import wait
+from typing import Callable
+
+import numpy as np
+
+from pyrad.errors import PyradError, UsageError
+
+CHUNK_PIXELS = 1 << 16        # the most pixel samples traced as one chunk
+MIN_CHUNK_PIXELS = 1 << 10    # below twice this a request is one chunk
+# Chunks sent to a worker at a time. One: a second one sent while the worker is sending its
+# answer would fill both directions of the pipe and block both processes.
+IN_FLIGHT = 1
+MAX_WORKERS = 8
+MIN_PARALLEL_PIXELS = 1 << 15
+WORKERS_VARIABLE = "PYRAD_PROCESSES"
+
+
+def chunk_bounds(n: int) -> list[int]:
+    """Where a request of n samples is cut: into ceil(n / CHUNK_PIXELS) chunks, and into two
+    when it is big enough to share. Fixed by n alone, never by the number of workers."""
+    pieces = max(-(-n // CHUNK_PIXELS), min(2, n // MIN_CHUNK_PIXELS), 1)
+    return [n * i // pieces for i in range(pieces + 1)]
+
+
+def worker_count() -> int:
+    """PYRAD_PROCESSES, or the CPUs this process may run on (at most MAX_WORKERS)."""
+    text = os.environ.get(WORKERS_VARIABLE, "").strip()
+    if text:
+        try:
+            count = int(text)
+        except ValueError:
+            count = 0
+        if count < 1:
+            raise UsageError(f"{WORKERS_VARIABLE}={text!r}: expected a whole number >= 1")
+        return count
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:          # not Linux
+        cpus = os.cpu_count() or 1
+    return max(1, min(cpus, MAX_WORKERS))
+
+
+class ChunkTracer:
+    """Traces chunk k of the pixel samples with random streams seeded by (seed, k)."""
+
+    def __init__(self, ctx, pixels, seed: int):
+        self.ctx = ctx
+        self.pixels = pixels            # a PixelTracer: (x, y) -> (rgb, distance)
+        self.seed = int(seed)
+
+    def __call__(self, index: int, x: np.ndarray, y: np.ndarray):
+        self.ctx.rng = np.random.default_rng([self.seed, index, 1])
+        self.pixels.rng = np.random.default_rng([self.seed, index, 2])
+        self.ctx.sources.reset_statistics()
+        before = self.ctx.ray_count
+        rgb, distance = self.pixels(x, y)
+        return rgb, distance, self.ctx.ray_count - before
+
+
+class _Ticket:
+    """One request of the sampler: its chunks' numbers and where they go in the answer."""
+
+    def __init__(self, first: int, bounds: list[int], x: np.ndarray, y: np.ndarray):
+        self.first, self.bounds, self.x, self.y = first, bounds, x, y
+
+    def chunks(self):
+        for k, (a, b) in enumerate(zip(self.bounds[:-1], self.bounds[1:])):
+            yield self.first + k, self.x[a:b], self.y[a:b]
+
+
+class LocalFarm:
+    """The chunks traced here, in order, when they are collected."""
+
+    workers = 1
+
+    def __init__(self, trace_chunk: ChunkTracer):
+        self.trace_chunk = trace_chunk
+        self.next_chunk = 0
+
+    def submit(self, x: np.ndarray, y: np.ndarray) -> _Ticket:
+        ticket = _Ticket(self.next_chunk, chunk_bounds(len(x)), x, y)
+        self.next_chunk += len(ticket.bounds) - 1
+        return ticket
+
+    def collect(self, ticket: _Ticket) -> tuple[np.ndarray, np.ndarray]:
+        parts = [self.trace_chunk(index, x, y)[:2] for index, x, y in ticket.chunks()]
+        return _join(parts)
+
+    def __call__(self, x, y):
+        return self.collect(self.submit(x, y))
+
+    def close(self) -> None:
+        pass
+
+
+class ProcessFarm(LocalFarm):
+    """The chunks traced by forked worker processes, each with its own Embree scene and
+    integrator built from the scene this process had loaded (shared, not copied)."""
+
+    def __init__(self, make_chunk_tracer: Callable[[], ChunkTracer], workers: int):
+        self.next_chunk = 0
+        self.rays = 0                   # rays the workers traced (for -t reports)
+        self.user = self.system = 0.0   # their processor seconds (for -t reports)
+        self.todo: deque = deque()
+        self.done: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.busy: dict = {}
+        self.processes = []
+        sys.stdout.flush()              # a child must not inherit unwritten output
+        sys.stderr.flush()
+        context = multiprocessing.get_context("fork")
+        for _ in range(workers):
+            ours, theirs = context.Pipe()
+            others = list(self.busy)
+            process = context.Process(target=_worker_main, name="pyrad-worker", daemon=True,
+                                      args=(theirs, others, make_chunk_tracer))
+            process.start()
+            theirs.close()
+            self.busy[ours] = 0
+            self.processes.append(process)
+        self.workers = workers
+
+    def submit(self, x, y) -> _Ticket:
+        ticket = super().submit(x, y)
+        self.todo.extend(ticket.chunks())
+        self._send()
+        return ticket
+
+    def collect(self, ticket: _Ticket) -> tuple[np.ndarray, np.ndarray]:
+        wanted = range(ticket.first, ticket.first + len(ticket.bounds) - 1)
+        while any(index not in self.done for index in wanted):
+            self._receive()
+        return _join([self.done.pop(index) for index in wanted])
+
+    def _send(self) -> None:
+        while self.todo:
+            connection = min(self.busy, key=self.busy.get)
+            if self.busy[connection] >= IN_FLIGHT:
+                return
+            connection.send(self.todo.popleft())
+            self.busy[connection] += 1
+
+    def _receive(self) -> None:
+        waiting = [c for c, n in self.busy.items() if n]
+        if not waiting:
+            raise PyradError("internal error: waiting for pixel chunks nobody is tracing")
+        for connection in wait(waiting):
+            try:
+                message = connection.recv()
+            except EOFError:
+                raise PyradError("a pyrad worker process died (out of memory, or killed)")
+            if message[0] == "error":
+                _raise_worker_error(*message[1:])
+            _, index, rgb, distance, rays, user, system = message
+            self.done[index] = (rgb, distance)
+            self.rays += rays
+            self.user += user
+            self.system += system
+            self.busy[connection] -= 1
+        self._send()
+
+    def close(self) -> None:
+        """Stop the workers: idle ones are told to, busy ones (the render was interrupted or
+        failed, their answers are not wanted) are terminated."""
+        for (connection, busy), process in zip(self.busy.items(), self.processes):
+            if busy:
+                process.terminate()
+                continue
+            try:
+                connection.send(None)
+            except OSError:
+                process.terminate()
+        for process in self.processes:
+            process.join(timeout=5)
+            if process.is_alive():
+                process.kill()
+                process.join()
+        for connection in self.busy:
+            connection.close()
+        self.busy = {}
+        self.processes = []
+
+
+def _join(parts) -> tuple[np.ndarray, np.ndarray]:
+    if len(parts) == 1:
+        return parts[0][0], parts[0][1]
+    return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))
+
+
+def _raise_worker_error(error, text: str):
+    if isinstance(error, PyradError):
+        raise error
+    raise PyradError(f"a pyrad worker process failed:\n{text}")
+
+
+def _worker_main(connection, others, make_chunk_tracer) -> None:
+    """A worker: build the integrator, then trace the chunks it is sent until told to stop
+    (None) or until this process's parent is gone (end of file)."""
+    for other in others:               # the parent's ends of earlier workers' pipes
+        other.close()
+    # Ctrl-C reaches the whole process group: the parent decides what stops; a TERM or
+    # HUP sent to the parent's handlers here would raise its interrupt in a worker.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for name in ("SIGTERM", "SIGHUP"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_DFL)
+    try:
+        trace_chunk = make_chunk_tracer()
+        while True:
+            try:
+                task = connection.recv()
+            except EOFError:
+                return
+            if task is None:
+                return
+            index, x, y = task
+            before = os.times()
+            rgb, distance, rays = trace_chunk(index, x, y)
+            after = os.times()
+            connection.send(("done", index, rgb, distance, rays, after.user - before.user,
+                             after.system - before.system))
+    except BaseException as exc:       # every failure goes to the parent, which reports it
+        _send_error(connection, exc)
+
+
+def _send_error(connection, exc: BaseException) -> None:
+    text = "".join(traceback.format_exception(exc))
+    try:
+        connection.send(("error", exc, text))
+    except Exception:                  # an exception that does not pickle
+        connection.send(("error", PyradError(str(exc)) if isinstance(exc, PyradError)
+                         else None, text))
+
+
+# ---------------------------------------------------------------------------------------------
+def fork_is_safe() -> bool:
+    """No thread started and no Embree scene built in this process yet."""
+    from pyrad.render import trace
+    return threading.active_count() == 1 and not trace.embree_started()
+
+
+def shares_ambient_cache(params) -> bool:
+    return params.ambient_bounces != 0 and params.ambient_accuracy > 0
+
+
+def start_farm(make_chunk_tracer: Callable[[], ChunkTracer], params, pixels: int,
+               prepare: Callable[[], None] = lambda: None) -> LocalFarm | None:
+    """Worker processes for a picture of ``pixels`` pixels, or None when it is rendered in
+    this process (see the module text for when). ``prepare()`` runs before the fork when
+    there will be workers (loading what they would each load otherwise)."""
+    workers = worker_count()
+    if (workers < 2 or pixels < MIN_PARALLEL_PIXELS or shares_ambient_cache(params)
+            or not fork_is_safe()):
+        return None
+    prepare()
+    if not fork_is_safe():
+        return None
+    return ProcessFarm(make_chunk_tracer, workers)
