@@ -7,7 +7,8 @@ Compiles scenes/scene.rad with pyrad oconv and with Radiance's oconv, then rende
 for peak resident memory) and prints wall seconds, rays per second (the ray counts both report
 with -t) and their agreement (both pictures reduced to about 128x128 by box filtering, then
 Radiance's relative-difference rule: RMS and maximum of |a-b|/((a+b)/2), denominator floored at
-0.007 of the mean). pyrad's start-up (loading the compiled scene and building Embree) is timed
+0.007 of the mean). pyrad runs twice: with its default worker processes (one per CPU) and
+with PYRAD_PROCESSES=1. pyrad's start-up (loading the compiled scene and building Embree) is timed
 on its own line. The last line is the peak memory of both at --big x --big.
 """
 
@@ -117,8 +118,10 @@ def main() -> None:
         print(f"{'rpict ' + ' '.join(rpict_words(args.size)):<70}")
         print(f"{'':10}{'seconds':>10}{'rays':>14}{'rays/s':>12}{'peak MiB':>10}")
         results = {}
+        pyrad = [sys.executable, "-m", "pyrad", "rpict"]
         for name, command, scene, env in (
-                ("pyrad", [sys.executable, "-m", "pyrad", "rpict"], ours, None),
+                ("pyrad", pyrad, ours, None),
+                ("pyrad 1p", pyrad, ours, {**os.environ, "PYRAD_PROCESSES": "1"}),
                 ("Radiance", [str(bindir / "rpict")], theirs, radiance_env())):
             picture = work / f"{name}.hdr"
             seconds, peak, rays = render([*command, *rpict_words(args.size), str(scene)],
@@ -126,7 +129,8 @@ def main() -> None:
             results[name] = (seconds, picture)
             print(f"{name:10}{seconds:10.2f}{rays:14d}{rays / seconds:12.0f}{peak:10.0f}")
         ratio = results["pyrad"][0] / results["Radiance"][0]
-        print(f"pyrad/Radiance wall time: {ratio:.1f}x; agreement "
+        single = results["pyrad 1p"][0] / results["Radiance"][0]
+        print(f"pyrad/Radiance wall time: {ratio:.2f}x (one process: {single:.2f}x); agreement "
               f"{agreement(results['pyrad'][1], results['Radiance'][1])}")
         # Radiance's own spread at these settings: another seed (-u) against the first render
         other = work / "radiance_u.hdr"

@@ -52,6 +52,19 @@ def test_a_shared_ambient_cache_keeps_the_picture_in_one_process():
     assert not pixel_farm.shares_ambient_cache(params)
 
 
+def test_only_hemispheres_at_the_last_bounce_leave_the_cache_alone():
+    from pyrad.render.ambient.record_farm import hemispheres_leave_cache_alone
+    from pyrad.render.params import RenderParams
+    params = RenderParams.for_rpict()
+    params.ambient_bounces, params.ambient_accuracy = 1, 0.1
+    assert hemispheres_leave_cache_alone(params)
+    params.ambient_value_weight = 8          # -aw: the default value reads the cache
+    assert not hemispheres_leave_cache_alone(params)
+    params.ambient_value_weight = 0
+    params.ambient_bounces = 2               # level-1 samples make records themselves
+    assert not hemispheres_leave_cache_alone(params)
+
+
 # A fresh interpreter that records whether workers were started, then runs pyrad rpict.
 RUN_COUNTING_WORKERS = textwrap.dedent("""
     import sys
@@ -61,6 +74,11 @@ RUN_COUNTING_WORKERS = textwrap.dedent("""
         sys.stderr.write(f"workers: {workers}\\n")
         started(self, make, workers)
     pixel_farm.ProcessFarm.__init__ = counting
+    submit = pixel_farm.ProcessFarm.submit_tasks
+    def telling(self, kind, tasks):
+        sys.stderr.write(f"tasks: {kind}\\n")
+        return submit(self, kind, tasks)
+    pixel_farm.ProcessFarm.submit_tasks = telling
     from pyrad.cli import main
     sys.exit(main(sys.argv[1:]))
 """)
@@ -86,6 +104,8 @@ def tutorial_octree(tmp_path_factory):
     ["-ps", "1"],
     ["-ps", "4", "-pt", "0.05"],
     ["-ps", "1", "-ab", "1", "-aa", "0", "-ad", "16", "-as", "0"],
+    # a cache: the pixels stay in one process, the records' hemispheres go to the workers
+    ["-ps", "2", "-ab", "1", "-aa", "0.15", "-ad", "32", "-as", "8", "-ar", "16"],
 ])
 def test_same_seed_same_picture_whatever_the_number_of_processes(tutorial_octree, tmp_path,
                                                                   options):
@@ -98,6 +118,10 @@ def test_same_seed_same_picture_whatever_the_number_of_processes(tutorial_octree
                                              SCENES)
         assert status == 0, err
         assert ("workers:" in err) == (processes > 1), err
+        if processes > 1:
+            cached = "-aa" in options and options[options.index("-aa") + 1] != "0"
+            assert ("tasks: hemispheres" in err) == cached, err
+            assert ("tasks: pixels" in err) == (not cached), err
         pictures.append(read_picture(tmp_path / f"p{processes}.hdr")[0])
         distances.append(zfile.read_bytes())
     assert pictures[0].shape[0] * pictures[0].shape[1] >= MIN_PARALLEL_PIXELS
@@ -107,8 +131,10 @@ def test_same_seed_same_picture_whatever_the_number_of_processes(tutorial_octree
         assert zbytes == distances[0]
 
 
-def test_progress_reports_count_the_workers_rays(tutorial_octree, tmp_path):
-    args = ["-vf", "camera.vp", *SIZE, "-ps", "1", "-t", "1000", str(tutorial_octree)]
+@pytest.mark.parametrize("options", [[], ["-ab", "1", "-aa", "0.2", "-ad", "16", "-as", "0"]])
+def test_progress_reports_count_the_workers_rays(tutorial_octree, tmp_path, options):
+    args = ["-vf", "camera.vp", *SIZE, "-ps", "1", "-t", "1000", *options,
+            str(tutorial_octree)]
     counts = []
     for processes in (1, 2):
         status, err = rpict_in_fresh_process(args, tmp_path / "p.hdr", processes, SCENES)
@@ -125,11 +151,11 @@ WORKER_FAILS = textwrap.dedent("""
     import numpy as np
     def broken_scene():
         raise PyradError("scene.cal, line 3: made-up failure")
-    def dies():
-        import os
-        def trace(index, x, y):
+    class Dying:
+        def run(self, kind, index, args):
+            import os
             os._exit(9)
-        return trace
+    dies = Dying
     farm = pixel_farm.ProcessFarm({make}, 2)
     try:
         farm(np.arange(5000), np.zeros(5000, int))

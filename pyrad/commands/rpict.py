@@ -195,6 +195,8 @@ class Rpict:
         ctx = RenderContext(scene, self.opts.params.copy())
         farm = start_farm(lambda: self.chunk_tracer(ctx.for_worker_process(), view, hres, vres),
                           ctx.params, hres * vres, prepare=ctx.tracer.load_kernels)
+        if farm is not None and not farm.traces_pixels:
+            ctx.record_farm = farm      # the ambient records' hemispheres (pixels stay here)
         try:
             yield ctx, farm
         finally:
@@ -216,7 +218,8 @@ class Rpict:
         spacing are painted in (pyrad.render.srcdraw; nothing with -dv-)."""
         opts = self.opts
         want_distance = opts.zfile is not None
-        sample = farm if farm is not None else LocalFarm(self.chunk_tracer(ctx, view, hres, vres))
+        sample = farm if farm is not None and farm.traces_pixels else \
+            LocalFarm(self.chunk_tracer(ctx, view, hres, vres))
         drawer = source_drawer(ctx, view.prepared(), hres, vres, opts.pixel_sample, first_row)
         for block in render_rows(sample, hres, vres, opts.pixel_sample, opts.pixel_threshold,
                                  want_distance, first_row):

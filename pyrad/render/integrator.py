@@ -89,8 +89,10 @@ class RenderContext:
 
     def for_worker_process(self) -> "RenderContext":
         """This context in a worker process forked from it (pyrad.render.pixel_farm): its
-        tracer uses one thread, the other workers have the other cores."""
+        tracer uses one thread, the other workers have the other cores; the -af file is the
+        parent's alone (a worker's hemisphere samples make no records)."""
         self.tracer.threads = 1
+        self.params.ambient_file = None
         return self
 
     # ----- the public entry ---------------------------------------------------------------
@@ -220,11 +222,16 @@ class RenderContext:
         """Ambient light (N,3) leaving diffuse hits for coefficients ``coef`` and perturbed
         normals ``normal`` (Radiance's multambient: -av, or the irradiance cache with -ab);
         see pyrad.render.ambient."""
+        return self.ambient.multambient(shading, coef, normal)
+
+    @property
+    def ambient(self):
+        """The ambient engine (pyrad.render.ambient), made on first use."""
         engine = getattr(self, "_ambient_engine", None)
         if engine is None:
             from pyrad.render.ambient import AmbientEngine
             engine = self._ambient_engine = AmbientEngine(self)
-        return engine.multambient(shading, coef, normal)
+        return engine
 
     # ----- one step of the work list --------------------------------------------------------
 

@@ -1,4 +1,5 @@
-"""rpict's pixel samples traced in chunks, in worker processes when there are cores to use.
+"""rpict's pixel samples traced in chunks, in worker processes when there are cores to use;
+with -ab 1 and a cache, the new ambient records' hemispheres instead.
 
 Why processes: the tracer's Embree and numba kernels release the GIL and scale over threads,
 but shading is numpy on arrays of a few thousand rays, run from Python one step at a time,
@@ -13,9 +14,14 @@ integrator's generator (specular and source sampling, ambient jitter); the light
 shadow-test statistics (-dc) start afresh with each chunk. A chunk traced here and the same
 chunk traced by a worker give the same numbers.
 
-When the picture stays in this process (``start_farm``):
-  * a shared ambient cache (-ab with -aa > 0): every value depends on the records made
-    before it, in one cache; a worker's cache would differ from another's;
+With a shared ambient cache (-ab with -aa > 0) every value depends on the records made
+before it, in one cache, which a worker's cache would not be: the pixels stay in this process.
+When the records' hemisphere rays cannot reach the cache themselves (-ab 1, no -aw; most of
+such a render's time), the workers sample those hemispheres instead
+(pyrad.render.ambient.record_farm says how that too stays independent of the workers).
+
+When everything stays in this process (``start_farm``):
+  * a shared ambient cache whose records' hemispheres use it too (-ab 2 and more, or -aw);
   * a small picture (fewer than ``MIN_PARALLEL_PIXELS`` pixels): starting workers costs more;
   * a process that has already started threads or built an Embree scene (a notebook that has
     rendered before): Embree's TBB is not safe across fork(), and forking is what lets a
@@ -50,10 +56,12 @@ MIN_PARALLEL_PIXELS = 1 << 15
 WORKERS_VARIABLE = "PYRAD_PROCESSES"
 
 
-def chunk_bounds(n: int) -> list[int]:
-    """Where a request of n samples is cut: into ceil(n / CHUNK_PIXELS) chunks, and into two
-    when it is big enough to share. Fixed by n alone, never by the number of workers."""
-    pieces = max(-(-n // CHUNK_PIXELS), min(2, n // MIN_CHUNK_PIXELS), 1)
+def chunk_bounds(n: int, largest: int = CHUNK_PIXELS, smallest: int = MIN_CHUNK_PIXELS
+                 ) -> list[int]:
+    """Where a request of n samples is cut: into ceil(n / largest) chunks, and into two when
+    it is big enough to share (2 x smallest). Fixed by n alone, never by the number of
+    workers."""
+    pieces = max(-(-n // largest), min(2, n // smallest), 1)
     return [n * i // pieces for i in range(pieces + 1)]
 
 
@@ -76,50 +84,72 @@ def worker_count() -> int:
 
 
 class ChunkTracer:
-    """Traces chunk k of the pixel samples with random streams seeded by (seed, k)."""
+    """Does the farm's tasks: ``run("pixels", k, (x, y))`` traces chunk k of the pixel samples
+    with random streams seeded by (seed, k); ``run("hemispheres", k, request)`` samples chunk k
+    of new ambient records' hemispheres (pyrad.render.ambient.record_farm)."""
 
     def __init__(self, ctx, pixels, seed: int):
         self.ctx = ctx
         self.pixels = pixels            # a PixelTracer: (x, y) -> (rgb, distance)
         self.seed = int(seed)
 
-    def __call__(self, index: int, x: np.ndarray, y: np.ndarray):
+    def run(self, kind: str, index: int, args) -> tuple[tuple, int]:
+        """(the task's answer, the rays it traced)."""
+        before = self.ctx.ray_count
+        if kind == "pixels":
+            answer = self._pixels(index, *args)
+        elif kind == "hemispheres":
+            from pyrad.render.ambient.record_farm import sample_chunk
+            answer = (sample_chunk(self.ctx, self.seed, index, args),)
+        else:
+            raise PyradError(f"internal error: unknown worker task {kind!r}")
+        return answer, self.ctx.ray_count - before
+
+    def _pixels(self, index: int, x: np.ndarray, y: np.ndarray):
         self.ctx.rng = np.random.default_rng([self.seed, index, 1])
         self.pixels.rng = np.random.default_rng([self.seed, index, 2])
         self.ctx.sources.reset_statistics()
-        before = self.ctx.ray_count
-        rgb, distance = self.pixels(x, y)
-        return rgb, distance, self.ctx.ray_count - before
+        return self.pixels(x, y)
 
 
 class _Ticket:
-    """One request of the sampler: its chunks' numbers and where they go in the answer."""
+    """One request: the numbered tasks it was cut into, answered in that order."""
 
-    def __init__(self, first: int, bounds: list[int], x: np.ndarray, y: np.ndarray):
-        self.first, self.bounds, self.x, self.y = first, bounds, x, y
+    def __init__(self, kind: str, tasks: list[tuple[int, object]]):
+        self.kind, self.tasks = kind, tasks
 
-    def chunks(self):
-        for k, (a, b) in enumerate(zip(self.bounds[:-1], self.bounds[1:])):
-            yield self.first + k, self.x[a:b], self.y[a:b]
+    @property
+    def keys(self) -> list[tuple[str, int]]:
+        return [(self.kind, index) for index, _ in self.tasks]
 
 
 class LocalFarm:
-    """The chunks traced here, in order, when they are collected."""
+    """The tasks done here, in order, when they are collected."""
 
     workers = 1
+    traces_pixels = True
 
-    def __init__(self, trace_chunk: ChunkTracer):
-        self.trace_chunk = trace_chunk
+    def __init__(self, jobs: ChunkTracer):
+        self.jobs = jobs
         self.next_chunk = 0
 
     def submit(self, x: np.ndarray, y: np.ndarray) -> _Ticket:
-        ticket = _Ticket(self.next_chunk, chunk_bounds(len(x)), x, y)
-        self.next_chunk += len(ticket.bounds) - 1
-        return ticket
+        """Pixel samples at (x, y), cut into chunks numbered in the order they come."""
+        bounds = chunk_bounds(len(x))
+        tasks = [(self.next_chunk + k, (x[a:b], y[a:b]))
+                 for k, (a, b) in enumerate(zip(bounds[:-1], bounds[1:]))]
+        self.next_chunk += len(tasks)
+        return self.submit_tasks("pixels", tasks)
+
+    def submit_tasks(self, kind: str, tasks: list[tuple[int, object]]) -> _Ticket:
+        """Tasks (index, arguments) of one kind, numbered by the caller."""
+        return _Ticket(kind, tasks)
+
+    def collect_tasks(self, ticket: _Ticket) -> list[tuple]:
+        return [self.jobs.run(ticket.kind, index, args)[0] for index, args in ticket.tasks]
 
     def collect(self, ticket: _Ticket) -> tuple[np.ndarray, np.ndarray]:
-        parts = [self.trace_chunk(index, x, y)[:2] for index, x, y in ticket.chunks()]
-        return _join(parts)
+        return _join(self.collect_tasks(ticket))
 
     def __call__(self, x, y):
         return self.collect(self.submit(x, y))
@@ -134,10 +164,11 @@ class ProcessFarm(LocalFarm):
 
     def __init__(self, make_chunk_tracer: Callable[[], ChunkTracer], workers: int):
         self.next_chunk = 0
+        self.traces_pixels = True
         self.rays = 0                   # rays the workers traced (for -t reports)
         self.user = self.system = 0.0   # their processor seconds (for -t reports)
         self.todo: deque = deque()
-        self.done: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.done: dict[tuple[str, int], tuple] = {}
         self.busy: dict = {}
         self.processes = []
         sys.stdout.flush()              # a child must not inherit unwritten output
@@ -154,17 +185,17 @@ class ProcessFarm(LocalFarm):
             self.processes.append(process)
         self.workers = workers
 
-    def submit(self, x, y) -> _Ticket:
-        ticket = super().submit(x, y)
-        self.todo.extend(ticket.chunks())
+    def submit_tasks(self, kind: str, tasks: list[tuple[int, object]]) -> _Ticket:
+        ticket = _Ticket(kind, tasks)
+        self.todo.extend((kind, index, args) for index, args in tasks)
         self._send()
         return ticket
 
-    def collect(self, ticket: _Ticket) -> tuple[np.ndarray, np.ndarray]:
-        wanted = range(ticket.first, ticket.first + len(ticket.bounds) - 1)
-        while any(index not in self.done for index in wanted):
+    def collect_tasks(self, ticket: _Ticket) -> list[tuple]:
+        wanted = ticket.keys
+        while any(key not in self.done for key in wanted):
             self._receive()
-        return _join([self.done.pop(index) for index in wanted])
+        return [self.done.pop(key) for key in wanted]
 
     def _send(self) -> None:
         while self.todo:
@@ -177,7 +208,7 @@ class ProcessFarm(LocalFarm):
     def _receive(self) -> None:
         waiting = [c for c, n in self.busy.items() if n]
         if not waiting:
-            raise PyradError("internal error: waiting for pixel chunks nobody is tracing")
+            raise PyradError("internal error: waiting for tasks no worker is doing")
         for connection in wait(waiting):
             try:
                 message = connection.recv()
@@ -185,8 +216,8 @@ class ProcessFarm(LocalFarm):
                 raise PyradError("a pyrad worker process died (out of memory, or killed)")
             if message[0] == "error":
                 _raise_worker_error(*message[1:])
-            _, index, rgb, distance, rays, user, system = message
-            self.done[index] = (rgb, distance)
+            _, key, answer, rays, user, system = message
+            self.done[key] = answer
             self.rays += rays
             self.user += user
             self.system += system
@@ -228,7 +259,7 @@ def _raise_worker_error(error, text: str):
 
 
 def _worker_main(connection, others, make_chunk_tracer) -> None:
-    """A worker: build the integrator, then trace the chunks it is sent until told to stop
+    """A worker: build the integrator, then do the tasks it is sent until told to stop
     (None) or until this process's parent is gone (end of file)."""
     for other in others:               # the parent's ends of earlier workers' pipes
         other.close()
@@ -239,7 +270,7 @@ def _worker_main(connection, others, make_chunk_tracer) -> None:
         if hasattr(signal, name):
             signal.signal(getattr(signal, name), signal.SIG_DFL)
     try:
-        trace_chunk = make_chunk_tracer()
+        jobs = make_chunk_tracer()
         while True:
             try:
                 task = connection.recv()
@@ -247,11 +278,11 @@ def _worker_main(connection, others, make_chunk_tracer) -> None:
                 return
             if task is None:
                 return
-            index, x, y = task
+            kind, index, args = task
             before = os.times()
-            rgb, distance, rays = trace_chunk(index, x, y)
+            answer, rays = jobs.run(kind, index, args)
             after = os.times()
-            connection.send(("done", index, rgb, distance, rays, after.user - before.user,
+            connection.send(("done", (kind, index), answer, rays, after.user - before.user,
                              after.system - before.system))
     except BaseException as exc:       # every failure goes to the parent, which reports it
         _send_error(connection, exc)
@@ -281,12 +312,17 @@ def start_farm(make_chunk_tracer: Callable[[], ChunkTracer], params, pixels: int
                prepare: Callable[[], None] = lambda: None) -> LocalFarm | None:
     """Worker processes for a picture of ``pixels`` pixels, or None when it is rendered in
     this process (see the module text for when). ``prepare()`` runs before the fork when
-    there will be workers (loading what they would each load otherwise)."""
+    there will be workers (loading what they would each load otherwise). The farm's
+    ``traces_pixels`` is False when it is there for ambient records' hemispheres only."""
+    from pyrad.render.ambient.record_farm import hemispheres_leave_cache_alone
     workers = worker_count()
-    if (workers < 2 or pixels < MIN_PARALLEL_PIXELS or shares_ambient_cache(params)
-            or not fork_is_safe()):
+    shared = shares_ambient_cache(params)
+    if (workers < 2 or pixels < MIN_PARALLEL_PIXELS or not fork_is_safe()
+            or (shared and not hemispheres_leave_cache_alone(params))):
         return None
     prepare()
     if not fork_is_safe():
         return None
-    return ProcessFarm(make_chunk_tracer, workers)
+    farm = ProcessFarm(make_chunk_tracer, workers)
+    farm.traces_pixels = not shared
+    return farm

@@ -32,6 +32,7 @@ materials.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 
@@ -425,6 +426,16 @@ class SourceSet:
         source at a 50% hit probability (newsource)."""
         self.tests = np.full(len(self.sources), 2.0)
         self.hits = np.full(len(self.sources), 1.0)
+
+    @contextlib.contextmanager
+    def fresh_statistics(self):
+        """reset_statistics() for a while: the statistics are put back afterwards."""
+        saved = self.tests, self.hits
+        self.reset_statistics()
+        try:
+            yield
+        finally:
+            self.tests, self.hits = saved
 
     def _count_aims(self, index: int, hit: np.ndarray) -> None:
         """srcvalue's aiming check: each hit earns one credit, each miss costs AIMREQT; the

@@ -33,6 +33,7 @@ import numpy as np
 from pyrad.materials import Shading
 from pyrad.render.ambient.ambfile import attach_ambient_file, save_records
 from pyrad.render.ambient.cache import AmbientCache
+from pyrad.render.ambient.record_farm import HemisphereRequest, RecordSampler
 from pyrad.render.ambient.records import AVGREFL, AmbientRecords
 from pyrad.render.ambient.sampling import MINADIV, pbright, sample_hemispheres
 
@@ -51,6 +52,8 @@ class AmbientEngine:
         self.level = 0                  # Radiance's static rdepth in multambient
         self.gathered = True            # requests of a work list computed together
         self._listed = None
+        # new records' hemispheres: by rpict's workers when it has them (ctx.record_farm)
+        self.sample_records = RecordSampler(ctx, getattr(ctx, "record_farm", None))
 
     # ----- the entry --------------------------------------------------------------------------
 
@@ -215,14 +218,9 @@ class AmbientEngine:
         weight = np.full(n, AVGREFL ** level)
         light = shading.rays.weight < 0.1 * weight
         weight[light] = 1.25 * shading.rays.weight[light]
-        self.level += 1
-        try:
-            res = sample_hemispheres(self.ctx, shading, sgn[:, None] * ron,
-                                     np.full((n, 3), AVGREFL), weight * sgn, cached=True,
-                                     minarad=self.cache.minarad, maxarad=self.cache.maxarad,
-                                     scene_size=self.cache.size)
-        finally:
-            self.level -= 1
+        res = self.sample_records(HemisphereRequest(
+            shading, sgn[:, None] * ron, np.full((n, 3), AVGREFL), weight * sgn, level,
+            self.cache.minarad, self.cache.maxarad, self.cache.size))
         acol = res.value / AVGREFL
         store = (res.status > 0) & (res.radius[:, 0] > FTINY)
         s = np.flatnonzero(store)
