@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from pyrad.errors import SceneError
 from pyrad.image import Header, write_picture
@@ -398,7 +399,8 @@ def test_ray_variables_on_a_distant_source():
     assert v["T"][0] == FHUGE and v["Nx"][0] == -1.0
 
 
-def test_picture_interpolation_rules():
+@pytest.mark.parametrize("lookup", ["lookup", "lookup_numpy"])
+def test_picture_interpolation_rules(lookup):
     """data.c: pixel k of n at k/(n-1); linear inside and one spacing beyond; harmonic
     taper (2*y1 - y0)/(x - (i-1)) farther out."""
     rgb = np.zeros((2, 3, 3), np.float32)
@@ -407,13 +409,26 @@ def test_picture_interpolation_rules():
     data = PictureData.from_picture(rgb, 1.0)
     assert (data.width, data.height) == (1.5, 1.0)
     u = np.array([0.0, 0.75, 1.5, 0.375, 2.25, 3.75, -0.75, -1.5])
-    got = data.lookup(u, np.zeros_like(u))[:, 0]
+    got = getattr(data, lookup)(u, np.zeros_like(u))[:, 0]
     # x (pixel units) = u / 1.5 * 2: 0, 1, 2, 0.5, 3 (one spacing out: linear), 5 (taper)
     expected = [1.0, 2.0, 4.0, 1.5, 6.0, (2 * 4 - 2) / (5 - 0), 0.0, (2 * 1 - 2) / (0 + 2)]
     assert np.allclose(got, expected)
-    top = data.lookup(np.array([0.75]), np.array([1.0]))[0, 0]
-    middle = data.lookup(np.array([0.75]), np.array([0.5]))[0, 0]
+    top = getattr(data, lookup)(np.array([0.75]), np.array([1.0]))[0, 0]
+    middle = getattr(data, lookup)(np.array([0.75]), np.array([0.5]))[0, 0]
     assert top == pytest.approx(3.0) and middle == pytest.approx(2.5)
+
+
+@settings(max_examples=60, deadline=None)
+@given(rows=st.integers(1, 7), columns=st.integers(1, 7), aspect=st.floats(0.5, 2.0),
+       seed=st.integers(0, 2 ** 32 - 1))
+def test_picture_kernel_is_the_numpy_reference(rows, columns, aspect, seed):
+    rng = np.random.default_rng(seed)
+    data = PictureData.from_picture(rng.random((rows, columns, 3)).astype(np.float32), aspect)
+    # inside, on the edges, one spacing beyond and far beyond, on both sides
+    u = rng.uniform(-3.0, 3.0, 500) * data.width
+    v = rng.uniform(-3.0, 3.0, 500) * data.height
+    u[:4], v[:4] = [0.0, data.width, -1e30, 1e30], [data.height, 0.0, 1e30, -1e30]
+    np.testing.assert_array_equal(data.lookup(u, v), data.lookup_numpy(u, v))
 
 
 # ----- bad input ---------------------------------------------------------------------------------

@@ -45,25 +45,45 @@ def _parse_cached(text: str, filename: str) -> tuple[Definition, ...]:
 
 
 def _flatten_inputs(variables: Mapping, args: Sequence, extra: Sequence = ()):
-    """Convert inputs to float64, find their broadcast shape, and flatten every non-scalar one
-    to 1-D of that size (the compiled code indexes flat batches)."""
-    arrays = {name: np.asarray(v, dtype=np.float64) for name, v in variables.items()}
+    """Find the inputs' broadcast shape; the arguments become float64 arrays flattened to
+    1-D of that size (the compiled code indexes flat batches), and so does each ray variable
+    when the code first reads it (a function reads a few of the thirty)."""
     arg_arrays = [np.asarray(a, dtype=np.float64) for a in args]
     extra_arrays = [np.asarray(a, dtype=np.float64) for a in extra]
     try:
-        shape = np.broadcast_shapes(*(a.shape for a in
-                                      [*arrays.values(), *arg_arrays, *extra_arrays]))
+        shape = np.broadcast_shapes(*(np.shape(v) for v in variables.values()),
+                                    *(a.shape for a in [*arg_arrays, *extra_arrays]))
     except ValueError as err:
         raise SceneError(f"ray variables and arguments do not broadcast together: {err}") \
             from None
+    return (shape, _FlatVariables(variables, shape),
+            tuple(_flat(a, shape) for a in arg_arrays), [_flat(a, shape) for a in extra_arrays])
 
-    def flat(a):
-        if a.ndim == 0:
-            return a[()]
-        return np.broadcast_to(a, shape).reshape(-1)
 
-    return (shape, {n: flat(a) for n, a in arrays.items()}, tuple(flat(a) for a in arg_arrays),
-            [flat(a) for a in extra_arrays])
+def _flat(a: np.ndarray, shape):
+    if a.ndim == 0:
+        return a[()]
+    return np.broadcast_to(a, shape).reshape(-1)
+
+
+class _FlatVariables(Mapping):
+    """Ray variables as float64, flattened to the batch's 1-D size on first reading."""
+
+    def __init__(self, variables: Mapping, shape):
+        self._variables, self._shape, self._flat = variables, shape, {}
+
+    def __getitem__(self, name: str):
+        value = self._flat.get(name)
+        if value is None:
+            value = self._flat[name] = _flat(np.asarray(self._variables[name], np.float64),
+                                             self._shape)
+        return value
+
+    def __iter__(self):
+        return iter(self._variables)
+
+    def __len__(self) -> int:
+        return len(self._variables)
 
 
 def _split_env(env) -> tuple[dict, tuple]:

@@ -66,6 +66,13 @@ class PictureData:
 
     def lookup(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Interpolated (N,3) values at picture coordinates (u, v) (finite inputs)."""
+        from pyrad.patterns import picture_kernels
+        return picture_kernels.lookup(self.pixels, float(self.height), float(self.width),
+                                      np.ascontiguousarray(u, np.float64),
+                                      np.ascontiguousarray(v, np.float64))
+
+    def lookup_numpy(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """lookup() in numpy: the reference the compiled kernel is tested against."""
         rows, columns = self.pixels.shape[:2]
         iy, y = _grid_position(v, self.height, rows)
         ix, x = _grid_position(u, self.width, columns)

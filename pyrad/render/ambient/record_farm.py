@@ -17,7 +17,6 @@ statistics and ambient level are put back afterwards.
 
 from __future__ import annotations
 
-import contextlib
 from dataclasses import dataclass
 
 import numpy as np
