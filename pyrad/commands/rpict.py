@@ -68,7 +68,8 @@ output and reports:
   @file         read options from file
 
 Environment: PYRAD_PROCESSES=N worker processes (default: one per CPU, at most 8; 1: none).
-Renders with a shared ambient cache (-ab with -aa > 0) use one process.
+With a shared ambient cache (-ab with -aa > 0) the pixels use one process; at -ab 1 (no -aw)
+the workers sample the new ambient records' hemispheres.
 
 Not supported (rejected with a message): -pm frac (motion blur, when non-zero), -pd dia (depth
 of field, when non-zero), -pc xr yr xg yg xb yb xw yw (other primaries), -pXYZ (XYZ output),
