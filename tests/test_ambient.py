@@ -326,6 +326,55 @@ def test_node_search_kernel_matches_numpy_reference():
         assert np.array_equal(q0, q1) and np.array_equal(k0, k1)
 
 
+
+def test_pair_test_kernel_matches_numpy_reference():
+    """The compiled pair tests (cache_kernels.pair_weights) give the numpy reference's weights
+    and values, for records at two levels and many weights, with gradients and corral flags
+    (the light-leak test traces rays through a box in the middle), at queries near them."""
+    scene = compile_scene(read_scene_text(
+        "void plastic w 0 0 5 .5 .5 .5 0 0\n"
+        "w sphere s 0 0 4 0 0 0 3\n"
+        "!genbox w b .6 .6 .6 -i\n", "t.rad"))
+    params = RenderParams.for_rtrace()
+    params.ambient_accuracy, params.ambient_resolution = 0.3, 32
+    ctx = RenderContext(scene, params)
+    cache = AmbientCache(scene, params)
+    rng = np.random.default_rng(7)
+    r = 800
+    normal = rng.normal(size=(r, 3))
+    normal /= np.linalg.norm(normal, axis=1)[:, None]
+    udir = np.cross(normal, [0.3, 0.5, 0.8])
+    udir /= np.linalg.norm(udir, axis=1)[:, None]
+    r0 = rng.uniform(cache.minarad, cache.maxarad, r)
+    radius = np.column_stack([r0, np.minimum(r0 * rng.uniform(1, 2, r), cache.maxarad)])
+    cache.add_records(AmbientRecords(
+        position=rng.uniform(-1, 1, (r, 3)), normal=normal, udir=udir,
+        level=rng.integers(0, 2, r), weight=rng.uniform(0.05, 1.0, r), radius=radius,
+        gpos=rng.normal(0, 2, (r, 2)), gdir=rng.normal(0, 2, (r, 2)),
+        corral=np.where(rng.random(r) < 0.5, rng.integers(1, 2 ** 32, r), 0),
+        value=rng.uniform(0, 1, (r, 3))))
+    # queries close to records, normals near theirs (some flipped, some perturbed)
+    near = rng.integers(0, r, 3000)
+    point = cache.records.position[near] + rng.normal(0, 0.02, (3000, 3))
+    ron = normal[near] + rng.normal(0, 0.1, (3000, 3))
+    ron /= np.linalg.norm(ron, axis=1)[:, None]
+    ron[::7] *= -1
+    rn = ron + rng.normal(0, 0.05, (3000, 3))
+    rn /= np.linalg.norm(rn, axis=1)[:, None]
+    ray_weight = rng.uniform(0.05, 1.0, 3000)
+    qi = np.repeat(np.arange(3000), 20)
+    ridx = np.concatenate([near[:, None], rng.integers(0, r, (3000, 19))], axis=1).ravel()
+    maxangle = rng.uniform(0.2, 0.6, len(qi))
+    args = (ctx, ridx, qi, point, ron, rn, ray_weight, 0, maxangle)
+    before = ctx.ray_count
+    w0, v0 = cache._pair_weights_numpy(*args)
+    numpy_rays = ctx.ray_count - before
+    w1, v1 = cache._pair_weights(*args)
+    assert ctx.ray_count - before == 2 * numpy_rays > 0      # the same leak tests
+    assert (w0 > 0).sum() > 300 and ((w0 > 0) == (w1 > 0)).all()
+    np.testing.assert_allclose(w1, w0, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(v1, v0, rtol=1e-12, atol=1e-15)
+
 # ----- against Radiance's rtrace ----------------------------------------------------------------
 
 def _rtrace_both(radiance, tmp_path, options, n, seed):

@@ -255,13 +255,41 @@ class AmbientCache:
             maxangle = np.repeat(maxangle, count)
             weight, value = self._pair_weights(ctx, ridx, qi, point, ron, rn, ray_weight,
                                                level, maxangle)
-            np.add.at(w, pair_of, weight)
-            np.add.at(c, pair_of, value)
+            # per-pair sums in pair order (what np.add.at gives, several times faster)
+            w += np.bincount(pair_of, weights=weight, minlength=len(w))
+            for channel in range(3):
+                c[:, channel] += np.bincount(pair_of, weights=value[:, channel],
+                                             minlength=len(w))
             own_w.append(w)
             own_c.append(c)
         return own_w, own_c
 
     def _pair_weights(self, ctx, ridx, qi, point, ron, rn, ray_weight, level, maxangle):
+        """(weight (M,), weighted value (M,3)) of record ridx[k] at query qi[k]: the compiled
+        kernel (cache_kernels.pair_weights), with USE_KERNELS off the numpy reference."""
+        if not USE_KERNELS:
+            return self._pair_weights_numpy(ctx, ridx, qi, point, ron, rn, ray_weight, level,
+                                            maxangle)
+        from pyrad.render.ambient import cache_kernels
+        rec = self.records
+        f64 = np.ascontiguousarray
+        weight, value, leaky, angle = cache_kernels.pair_weights(
+            f64(ridx, np.int64), f64(qi, np.int64), f64(point, np.float64),
+            f64(ron, np.float64), f64(rn, np.float64), f64(ray_weight, np.float64),
+            int(level), f64(maxangle, np.float64), float(self.minarad * self.accuracy),
+            float(self.accuracy), rec.level, rec.weight, rec.normal, rec.position, rec.radius,
+            rec.udir, rec.corral, rec.gpos, rec.gdir, rec.value)
+        if leaky.any():
+            li = np.flatnonzero(leaky)
+            plug = self._plug_leaks(ctx, rec.position[ridx[li]], rec.normal[ridx[li]],
+                                    point[qi[li]], ron[qi[li]], rec.corral[ridx[li]],
+                                    angle[li])
+            weight[li[plug]] = 0.0
+            value[li[plug]] = 0.0
+        return weight, value
+
+    def _pair_weights_numpy(self, ctx, ridx, qi, point, ron, rn, ray_weight, level,
+                            maxangle):
         acc = self.accuracy
         rec = self.records
         m = len(ridx)

@@ -1,12 +1,16 @@
-"""Compiled (numba) kernel of the irradiance cache's node search (AmbientCache._visited_nodes).
+"""Compiled (numba) kernels of the irradiance cache: the node search
+(AmbientCache._visited_nodes) and the (record, query) pair tests (AmbientCache._pair_weights).
 
-The numpy version (AmbientCache._visited_nodes_numpy) builds a (queries, 64, 3) array of
+The numpy node search (AmbientCache._visited_nodes_numpy) builds a (queries, 64, 3) array of
 candidate cells per tree depth, which at deep -ab levels (hundreds of thousands of queries per
 round) was the largest stage of the lookup. This kernel visits the same candidates in the
 same order (query, then offsets dx, dy, dz from -2 to 1) with the same arithmetic, so both
-give identical (query, node key) lists; tests/test_ambient.py checks it.
+give identical (query, node key) lists. The numpy pair tests (_pair_weights_numpy) make a
+dozen (pairs, 3) temporaries for millions of pairs: profiled at -ab 2, over 80% of a render
+went to them; the kernel takes each pair through the tests once and stops at the first that
+fails. tests/test_ambient.py checks both kernels against their references.
 
-Imported on first use; the kernel compiles on first call (cached on disk).
+Imported on first use; the kernels compile on first call (cached on disk).
 """
 
 from __future__ import annotations
@@ -61,3 +65,76 @@ def nodes_at_depth(point, origin, s, cells, depth, tree_keys):
                         k_out[m] = key
                         m += 1
     return q_out[:m].copy(), k_out[:m].copy()
+
+
+@njit(**JIT)
+def pair_weights(ridx, qi, point, ron, rn, ray_weight, level, maxangle, min_behind, acc,
+                 r_level, r_weight, r_normal, r_position, r_radius, r_udir, r_corral,
+                 r_gpos, r_gdir, r_value):
+    """AmbientCache._pair_weights_numpy for (record ridx[k], query qi[k]) pairs, one pair at a
+    time: Radiance's sumambient tests, then the hat weight and the extrapolated value.
+
+    Returns (weight, value, leaky, angle): ``leaky`` marks the pairs that passed the tests up
+    to the light-leak one and whose record has corral flags (the caller runs plugaleak on
+    them, which traces rays, and zeroes those it plugs); ``angle`` is their atan2(v, u)."""
+    m = ridx.shape[0]
+    weight = np.zeros(m)
+    value = np.zeros((m, 3))
+    leaky = np.zeros(m, np.bool_)
+    angle = np.zeros(m)
+    for k in range(m):
+        r, q = ridx[k], qi[k]
+        if r_level[r] > level or (r_level[r] == level and r_weight[r] < 0.9 * ray_weight[q]):
+            continue
+        sgn = 1.0
+        if ron[q, 0] * rn[q, 0] + ron[q, 1] * rn[q, 1] + ron[q, 2] * rn[q, 2] < 0:
+            sgn = -1.0
+        n0, n1, n2 = r_normal[r, 0], r_normal[r, 1], r_normal[r, 2]
+        d = sgn * (n0 * ron[q, 0] + n1 * ron[q, 1] + n2 * ron[q, 2])
+        if not d > 0.0:
+            continue
+        delta_r2 = 2.0 - 2.0 * d
+        limit = maxangle[k]
+        if not delta_r2 < limit * limit:
+            continue
+        c0 = point[q, 0] - r_position[r, 0]
+        c1 = point[q, 1] - r_position[r, 1]
+        c2 = point[q, 2] - r_position[r, 2]
+        rad0, rad1 = np.float64(r_radius[r, 0]), np.float64(r_radius[r, 1])
+        dn = c0 * n0 + c1 * n1 + c2 * n2
+        if not dn >= -min_behind:
+            continue
+        t = dn / rad0
+        dt2 = t * t
+        if not dt2 < acc * acc:
+            continue
+        u0, u1, u2 = r_udir[r, 0], r_udir[r, 1], r_udir[r, 2]
+        v0, v1, v2 = n1 * u2 - n2 * u1, n2 * u0 - n0 * u2, n0 * u1 - n1 * u0
+        u = c0 * u0 + c1 * u1 + c2 * u2
+        v = c0 * v0 + c1 * v1 + c2 * v2
+        tu, tv = u / rad0, v / rad1
+        dt2 = dt2 + tu * tu + tv * tv
+        if not dt2 < acc * acc:
+            continue
+        if r_corral[r] != 0:
+            leaky[k] = True
+            angle[k] = math.atan2(v, u)
+        # extrapolation with the gradients (extambient)
+        gp0, gp1 = np.float64(r_gpos[r, 0]), np.float64(r_gpos[r, 1])
+        gd0, gd1 = np.float64(r_gdir[r, 0]), np.float64(r_gdir[r, 1])
+        ext = 1.0 + (c0 * (gp0 * u0 + gp1 * v0) + c1 * (gp0 * u1 + gp1 * v1)
+                     + c2 * (gp0 * u2 + gp1 * v2))
+        w0 = n1 * rn[q, 2] - n2 * rn[q, 1]
+        w1 = n2 * rn[q, 0] - n0 * rn[q, 2]
+        w2 = n0 * rn[q, 1] - n1 * rn[q, 0]
+        ext += (w0 * (gd0 * u0 + gd1 * v0) + w1 * (gd0 * u1 + gd1 * v1)
+                + w2 * (gd0 * u2 + gd1 * v2))
+        ext = min(max(ext, 0.05), 20.0)
+        if not ext > 0.05:
+            continue
+        hat = (1.0 - math.sqrt(max(delta_r2, 0.0)) / limit) * \
+            (1.0 - math.sqrt(max(dt2, 0.0)) / acc)
+        weight[k] = hat
+        for c in range(3):
+            value[k, c] = r_value[r, c] * (ext * hat)
+    return weight, value, leaky, angle
