@@ -296,6 +296,23 @@ def test_gathered_and_immediate_requests_give_the_analytic_sky(gathered):
     assert len(ctx._ambient_engine.cache) > 0
 
 
+def random_records(cache, rng, r: int, extent: float, **fields) -> AmbientRecords:
+    """r records at random in the cube of half-size ``extent``: random orientations, radii
+    between the cache's limits; the other fields as given (default: level 0, weight 1, no
+    gradients or corral flags, value 1)."""
+    normal = rng.normal(size=(r, 3))
+    normal /= np.linalg.norm(normal, axis=1)[:, None]
+    udir = np.cross(normal, [0.3, 0.5, 0.8])
+    udir /= np.linalg.norm(udir, axis=1)[:, None]
+    r0 = rng.uniform(cache.minarad, cache.maxarad, r)
+    radius = np.column_stack([r0, np.minimum(r0 * rng.uniform(1, 2, r), cache.maxarad)])
+    values = dict(level=np.zeros(r), weight=np.ones(r), gpos=np.zeros((r, 2)),
+                  gdir=np.zeros((r, 2)), corral=np.zeros(r), value=np.ones((r, 3)))
+    values.update(fields)
+    return AmbientRecords(position=rng.uniform(-extent, extent, (r, 3)), normal=normal,
+                          udir=udir, radius=radius, **values)
+
+
 def test_node_search_kernel_matches_numpy_reference():
     """The compiled node search (cache_kernels) visits the same (query, node) pairs in the
     same order as the array version, for records of many sizes in one sphere's cube."""
@@ -305,17 +322,7 @@ def test_node_search_kernel_matches_numpy_reference():
     params.ambient_accuracy, params.ambient_resolution = 0.1, 256
     cache = AmbientCache(scene, params)
     rng = np.random.default_rng(1)
-    r = 1500
-    normal = rng.normal(size=(r, 3))
-    normal /= np.linalg.norm(normal, axis=1)[:, None]
-    udir = np.cross(normal, [0.3, 0.5, 0.8])
-    udir /= np.linalg.norm(udir, axis=1)[:, None]
-    r0 = rng.uniform(cache.minarad, cache.maxarad, r)
-    radius = np.column_stack([r0, np.minimum(r0 * rng.uniform(1, 2, r), cache.maxarad)])
-    cache.add_records(AmbientRecords(
-        position=rng.uniform(-3, 3, (r, 3)), normal=normal, udir=udir, level=np.zeros(r),
-        weight=np.ones(r), radius=radius, gpos=np.zeros((r, 2)), gdir=np.zeros((r, 2)),
-        corral=np.zeros(r), value=np.ones((r, 3))))
+    cache.add_records(random_records(cache, rng, 1500, 3.0))
     cache._build_index()
     points = np.vstack([rng.uniform(-3.5, 3.5, (4000, 3)), cache.records.position[:50]])
     reference = cache._visited_nodes_numpy(points)
@@ -324,7 +331,6 @@ def test_node_search_kernel_matches_numpy_reference():
     assert sum(len(q) for q, _ in reference) > 10 * len(points)
     for (q0, k0), (q1, k1) in zip(reference, compiled):
         assert np.array_equal(q0, q1) and np.array_equal(k0, k1)
-
 
 
 def test_pair_test_kernel_matches_numpy_reference():
@@ -341,18 +347,12 @@ def test_pair_test_kernel_matches_numpy_reference():
     cache = AmbientCache(scene, params)
     rng = np.random.default_rng(7)
     r = 800
-    normal = rng.normal(size=(r, 3))
-    normal /= np.linalg.norm(normal, axis=1)[:, None]
-    udir = np.cross(normal, [0.3, 0.5, 0.8])
-    udir /= np.linalg.norm(udir, axis=1)[:, None]
-    r0 = rng.uniform(cache.minarad, cache.maxarad, r)
-    radius = np.column_stack([r0, np.minimum(r0 * rng.uniform(1, 2, r), cache.maxarad)])
-    cache.add_records(AmbientRecords(
-        position=rng.uniform(-1, 1, (r, 3)), normal=normal, udir=udir,
-        level=rng.integers(0, 2, r), weight=rng.uniform(0.05, 1.0, r), radius=radius,
+    cache.add_records(random_records(
+        cache, rng, r, 1.0, level=rng.integers(0, 2, r), weight=rng.uniform(0.05, 1.0, r),
         gpos=rng.normal(0, 2, (r, 2)), gdir=rng.normal(0, 2, (r, 2)),
         corral=np.where(rng.random(r) < 0.5, rng.integers(1, 2 ** 32, r), 0),
         value=rng.uniform(0, 1, (r, 3))))
+    normal = cache.records.normal
     # queries close to records, normals near theirs (some flipped, some perturbed)
     near = rng.integers(0, r, 3000)
     point = cache.records.position[near] + rng.normal(0, 0.02, (3000, 3))

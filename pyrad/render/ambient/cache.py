@@ -272,13 +272,14 @@ class AmbientCache:
                                             maxangle)
         from pyrad.render.ambient import cache_kernels
         rec = self.records
-        f64 = np.ascontiguousarray
+        as_int = lambda a: np.ascontiguousarray(a, np.int64)          # noqa: E731
+        as_float = lambda a: np.ascontiguousarray(a, np.float64)      # noqa: E731
         weight, value, leaky, angle = cache_kernels.pair_weights(
-            f64(ridx, np.int64), f64(qi, np.int64), f64(point, np.float64),
-            f64(ron, np.float64), f64(rn, np.float64), f64(ray_weight, np.float64),
-            int(level), f64(maxangle, np.float64), float(self.minarad * self.accuracy),
-            float(self.accuracy), rec.level, rec.weight, rec.normal, rec.position, rec.radius,
-            rec.udir, rec.corral, rec.gpos, rec.gdir, rec.value)
+            as_int(ridx), as_int(qi), as_float(point), as_float(ron), as_float(rn),
+            as_float(ray_weight), int(level), as_float(maxangle),
+            float(self.minarad * self.accuracy), float(self.accuracy), rec.level, rec.weight,
+            rec.normal, rec.position, rec.radius, rec.udir, rec.corral, rec.gpos, rec.gdir,
+            rec.value)
         if leaky.any():
             li = np.flatnonzero(leaky)
             plug = self._plug_leaks(ctx, rec.position[ridx[li]], rec.normal[ridx[li]],
