@@ -206,7 +206,8 @@ AB3_XFAIL = pytest.mark.xfail(strict=False, reason=(
     "overall bias (mean grey pyrad/Radiance 0.9997); the excess is in a dark pocket (grey "
     "0.001-0.017) at rows 32-37, columns 84-90 of the 128x81 reduction, where pyrad differs "
     "from Radiance's mean by up to 0.79 relative (0.0076 vs 0.0037): its third-bounce "
-    "values there are noisier than Radiance's. -ab 2 passes (1.11x)."))
+    "values there are noisier than Radiance's. -ab 2 passes (1.11x). With six Radiance "
+    "seeds the clean CI runs measured 1.158 (2026-12-16) and 0.995 (2026-12-17)."))
 
 
 @pytest.mark.slow
