@@ -377,7 +377,9 @@ def test_pair_test_kernel_matches_numpy_reference():
 
 # ----- against Radiance's rtrace ----------------------------------------------------------------
 
-def _rtrace_both(radiance, tmp_path, options, n, seed):
+def _rtrace_both(radiance, tmp_path, options, n, seed, radiance_runs=2):
+    """Values at n room points from ``radiance_runs`` Radiance rtrace runs (-u+ seeds), then
+    pyrad's: (*theirs, ours), the lamp's own points left out."""
     from conftest import run_pyrad
     (tmp_path / "room.rad").write_text(ROOM)
     theirs = tmp_path / "room.oct"
@@ -387,14 +389,18 @@ def _rtrace_both(radiance, tmp_path, options, n, seed):
     o, d = room_rays(n, seed)
     rays = "".join(" ".join(f"{x:.6f}" for x in row) + "\n" for row in np.hstack([o, d]))
     args = ["-h", "-ov", "-u+", "-ds", "0", "-dj", "0", "-lr", "8", "-lw", "1e-4", *options]
-    r1 = radiance.run("rtrace", *args, theirs, input=rays.encode(), cwd=tmp_path).stdout
-    time.sleep(1.1)          # Radiance's -u+ seeds from the clock (seconds)
-    r2 = radiance.run("rtrace", *args, theirs, input=rays.encode(), cwd=tmp_path).stdout
-    p = run_pyrad("rtrace", *args, ours, input=rays.encode(), cwd=tmp_path, check=True).stdout
+    runs = []
+    for k in range(radiance_runs):
+        if k:
+            time.sleep(1.1)          # Radiance's -u+ seeds from the clock (seconds)
+        runs.append(radiance.run("rtrace", *args, theirs, input=rays.encode(),
+                                 cwd=tmp_path).stdout)
+    runs.append(run_pyrad("rtrace", *args, ours, input=rays.encode(), cwd=tmp_path,
+                          check=True).stdout)
     load = lambda b: grey(np.loadtxt(b.decode().splitlines()).reshape(-1, 3))  # noqa: E731
-    a, b, c = load(r1), load(r2), load(p)
-    keep = (a > 0) & (a < 40)              # not the lamp itself
-    return a[keep], b[keep], c[keep]
+    values = [load(r) for r in runs]
+    keep = (values[0] > 0) & (values[0] < 40)              # not the lamp itself
+    return tuple(v[keep] for v in values)
 
 
 def _rel_rms(x, y):
@@ -404,13 +410,23 @@ def _rel_rms(x, y):
 @pytest.mark.oracle
 @pytest.mark.parametrize("bounces", [1, 2])
 def test_room_against_rtrace_without_cache(radiance, tmp_path, bounces):
-    """-aa 0 -ad 1024 -as 0: per-point values within Radiance's own seed-to-seed spread."""
-    a, b, c = _rtrace_both(radiance, tmp_path, ["-ab", str(bounces), "-aa", "0", "-ad", "1024",
-                                                "-as", "0"], 40, 11)
-    spread = _rel_rms(a, b)
+    """-aa 0 -ad 1024 -as 0: per-point values within Radiance's own seed-to-seed spread.
+
+    Five Radiance seeds give each point's mean m and variance s^2 (relative to m); pyrad's
+    value c should differ from m by what one more seed would: E (c - m)^2 = s^2 (1 + 1/5).
+    Two seeds (one difference) left the limit itself too noisy: 1.5x of it failed by luck."""
+    runs = 5
+    *theirs, c = _rtrace_both(radiance, tmp_path, ["-ab", str(bounces), "-aa", "0", "-ad",
+                                                   "1024", "-as", "0"], 40, 11, runs)
     assert np.all(np.isfinite(c))
-    assert _rel_rms(c, (a + b) / 2) < max(1.5 * spread, 0.01)
-    assert c.mean() == pytest.approx((a.mean() + b.mean()) / 2, rel=0.01)
+    theirs = np.array(theirs)
+    m = theirs.mean(axis=0)
+    expected = np.sqrt(np.mean(theirs.var(axis=0, ddof=1) / m ** 2) * (1 + 1 / runs))
+    ours = np.sqrt(np.mean(((c - m) / m) ** 2))
+    print(f"\n-ab {bounces}: pyrad from Radiance's mean {ours:.4f}, one more Radiance seed "
+          f"would give {expected:.4f}")
+    assert ours < max(1.5 * expected, 0.01)
+    assert c.mean() == pytest.approx(m.mean(), rel=0.01)
 
 
 @pytest.mark.oracle

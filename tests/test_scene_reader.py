@@ -6,7 +6,6 @@ import io
 import math
 import random
 import sys
-import time
 
 import pytest
 
@@ -199,23 +198,20 @@ def test_clean_text_gives_no_warning(capsys):
     assert capsys.readouterr().err == ""
 
 
-# ---- speed ---------------------------------------------------------------------------------
+# ---- size (the speed is benchmarks/bench_oconv.py's: a timed test fails on a busy machine) ---
 
-def test_hundred_thousand_polygons_read_quickly():
+def test_hundred_thousand_polygons_read_whole():
     rng = random.Random(5)
     parts = ["void plastic m\n0\n0\n5 .5 .5 .5 0 0\n"]
     for i in range(100_000):
         coords = " ".join(f"{rng.uniform(-10, 10):.12g}" for _ in range(12))
         parts.append(f"\nm polygon p{i}\n0\n0\n12\n\t{coords}\n")
     text = "".join(parts)
-    start = time.perf_counter()
     prims = read_scene_text(text, "big.rad")
-    elapsed = time.perf_counter() - start
     assert len(prims) == 100_001
     last = text.rsplit("\t", 1)[1].split()
     assert prims[-1].reals == tuple(float(w) for w in last)
     assert prims[-1].line == text.count("\n", 0, text.rfind("m polygon")) + 1
-    assert elapsed < 4.0, f"reading 100,000 polygons took {elapsed:.2f} s"
     assert all(math.isfinite(v) for p in prims[:100] for v in p.reals)
 
 
