@@ -86,6 +86,9 @@ class RenderContext:
         self._pending: list[RayBatch] = []
         self._collectors: dict = {}       # gather(): per work list, flushed at its end
         self.ray_count = 0
+        # rpict's worker processes, when they sample new ambient records' hemispheres
+        # (pyrad.render.ambient.record_farm)
+        self.record_farm = None
 
     def for_worker_process(self) -> "RenderContext":
         """This context in a worker process forked from it (pyrad.render.pixel_farm): its

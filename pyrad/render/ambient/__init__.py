@@ -53,7 +53,7 @@ class AmbientEngine:
         self.gathered = True            # requests of a work list computed together
         self._listed = None
         # new records' hemispheres: by rpict's workers when it has them (ctx.record_farm)
-        self.sample_records = RecordSampler(ctx, getattr(ctx, "record_farm", None))
+        self.sample_records = RecordSampler(ctx, ctx.record_farm)
 
     # ----- the entry --------------------------------------------------------------------------
 
