@@ -54,6 +54,7 @@ IN_FLIGHT = 1
 MAX_WORKERS = 8
 MIN_PARALLEL_PIXELS = 1 << 15
 WORKERS_VARIABLE = "PYRAD_PROCESSES"
+WORKER_DIED = "a pyrad worker process died (out of memory, or killed)"
 
 
 def chunk_bounds(n: int, largest: int = CHUNK_PIXELS, smallest: int = MIN_CHUNK_PIXELS
@@ -164,7 +165,6 @@ class ProcessFarm(LocalFarm):
 
     def __init__(self, make_chunk_tracer: Callable[[], ChunkTracer], workers: int):
         self.next_chunk = 0
-        self.traces_pixels = True
         self.rays = 0                   # rays the workers traced (for -t reports)
         self.user = self.system = 0.0   # their processor seconds (for -t reports)
         self.todo: deque = deque()
@@ -202,7 +202,10 @@ class ProcessFarm(LocalFarm):
             connection = min(self.busy, key=self.busy.get)
             if self.busy[connection] >= IN_FLIGHT:
                 return
-            connection.send(self.todo.popleft())
+            try:
+                connection.send(self.todo.popleft())
+            except OSError:             # the worker is gone: its last words, if any, say why
+                _raise_gone(connection)
             self.busy[connection] += 1
 
     def _receive(self) -> None:
@@ -213,7 +216,7 @@ class ProcessFarm(LocalFarm):
             try:
                 message = connection.recv()
             except EOFError:
-                raise PyradError("a pyrad worker process died (out of memory, or killed)")
+                raise PyradError(WORKER_DIED) from None
             if message[0] == "error":
                 _raise_worker_error(*message[1:])
             _, key, answer, rays, user, system = message
@@ -250,6 +253,18 @@ def _join(parts) -> tuple[np.ndarray, np.ndarray]:
     if len(parts) == 1:
         return parts[0][0], parts[0][1]
     return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))
+
+
+def _raise_gone(connection):
+    """A worker's pipe is broken: its error report if it sent one before it went, else the
+    news that it died."""
+    try:
+        message = connection.recv() if connection.poll() else None
+    except (EOFError, OSError):
+        message = None
+    if message is not None and message[0] == "error":
+        _raise_worker_error(*message[1:])
+    raise PyradError(WORKER_DIED)
 
 
 def _raise_worker_error(error, text: str):
