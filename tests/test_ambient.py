@@ -4,12 +4,11 @@ Radiance's rtrace as the oracle, cache against no cache, determinism."""
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
 
-from pyrad.render.ambient.cache import AmbientCache, radius_limits, scene_cube
+from pyrad.render.ambient.cache import AmbientCache, radius_limits
 from pyrad.render.ambient.records import AmbientRecords
 from pyrad.render.ambient.sampling import division_differences, square_to_disk
 from pyrad.render.integrator import RenderContext
@@ -377,30 +376,35 @@ def test_pair_test_kernel_matches_numpy_reference():
 
 # ----- against Radiance's rtrace ----------------------------------------------------------------
 
-def _rtrace_both(radiance, tmp_path, options, n, seed, radiance_runs=2):
-    """Values at n room points from ``radiance_runs`` Radiance rtrace runs (-u+ seeds), then
-    pyrad's: (*theirs, ours), the lamp's own points left out."""
+def _rtrace_both(radiance, tmp_path, options, n, seed, repeats=(1, 1)):
+    """Values at n room points from Radiance's rtrace and pyrad's, the lamp's own points left
+    out: two arrays (repeats, points). Each ray is sent ``repeats`` (Radiance's, pyrad's)
+    times in a row in one run; with -u+ and the cache off every copy is an independent sample
+    (with the cache on they would share records, so use (1, 1) there)."""
     from conftest import run_pyrad
     (tmp_path / "room.rad").write_text(ROOM)
     theirs = tmp_path / "room.oct"
     theirs.write_bytes(radiance.run("oconv", "room.rad", cwd=tmp_path).stdout)
     ours = tmp_path / "room.pyoct"
     ours.write_bytes(run_pyrad("oconv", "room.rad", cwd=tmp_path, check=True).stdout)
-    o, d = room_rays(n, seed)
-    rays = "".join(" ".join(f"{x:.6f}" for x in row) + "\n" for row in np.hstack([o, d]))
+    rays = np.hstack(room_rays(n, seed))
     args = ["-h", "-ov", "-u+", "-ds", "0", "-dj", "0", "-lr", "8", "-lw", "1e-4", *options]
-    runs = []
-    for k in range(radiance_runs):
-        if k:
-            time.sleep(1.1)          # Radiance's -u+ seeds from the clock (seconds)
-        runs.append(radiance.run("rtrace", *args, theirs, input=rays.encode(),
-                                 cwd=tmp_path).stdout)
-    runs.append(run_pyrad("rtrace", *args, ours, input=rays.encode(), cwd=tmp_path,
-                          check=True).stdout)
-    load = lambda b: grey(np.loadtxt(b.decode().splitlines()).reshape(-1, 3))  # noqa: E731
-    values = [load(r) for r in runs]
-    keep = (values[0] > 0) & (values[0] < 40)              # not the lamp itself
-    return tuple(v[keep] for v in values)
+
+    def ray_text(copies):
+        rows = np.repeat(rays, copies, axis=0)
+        return "".join(" ".join(f"{x:.6f}" for x in row) + "\n" for row in rows).encode()
+
+    def values(output, copies):
+        rgb = np.loadtxt(output.decode().splitlines()).reshape(n, copies, 3)
+        return grey(rgb).T
+
+    r_copies, p_copies = repeats
+    r = values(radiance.run("rtrace", *args, theirs, input=ray_text(r_copies),
+                            cwd=tmp_path).stdout, r_copies)
+    p = values(run_pyrad("rtrace", *args, ours, input=ray_text(p_copies), cwd=tmp_path,
+                         check=True).stdout, p_copies)
+    keep = (r[0] > 0) & (r[0] < 40)              # not the lamp itself
+    return r[:, keep], p[:, keep]
 
 
 def _rel_rms(x, y):
@@ -410,23 +414,29 @@ def _rel_rms(x, y):
 @pytest.mark.oracle
 @pytest.mark.parametrize("bounces", [1, 2])
 def test_room_against_rtrace_without_cache(radiance, tmp_path, bounces):
-    """-aa 0 -ad 1024 -as 0: per-point values within Radiance's own seed-to-seed spread.
+    """-aa 0 -ad 1024 -as 0: no bias and no more noise than Radiance's, point by point.
 
-    Five Radiance seeds give each point's mean m and variance s^2 (relative to m); pyrad's
-    value c should differ from m by what one more seed would: E (c - m)^2 = s^2 (1 + 1/5).
-    Two seeds (one difference) left the limit itself too noisy: 1.5x of it failed by luck."""
-    runs = 5
-    *theirs, c = _rtrace_both(radiance, tmp_path, ["-ab", str(bounces), "-aa", "0", "-ad",
-                                                   "1024", "-as", "0"], 40, 11, runs)
-    assert np.all(np.isfinite(c))
-    theirs = np.array(theirs)
+    Each of 200 points is traced 6 times by Radiance (mean m, variance s^2, relative to m) and
+    3 times by pyrad (mean c, variance v). Unbiased, (c - m)^2 averages s^2 (1/6 + 1/3); as
+    noisy, v averages s^2. Both ratios are 1 for Radiance against itself; resampling 12
+    Radiance copies put their 99.9th percentiles at 1.27 (bias) and 1.21 (spread), so the
+    limits below fail by luck far less than once in a thousand runs. (The test of 40 points
+    and one pyrad value it replaces failed Radiance against itself 1.7% of the time.)"""
+    r_copies, p_copies = 6, 3
+    theirs, ours = _rtrace_both(radiance, tmp_path, ["-ab", str(bounces), "-aa", "0", "-ad",
+                                                     "1024", "-as", "0"], 200, 11,
+                                (r_copies, p_copies))
+    assert np.all(np.isfinite(ours))
     m = theirs.mean(axis=0)
-    expected = np.sqrt(np.mean(theirs.var(axis=0, ddof=1) / m ** 2) * (1 + 1 / runs))
-    ours = np.sqrt(np.mean(((c - m) / m) ** 2))
-    print(f"\n-ab {bounces}: pyrad from Radiance's mean {ours:.4f}, one more Radiance seed "
-          f"would give {expected:.4f}")
-    assert ours < max(1.5 * expected, 0.01)
-    assert c.mean() == pytest.approx(m.mean(), rel=0.01)
+    their_var = np.mean(theirs.var(axis=0, ddof=1) / m ** 2)
+    bias = np.sqrt(np.mean(((ours.mean(axis=0) - m) / m) ** 2)
+                   / (their_var * (1 / r_copies + 1 / p_copies)))
+    spread = np.sqrt(np.mean(ours.var(axis=0, ddof=1) / m ** 2) / their_var)
+    print(f"\n-ab {bounces}: pyrad's mean from Radiance's {bias:.3f}, pyrad's spread "
+          f"{spread:.3f}, in units of what Radiance's own noise gives")
+    assert bias < 1.5
+    assert spread < 1.4
+    assert ours.mean() == pytest.approx(theirs.mean(), rel=0.01)
 
 
 @pytest.mark.oracle
@@ -436,8 +446,8 @@ def test_room_cache_error_like_radiance(radiance, tmp_path):
     held to Radiance's own cache-against-no-cache difference on the same points."""
     cached = ["-ab", "1", "-aa", "0.1", "-ar", "64", "-ad", "1024", "-as", "512"]
     exact = ["-ab", "1", "-aa", "0", "-ad", "1024", "-as", "0"]
-    ra, _, pa = _rtrace_both(radiance, tmp_path, cached, 600, 12)
-    rb, _, pb = _rtrace_both(radiance, tmp_path, exact, 600, 12)
+    (ra,), (pa,) = _rtrace_both(radiance, tmp_path, cached, 600, 12)
+    (rb,), (pb,) = _rtrace_both(radiance, tmp_path, exact, 600, 12)
     theirs = _rel_rms(ra, rb)
     ours = _rel_rms(pa, pb)
     assert ours < 1.5 * theirs + 0.003

@@ -73,7 +73,7 @@ def simple(tmp_path_factory):
 def test_render_agrees_with_radiance_rpict(simple, radiance):
     rgb, header = pyrad.render(pyrad.load_scene(simple / "simple.rad"), VIEW,
                                x=96, y=96, ps=1, pj=0, dj=0)
-    radiance.shell(f"oconv simple.rad > simple.oct", cwd=simple)
+    radiance.shell("oconv simple.rad > simple.oct", cwd=simple)
     picture = radiance.shell(f"rpict {VIEW} -x 96 -y 96 -ps 1 -pj 0 -dj 0 simple.oct",
                              cwd=simple)
     (simple / "radiance.hdr").write_bytes(picture)

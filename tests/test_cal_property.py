@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from pyrad.cal import CalContext
@@ -18,7 +18,11 @@ from pyrad.errors import SceneError
 PARAMS = ("x", "y", "z")
 UNARY = {"sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "tan": math.tan,
          "asin": math.asin, "acos": math.acos, "atan": math.atan, "exp": math.exp,
-         "log": math.log, "log10": math.log10, "floor": math.floor, "ceil": math.ceil}
+         "log": math.log, "log10": math.log10,
+         # C's floor and ceil keep a zero's sign (ceil(-0.5) is -0.0, and atan2(0, -0.0) is
+         # pi); Python's return an int, which has none
+         "floor": lambda v: math.copysign(math.floor(v), v),
+         "ceil": lambda v: math.copysign(math.ceil(v), v)}
 
 
 class ConstantFailure(Exception):
@@ -205,6 +209,8 @@ inputs = st.lists(st.tuples(*[st.floats(-4, 4, allow_nan=False)] * 3), min_size=
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(tree=trees, points=inputs)
+@example(tree=("call", "atan2", (("num", 0.0), ("call", "ceil", (("neg", ("num", 0.0)),)))),
+         points=[(0.0, 0.0, 0.0)])              # ceil(-0) is -0, and atan2(0, -0) is pi
 def test_compiled_equals_scalar_reference(tree, points):
     text = f"f(x, y, z) = {to_text(tree)};"
     ctx = CalContext(rayinit=False)

@@ -1,43 +1,11 @@
-"""genworm against Radiance's genworm.  Until pyrad.cal lands, the .cal expressions of these
-tests (plain arithmetic of t) are evaluated by a small stand-in, used only here."""
+"""genworm against Radiance's genworm."""
 
 import io
-import re
 
 import numpy as np
 import pytest
 
 from radtext import assert_same_primitives, parse_rad
-
-
-class _StandInCal:
-    """name(args)=expr; definitions evaluated with Python/numpy (test-only stand-in)."""
-
-    def __init__(self):
-        self.funcs = {}
-
-    def load_text(self, text, filename=None):
-        for stmt in text.split(";"):
-            m = re.fullmatch(r"\s*([^\s(]+)\(([\w,]+)\)\s*=\s*(.+?)\s*", stmt, re.S)
-            if m:
-                self.funcs[m.group(1)] = (m.group(2).split(","), m.group(3).replace("\n", " "))
-
-    def call(self, name, args):
-        params, body = self.funcs[name]
-        env = {"sin": np.sin, "cos": np.cos, "sqrt": np.sqrt, "PI": np.pi, **dict(zip(params, args))}
-        return eval(body, {"__builtins__": {}}, env)
-
-
-@pytest.fixture(autouse=True)
-def cal_engine(monkeypatch):
-    try:
-        from pyrad.cal import CalContext  # noqa: F401  (the real engine, once it exists)
-    except ImportError:
-        import sys
-        import types
-        module = types.ModuleType("pyrad.cal")
-        module.CalContext = _StandInCal
-        monkeypatch.setitem(sys.modules, "pyrad.cal", module)
 
 
 def _pyrad(args):

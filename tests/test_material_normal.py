@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pytest
 
-from pyrad.errors import PyradError, SceneError
+from pyrad.errors import SceneError
 from pyrad.materials import MATERIALS, PATTERNS, load_plugins
 from pyrad.render.integrator import RenderContext
 from pyrad.render.params import RenderParams, apply_render_option

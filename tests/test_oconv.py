@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from pathlib import Path
 
@@ -297,18 +296,7 @@ def test_bounds_inside_radiance_cube(radiance, tmp_path):
         load(tmp_path / "s.oct")
 
 
-def _generators_present() -> bool:
-    """scene.rad needs genworm (hence the .cal engine), genbox and xform."""
-    try:
-        from pyrad.cal import CalContext  # noqa: F401
-    except ImportError:
-        return False
-    return all(importlib.util.find_spec(f"pyrad.commands.{name}") is not None
-               for name in ("genworm", "genbox", "xform"))
-
-
 @pytest.mark.oracle
-@pytest.mark.skipif(not _generators_present(), reason="generators not in this checkout yet")
 def test_tutorial_scene_compiles(radiance):
     """scenes/scene.rad compiles; its surfaces, counted by type, are those Radiance's own
     expansion of the scene (xform with no transform runs the inline commands) has."""

@@ -4,7 +4,6 @@ analytic distances, recovery and option errors."""
 from __future__ import annotations
 
 import math
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -15,7 +14,7 @@ from hypothesis import given, settings, strategies as st
 
 from pyrad.cli import run_command
 from pyrad.image import read_picture
-from pyrad.render.picture_sampler import AdaptiveSampler, PixelTracer, render_rows, sample_steps
+from pyrad.render.picture_sampler import PixelTracer, render_rows, sample_steps
 from pyrad.scene.compile import compile_scene
 from pyrad.scene.compiled import save
 from pyrad.scene.reader import read_scene_text
