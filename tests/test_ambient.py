@@ -312,6 +312,38 @@ def random_records(cache, rng, r: int, extent: float, **fields) -> AmbientRecord
                           udir=udir, radius=radius, **values)
 
 
+def test_index_grown_in_batches_equals_index_built_at_once():
+    """The node index is extended batch by batch as records come (_build_index places only
+    the new ones): after several batches, with lookups between them, it must be the index
+    of all the records placed at once, and look up the same values."""
+    scene = compile_scene(read_scene_text("void plastic w 0 0 5 .5 .5 .5 0 0\n"
+                                          "w sphere s 0 0 4 0 0 0 3\n", "t.rad"))
+    params = RenderParams.for_rtrace()
+    params.ambient_accuracy, params.ambient_resolution = 0.1, 256
+    rng = np.random.default_rng(5)
+    grown, at_once = AmbientCache(scene, params), AmbientCache(scene, params)
+    batches = [random_records(grown, rng, count, 3.0) for count in (1, 300, 7, 900, 40)]
+    every = AmbientRecords.concatenate(batches)
+    near = rng.integers(0, len(every), 500)          # queries close to records, like them
+    points = every.position[near] + rng.normal(0, 0.01, (500, 3))
+    normals = every.normal[near]
+    ctx = context("void plastic w 0 0 5 .5 .5 .5 0 0\nw sphere s 0 0 4 0 0 0 3\n")
+    for batch in batches:
+        grown.add_records(batch)
+        grown.lookup(ctx, points, normals, normals, np.ones(500), 0)    # builds the index
+    at_once.add_records(every)
+    at_once._build_index()
+    for name in ("_keys_sorted", "_order", "_node_keys", "_node_start", "_node_end",
+                 "_node_minlevel", "_tree_keys"):
+        np.testing.assert_array_equal(getattr(grown, name), getattr(at_once, name), name)
+    assert grown._max_depth == at_once._max_depth > 3
+    a = grown.lookup(ctx, points, normals, normals, np.ones(500), 0)
+    b = at_once.lookup(ctx, points, normals, normals, np.ones(500), 0)
+    assert (a[1] > 0).sum() > 50
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+
+
 def test_node_search_kernel_matches_numpy_reference():
     """The compiled node search (cache_kernels) visits the same (query, node) pairs in the
     same order as the array version, for records of many sizes in one sphere's cube."""

@@ -37,6 +37,16 @@ class RayEnv:
         self.variables = dict(variables or {})
         self.variables.update(more)
         self.args = tuple(args)
+        self._flat = None           # (shape, _FlatVariables, flat args): made on first use
+
+    def flattened(self):
+        """The variables' and arguments' broadcast shape, the variables flattened on first
+        reading and the arguments flattened, computed once: a pattern evaluates several
+        expressions (colorpict: u, v and three channel functions) in one environment."""
+        if self._flat is None:
+            shape, flat_vars, flat_args, _ = _flatten_inputs(self.variables, self.args)
+            self._flat = (shape, flat_vars, flat_args)
+        return self._flat
 
 
 @lru_cache(maxsize=64)
@@ -58,6 +68,22 @@ def _flatten_inputs(variables: Mapping, args: Sequence, extra: Sequence = ()):
             from None
     return (shape, _FlatVariables(variables, shape),
             tuple(_flat(a, shape) for a in arg_arrays), [_flat(a, shape) for a in extra_arrays])
+
+
+def _with_call_args(env: RayEnv, call_args: Sequence):
+    """_flatten_inputs for a RayEnv: its own inputs as flattened once (RayEnv.flattened),
+    the function's arguments flattened to their shape (they must match it, or broadcast to
+    it, as one array of rays does)."""
+    shape, flat_vars, flat_args = env.flattened()
+    call_arrays = [np.asarray(a, dtype=np.float64) for a in call_args]
+    try:
+        full = np.broadcast_shapes(shape, *(a.shape for a in call_arrays))
+    except ValueError as err:
+        raise SceneError(f"ray variables and arguments do not broadcast together: {err}") \
+            from None
+    if full != shape:               # arguments larger than the rays: flatten everything anew
+        return _flatten_inputs(env.variables, env.args, call_args)
+    return shape, flat_vars, flat_args, [_flat(a, shape) for a in call_arrays]
 
 
 def _flat(a: np.ndarray, shape):
@@ -223,8 +249,12 @@ class CalContext:
         return self.compile_function(name)(list(args), env)
 
     def _evaluate(self, function, env, definition=None, call_args=()) -> np.ndarray:
-        variables, real_args = _split_env(env)
-        shape, flat_vars, flat_args, flat_call = _flatten_inputs(variables, real_args, call_args)
+        if isinstance(env, RayEnv):
+            shape, flat_vars, flat_args, flat_call = _with_call_args(env, call_args)
+        else:
+            variables, real_args = _split_env(env)
+            shape, flat_vars, flat_args, flat_call = _flatten_inputs(variables, real_args,
+                                                                     call_args)
         source = None if definition is None else definition.file
         eval_env = EvalEnv(flat_vars, flat_args, source)
         try:

@@ -87,6 +87,12 @@ class AmbientCache:
         self.log_count = 0          # navsum
         self._index_dirty = True
         self._material_cache: dict[int, str] = {}
+        # the node index (_build_index): records sorted by node, the tree's node keys
+        self._indexed = 0
+        self._keys_sorted = np.zeros(0, np.int64)
+        self._order = np.zeros(0, np.int64)
+        self._tree_keys = np.zeros(0, np.int64)
+        self._max_depth = 0
 
     # ----- records in, records out (the ambient-file module uses these) ---------------------
 
@@ -131,28 +137,33 @@ class AmbientCache:
         return np.clip(c, 0, (cells - 1)[:, None])
 
     def _build_index(self) -> None:
+        """Bring the index up to date with the records: only the records added since the
+        last lookup are placed (a render adds a batch between lookups; rebuilding the whole
+        index each time grew with the square of the record count, 7 s of an 800x800 IBL
+        render)."""
         rec = self.records
-        depth = self._record_depth(rec.radius[:, 1])
-        coords = self._coords(rec.position, depth)
+        done = self._indexed
+        if done == len(rec):
+            self._index_dirty = False
+            return
+        new = rec.subset(slice(done, None))
+        depth = self._record_depth(new.radius[:, 1])
+        coords = self._coords(new.position, depth)
         keys = _node_key(depth, coords[:, 0], coords[:, 1], coords[:, 2])
+        # records sorted by node key, equal keys in the order they were added (stable):
+        # the new ones go after the old ones of their node
         order = np.argsort(keys, kind="stable")
-        self._order = order
-        self._keys_sorted = keys[order]
-        first = _run_starts(self._keys_sorted)            # the keys are sorted already
+        at = np.searchsorted(self._keys_sorted, keys[order], side="right")
+        self._keys_sorted = np.insert(self._keys_sorted, at, keys[order])
+        self._order = np.insert(self._order, at, done + order)
+        first = _run_starts(self._keys_sorted)
         self._node_keys, self._node_start = self._keys_sorted[first], first
-        self._node_end = np.append(self._node_start[1:], len(keys))
-        self._node_minlevel = np.minimum.reduceat(rec.level[order], self._node_start) \
-            if len(keys) else np.zeros(0, np.int16)
+        self._node_end = np.append(self._node_start[1:], len(self._keys_sorted))
+        self._node_minlevel = np.minimum.reduceat(rec.level[self._order], self._node_start)
         # every node on the way from the root to a record node (the tree Radiance walks)
-        tree = [keys]
-        d, c = depth.copy(), coords.copy()
-        while (d > 0).any():
-            up = d > 0
-            d, c = d[up] - 1, c[up] >> 1
-            tree.append(_node_key(d, c[:, 0], c[:, 1], c[:, 2]))
-        tree = np.sort(np.concatenate(tree))
-        self._tree_keys = tree[_run_starts(tree)]
-        self._max_depth = int(depth.max()) if len(depth) else 0
+        self._tree_keys = _sorted_union(self._tree_keys, _ancestor_keys(keys, depth, coords))
+        self._max_depth = max(self._max_depth, int(depth.max()))
+        self._indexed = len(rec)
         self._index_dirty = False
 
     # ----- lookup ------------------------------------------------------------------------------
@@ -453,6 +464,29 @@ class AmbientCache:
             kind = mods[index].type if index >= 0 else "void"
             self._material_cache[modifier] = kind
         return kind
+
+
+def _ancestor_keys(keys, depth, coords) -> np.ndarray:
+    """The keys of the nodes themselves and of every node above them up to the root."""
+    found = [keys]
+    d, c = depth.copy(), coords.copy()
+    while (d > 0).any():
+        up = d > 0
+        d, c = d[up] - 1, c[up] >> 1
+        found.append(_node_key(d, c[:, 0], c[:, 1], c[:, 2]))
+    return np.concatenate(found)
+
+
+def _sorted_union(sorted_unique: np.ndarray, more: np.ndarray) -> np.ndarray:
+    """A sorted array of distinct keys with ``more`` merged in (without sorting it again)."""
+    more = np.sort(more)
+    more = more[_run_starts(more)]
+    if not len(sorted_unique):
+        return more
+    at = np.searchsorted(sorted_unique, more)
+    present = (at < len(sorted_unique)) & \
+        (sorted_unique[np.minimum(at, len(sorted_unique) - 1)] == more)
+    return np.insert(sorted_unique, at[~present], more[~present])
 
 
 def _run_starts(sorted_keys: np.ndarray) -> np.ndarray:
