@@ -344,6 +344,33 @@ def test_index_grown_in_batches_equals_index_built_at_once():
     np.testing.assert_array_equal(a[1], b[1])
 
 
+def test_combine_kernel_matches_numpy_reference():
+    """The compiled bottom-up sums (cache_kernels.combine) give the numpy reference's values
+    bit for bit, on queries that visit many nodes of many depths."""
+    scene = compile_scene(read_scene_text("void plastic w 0 0 5 .5 .5 .5 0 0\n"
+                                          "w sphere s 0 0 4 0 0 0 3\n", "t.rad"))
+    params = RenderParams.for_rtrace()
+    params.ambient_accuracy, params.ambient_resolution = 0.2, 256   # big nodes: early returns
+    cache = AmbientCache(scene, params)
+    rng = np.random.default_rng(2)
+    records = random_records(cache, rng, 2000, 3.0)
+    cache.add_records(records)
+    cache._build_index()
+    near = rng.integers(0, 2000, 3000)
+    points = np.vstack([records.position[near] + rng.normal(0, 0.02, (3000, 3)),
+                        rng.uniform(-3.5, 3.5, (500, 3))])
+    normals = np.vstack([records.normal[near], np.tile([0.0, 0.0, 1.0], (500, 1))])
+    ctx = context("void plastic w 0 0 5 .5 .5 .5 0 0\nw sphere s 0 0 4 0 0 0 3\n")
+    pairs = cache._visited_nodes(points)
+    own_w, own_c = cache._own_sums(ctx, pairs, points, normals, normals, np.ones(3500), 0)
+    assert len(pairs) > 4 and sum(int((w > 0).sum()) for w in own_w) > 1000
+    compiled = cache._combine(pairs, own_w, own_c, len(points))
+    reference = cache._combine_numpy(pairs, own_w, own_c, len(points))
+    assert (reference[1] > 0).sum() > 1000
+    np.testing.assert_array_equal(compiled[0], reference[0])
+    np.testing.assert_array_equal(compiled[1], reference[1])
+
+
 def test_node_search_kernel_matches_numpy_reference():
     """The compiled node search (cache_kernels) visits the same (query, node) pairs in the
     same order as the array version, for records of many sizes in one sphere's cube."""

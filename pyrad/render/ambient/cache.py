@@ -348,7 +348,20 @@ class AmbientCache:
         return weight, value
 
     def _combine(self, pairs, own_w, own_c, n):
-        """Bottom-up sums over each query's visited nodes with Radiance's early return."""
+        """Bottom-up sums over each query's visited nodes with Radiance's early return: the
+        compiled kernel (cache_kernels.combine), with USE_KERNELS off the numpy reference."""
+        if not USE_KERNELS:
+            return self._combine_numpy(pairs, own_w, own_c, n)
+        from pyrad.render.ambient import cache_kernels
+        depth_start = np.cumsum([0] + [len(q) for q, _ in pairs]).astype(np.int64)
+        return cache_kernels.combine(
+            np.concatenate([q for q, _ in pairs]).astype(np.int64),
+            np.concatenate([keys for _, keys in pairs]).astype(np.int64),
+            np.concatenate(own_w), np.concatenate(own_c), depth_start, float(self.size),
+            float(self.accuracy), float(self.minarad), n)
+
+    def _combine_numpy(self, pairs, own_w, own_c, n):
+        """_combine over numpy arrays, one depth at a time."""
         kid_w = [np.zeros(len(q)) for q, _ in pairs]
         kid_c = [np.zeros((len(q), 3)) for q, _ in pairs]
         total_w = total_c = None

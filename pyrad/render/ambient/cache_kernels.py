@@ -1,5 +1,6 @@
 """Compiled (numba) kernels of the irradiance cache: the node search
-(AmbientCache._visited_nodes) and the (record, query) pair tests (AmbientCache._pair_weights).
+(AmbientCache._visited_nodes), the (record, query) pair tests (AmbientCache._pair_weights) and
+the bottom-up sums over the visited nodes (AmbientCache._combine).
 
 The numpy node search (AmbientCache._visited_nodes_numpy) builds a (queries, 64, 3) array of
 candidate cells per tree depth, which at deep -ab levels (hundreds of thousands of queries per
@@ -8,7 +9,9 @@ same order (query, then offsets dx, dy, dz from -2 to 1) with the same arithmeti
 give identical (query, node key) lists. The numpy pair tests (_pair_weights_numpy) make a
 dozen (pairs, 3) temporaries for millions of pairs: profiled at -ab 2, over 80% of a render
 went to them; the kernel takes each pair through the tests once and stops at the first that
-fails. tests/test_ambient.py checks both kernels against their references.
+fails. The numpy sums find each pair's parent pair by sorting and searching the pair lists of
+every depth, 10% of an 800x800 IBL render's main process; the kernel walks each query's
+pairs in order. tests/test_ambient.py checks the kernels against their references.
 
 Imported on first use; the kernels compile on first call (cached on disk).
 """
@@ -138,3 +141,62 @@ def pair_weights(ridx, qi, point, ron, rn, ray_weight, level, maxangle, min_behi
         for c in range(3):
             value[k, c] = r_value[r, c] * (ext * hat)
     return weight, value, leaky, angle
+
+
+@njit(**JIT)
+def _parent_key(key, depth):
+    """The key of the node one level up (at ``depth``) from a node key one level deeper."""
+    mask = (np.int64(1) << 19) - 1
+    ix = (key >> 38) & mask
+    iy = (key >> 19) & mask
+    iz = key & mask
+    if depth == 0:
+        return np.int64(0)
+    return (np.int64(depth) << 57) | ((ix >> 1) << 38) | ((iy >> 1) << 19) | (iz >> 1)
+
+
+@njit(**JIT)
+def combine(q, keys, own_w, own_c, depth_start, size, accuracy, minarad, n):
+    """AmbientCache._combine_numpy over the visited pairs of every depth concatenated
+    (depth d's pairs at depth_start[d]:depth_start[d+1], each depth's in query, then key,
+    order): bottom-up, a pair's total (its children's sum, plus its node's own records unless
+    the children already weigh 0.05 and are not too small) is added to its parent pair, in
+    pair order like the reference's bincount, so both give the same sums bit for bit.
+    Returns the (n,3) colour and (n,) weight sums of the root pairs' queries."""
+    m = q.shape[0]
+    kid_w = np.zeros(m)
+    kid_c = np.zeros((m, 3))
+    wsum = np.zeros(n)
+    acol = np.zeros((n, 3))
+    depths = depth_start.shape[0] - 1
+    for depth in range(depths - 1, -1, -1):
+        small = size / (1 << (depth + 1)) * accuracy > minarad
+        lo, hi = depth_start[depth], depth_start[depth + 1]
+        up_hi = depth_start[depth]
+        first = depth_start[depth - 1] if depth > 0 else 0    # a query's first pair one up
+        for i in range(lo, hi):
+            skip = small and kid_w[i] >= 0.05
+            total_w = kid_w[i] + (0.0 if skip else own_w[i])
+            t0 = kid_c[i, 0] + (0.0 if skip else own_c[i, 0])
+            t1 = kid_c[i, 1] + (0.0 if skip else own_c[i, 1])
+            t2 = kid_c[i, 2] + (0.0 if skip else own_c[i, 2])
+            if depth == 0:
+                wsum[q[i]] = total_w
+                acol[q[i], 0] = t0
+                acol[q[i], 1] = t1
+                acol[q[i], 2] = t2
+                continue
+            while first < up_hi and q[first] < q[i]:     # queries come in order
+                first += 1
+            last = first
+            while last < up_hi and q[last] == q[i]:
+                last += 1
+            parent = _parent_key(keys[i], depth - 1)
+            j = first + np.searchsorted(keys[first:last], parent)
+            if j >= last or keys[j] != parent:
+                continue        # cannot happen: a visited node's parent is visited too
+            kid_w[j] += total_w
+            kid_c[j, 0] += t0
+            kid_c[j, 1] += t1
+            kid_c[j, 2] += t2
+    return acol, wsum
