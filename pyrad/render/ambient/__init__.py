@@ -39,6 +39,7 @@ from pyrad.render.ambient.sampling import MINADIV, pbright, sample_hemispheres
 
 FTINY = 1e-6
 MAX_ROUNDS = 40
+NEARLY_ALL = 0.9    # a round whose spread picks this share of the pending rows takes them all
 MAX_SAMPLE_RAYS = 1 << 19   # first sample rays traced at once (bounds memory): 4096 x -ad 128
 
 
@@ -186,6 +187,10 @@ class AmbientEngine:
                 break
             chosen = pending if cell <= finest else pending[
                 self._spread(shading.point[pending], normal[pending], cell)]
+            if len(chosen) >= NEARLY_ALL * len(pending):
+                # the few rows left would cost a round of their own, whose fixed cost (a
+                # work list of a dozen steps) is that of hundreds of records in this one
+                chosen = pending
             for first in range(0, len(chosen), self._chunk):   # bounded memory
                 part = chosen[first:first + self._chunk]
                 made, made_ok = self._make_records(shading.subset(part), coef[part],
