@@ -85,7 +85,6 @@ class AmbientCache:
         self.records = AmbientRecords.empty()
         self.log_sum = 0.0          # Radiance's avsum: sum of log record brightness
         self.log_count = 0          # navsum
-        self._index_dirty = True
         self._material_cache: dict[int, str] = {}
         # the node index (_build_index): records sorted by node, the tree's node keys
         self._indexed = 0
@@ -108,7 +107,6 @@ class AmbientCache:
         good = b > FTINY
         self.log_sum += float(np.log(b[good]).sum())
         self.log_count += int(good.sum())
-        self._index_dirty = True
 
     def all_records(self) -> AmbientRecords:
         return self.records
@@ -144,7 +142,6 @@ class AmbientCache:
         rec = self.records
         done = self._indexed
         if done == len(rec):
-            self._index_dirty = False
             return
         new = rec.subset(slice(done, None))
         depth = self._record_depth(new.radius[:, 1])
@@ -164,7 +161,6 @@ class AmbientCache:
         self._tree_keys = _sorted_union(self._tree_keys, _ancestor_keys(keys, depth, coords))
         self._max_depth = max(self._max_depth, int(depth.max()))
         self._indexed = len(rec)
-        self._index_dirty = False
 
     # ----- lookup ------------------------------------------------------------------------------
 
@@ -177,8 +173,7 @@ class AmbientCache:
         acol = np.zeros((n, 3))
         if n == 0 or not len(self.records):
             return acol, wsum
-        if self._index_dirty:
-            self._build_index()
+        self._build_index()
         if n > LOOKUP_CHUNK:                        # bounded memory: (n,64,3) candidates
             for first in range(0, n, LOOKUP_CHUNK):
                 part = slice(first, first + LOOKUP_CHUNK)
