@@ -171,8 +171,7 @@ def combine(q, keys, own_w, own_c, depth_start, size, accuracy, minarad, n):
     depths = depth_start.shape[0] - 1
     for depth in range(depths - 1, -1, -1):
         small = size / (1 << (depth + 1)) * accuracy > minarad
-        lo, hi = depth_start[depth], depth_start[depth + 1]
-        up_hi = depth_start[depth]
+        lo, hi = depth_start[depth], depth_start[depth + 1]     # one level up ends at lo
         first = depth_start[depth - 1] if depth > 0 else 0    # a query's first pair one up
         for i in range(lo, hi):
             skip = small and kid_w[i] >= 0.05
@@ -186,10 +185,10 @@ def combine(q, keys, own_w, own_c, depth_start, size, accuracy, minarad, n):
                 acol[q[i], 1] = t1
                 acol[q[i], 2] = t2
                 continue
-            while first < up_hi and q[first] < q[i]:     # queries come in order
+            while first < lo and q[first] < q[i]:     # queries come in order
                 first += 1
             last = first
-            while last < up_hi and q[last] == q[i]:
+            while last < lo and q[last] == q[i]:
                 last += 1
             parent = _parent_key(keys[i], depth - 1)
             j = first + np.searchsorted(keys[first:last], parent)
