@@ -331,6 +331,7 @@ def test_compiled_traversal_is_identical_to_numpy(s, ns, nc, nr):
     o, d = rays_toward(rng, np.zeros(3), 10, n=400, distance=25)
     o[:100] = rng.uniform(-10, 10, (100, 3))
     d[:10] = [0, 0, 1.0]                         # axis-parallel: infinite slab inverses
+    d[10:20] = [-0.0, -1.0, -0.0]               # ... of both signs (1/-0 is -inf)
     tmin = np.full(len(o), FTINY)
     tmax = np.where(rng.random(len(o)) < 0.3, rng.uniform(0, 30, len(o)), np.inf)
     ref = index.nearest(o, d, tmin, tmax)

@@ -9,8 +9,9 @@ time. -aw is the exception: its default value averages the records the cache hol
 
 The picture must not depend on the number of workers, so whenever the hemispheres could go to
 workers they are sampled the same way, workers or not: each batch of records is cut into
-chunks by its size alone (``pixel_farm.chunk_bounds``), chunk k numbered in the order the
-engine makes them is sampled with the random stream (seed, k, 3) and the light sources'
+chunks by its size alone (as many as ``pixel_farm.chunk_bounds`` makes; of P chunks, chunk j
+takes records j, j + P, j + 2P, ...), chunk k numbered in the order the engine makes them is
+sampled with the random stream (seed, k, 3) and the light sources'
 shadow-test statistics (-dc) started afresh, and in this process the render's own generator,
 statistics and ambient level are put back afterwards.
 """
@@ -51,7 +52,8 @@ class HemisphereRequest:
     maxarad: float
     scene_size: float
 
-    def subset(self, part: slice) -> "HemisphereRequest":
+    def subset(self, part) -> "HemisphereRequest":
+        """The requests of the rows ``part`` (a slice or an index array)."""
         return HemisphereRequest(self.shading.subset(part),
                                  self.normal[part], self.rcol[part], self.weight[part],
                                  self.level, self.minarad, self.maxarad, self.scene_size)
@@ -95,9 +97,15 @@ class RecordSampler:
     def __call__(self, request: HemisphereRequest) -> HemisphereResult:
         if not self.chunked:
             return sample_records(self.ctx, request)
-        bounds = chunk_bounds(len(request.normal), RECORDS_PER_CHUNK, MIN_RECORDS_PER_CHUNK)
-        tasks = [(self.next_chunk + k, request.subset(slice(a, b)))
-                 for k, (a, b) in enumerate(zip(bounds[:-1], bounds[1:]))]
+        n = len(request.normal)
+        pieces = len(chunk_bounds(n, RECORDS_PER_CHUNK, MIN_RECORDS_PER_CHUNK)) - 1
+        # Chunk k takes every pieces-th record from k, not a run of neighbours: records
+        # come in picture order, and a run of them can all see the glass (deep specular
+        # paths, several times the cost of the next run): measured at IBL 400x400, one
+        # worker was busy 17.6 s and the other 9.6 s with runs.
+        rows = [np.arange(k, n, pieces) for k in range(pieces)]
+        tasks = [(self.next_chunk + k, request.subset(part) if pieces > 1 else request)
+                 for k, part in enumerate(rows)]
         self.next_chunk += len(tasks)
         if self.farm is not None:
             parts = [answer[0] for answer in
@@ -105,11 +113,18 @@ class RecordSampler:
         else:
             seed = self.ctx.params.seed
             parts = [sample_chunk(self.ctx, seed, index, part) for index, part in tasks]
-        return join_results(parts)
+        return join_results(parts, rows)
 
 
-def join_results(parts: list[HemisphereResult]) -> HemisphereResult:
+def join_results(parts: list[HemisphereResult], rows: list[np.ndarray]) -> HemisphereResult:
+    """The chunks' results put back in the order of the rows they were given."""
     if len(parts) == 1:
         return parts[0]
-    return HemisphereResult(*(np.concatenate([getattr(p, name) for p in parts])
-                              for name in HemisphereResult.__dataclass_fields__))
+    order = np.concatenate(rows)
+
+    def joined(name):
+        values = np.concatenate([getattr(p, name) for p in parts])
+        out = np.empty_like(values)
+        out[order] = values
+        return out
+    return HemisphereResult(*(joined(name) for name in HemisphereResult.__dataclass_fields__))
