@@ -3,11 +3,13 @@ Radiance's rtrace as the oracle, cache against no cache, determinism."""
 
 from __future__ import annotations
 
+import io
 import math
 
 import numpy as np
 import pytest
 
+from pyrad.image import read_picture
 from pyrad.render.ambient.cache import AmbientCache, radius_limits
 from pyrad.render.ambient.records import AmbientRecords
 from pyrad.render.ambient.sampling import division_differences, square_to_disk
@@ -16,6 +18,8 @@ from pyrad.render.params import RenderParams
 from pyrad.render.rays import RayBatch
 from pyrad.scene.compile import compile_scene
 from pyrad.scene.reader import read_scene_text
+
+from conftest import run_pyrad
 
 SKY_PLANE = """
 void glow sky 0 0 4 1 1 1 0
@@ -90,6 +94,34 @@ def test_sky_plane_with_grey_occluder_analytic():
     value = ctx.trace(RayBatch.primary(origin, [[0.0, 0.0, -1.0]]))[0, 0]
     # one bounce: the wall is seen only by its direct (-av 0) light: none, so 0.5 x 0.5
     assert value == pytest.approx(0.25, rel=0.03)
+
+
+# A 45-degree mirror (metal of specularity 1: no Fresnel term) high above the sky plane: the parallel view looking at it sees the floor
+# below; the mirror is too small (0.002 sr from the floor) to shade it measurably.
+MIRROR_ABOVE = """
+void metal silver 0 0 5 .8 .8 .8 1 0
+silver polygon tilted 0 0 12  -2 11 49  2 11 49  2 9 51  -2 9 51
+"""
+
+
+@pytest.mark.parametrize("view, expected", [
+    ("-vp 0 0 5 -vd 0 0 -1 -vu 0 1 0", 0.5),      # the floor: rho L
+    ("-vp 0 0 50 -vd 0 1 0 -vu 0 0 1", 0.4),      # the floor in the mirror: 0.8 rho L
+])
+def test_rpict_adds_the_deferred_ambient_light_to_its_pixels(tmp_path, view, expected):
+    """rpict with a cache at -ab 1 traces its pixels without their ambient light and adds
+    it afterwards (pyrad.render.ambient.deferred): the light reaches the right pixels, times
+    the coefficient of the path that found the diffuse hit."""
+    (tmp_path / "scene.rad").write_text(SKY_PLANE + MIRROR_ABOVE)
+    octree = run_pyrad("oconv", "scene.rad", cwd=tmp_path, check=True).stdout
+    (tmp_path / "scene.oct").write_bytes(octree)
+    # 64 x 64 at -ps 1: one request of 4096 samples, traced as two chunks
+    done = run_pyrad("rpict", "-vtl", *view.split(), "-vh", "1", "-vv", "1", "-x", "64",
+                     "-y", "64", "-ps", "1", "-ab", "1", "-aa", "0.1", "-ad", "512", "-as", "0",
+                     "-ar", "64", "scene.oct", cwd=tmp_path, check=True)
+    rgb, _ = read_picture(io.BytesIO(done.stdout))
+    assert rgb.shape == (64, 64, 3)
+    assert np.allclose(rgb, expected, rtol=0.01)
 
 
 @pytest.mark.parametrize("bounces", [1, 2, pytest.param(3, marks=pytest.mark.slow)])

@@ -104,7 +104,8 @@ def tutorial_octree(tmp_path_factory):
     ["-ps", "1"],
     ["-ps", "4", "-pt", "0.05"],
     ["-ps", "1", "-ab", "1", "-aa", "0", "-ad", "16", "-as", "0"],
-    # a cache: the pixels stay in one process, the records' hemispheres go to the workers
+    # a cache: it stays in one process; the records' hemispheres go to the workers, and the
+    # pixels, whose ambient light the cache's process adds (pyrad.render.ambient.deferred)
     ["-ps", "2", "-ab", "1", "-aa", "0.15", "-ad", "32", "-as", "8", "-ar", "16"],
 ])
 def test_same_seed_same_picture_whatever_the_number_of_processes(tutorial_octree, tmp_path,
@@ -121,7 +122,7 @@ def test_same_seed_same_picture_whatever_the_number_of_processes(tutorial_octree
         if processes > 1:
             cached = "-aa" in options and options[options.index("-aa") + 1] != "0"
             assert ("tasks: hemispheres" in err) == cached, err
-            assert ("tasks: pixels" in err) == (not cached), err
+            assert "tasks: pixels" in err, err     # with a cache: their ambient light deferred
         pictures.append(read_picture(tmp_path / f"p{processes}.hdr")[0])
         distances.append(zfile.read_bytes())
     assert pictures[0].shape[0] * pictures[0].shape[1] >= MIN_PARALLEL_PIXELS

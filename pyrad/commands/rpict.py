@@ -35,6 +35,7 @@ from pyrad.image.rgbe import encode_scanlines, float_to_rgbe
 from pyrad.render.options_help import (RENDER_NOT_SUPPORTED, RENDER_OPTIONS_HELP,
                                       VIEW_OPTIONS_HELP)
 from pyrad.render.picture_sampler import PixelTracer, render_rows
+from pyrad.render.ambient.deferred import DeferredAmbientSampler, defers_ambient
 from pyrad.render.pixel_farm import ChunkTracer, LocalFarm, start_farm
 from pyrad.render.rpict_options import MAXDIV, RpictOptions, parse_rpict_args
 from pyrad.render.srcdraw import source_drawer
@@ -196,8 +197,8 @@ class Rpict:
         ctx = RenderContext(scene, self.opts.params.copy())
         farm = start_farm(lambda: self.chunk_tracer(ctx.for_worker_process(), view, hres, vres),
                           ctx.params, hres * vres, prepare=ctx.tracer.load_kernels)
-        if farm is not None and not farm.traces_pixels:
-            ctx.record_farm = farm      # the ambient records' hemispheres (pixels stay here)
+        if farm is not None and defers_ambient(ctx.params):
+            ctx.record_farm = farm      # the ambient records' hemispheres too
         try:
             yield ctx, farm
         finally:
@@ -208,7 +209,8 @@ class Rpict:
         opts = self.opts
         pixels = PixelTracer(ctx, view.prepared(), hres, vres, opts.pixel_jitter,
                              want_distance=opts.zfile is not None, warn=warn)
-        return ChunkTracer(ctx, pixels, opts.params.seed)
+        return ChunkTracer(ctx, pixels, opts.params.seed,
+                           defer_ambient=defers_ambient(ctx.params))
 
     def blocks(self, ctx, view: View, hres: int, vres: int, first_row: int = 0,
                farm: LocalFarm | None = None):
@@ -219,8 +221,10 @@ class Rpict:
         spacing are painted in (pyrad.render.srcdraw; nothing with -dv-)."""
         opts = self.opts
         want_distance = opts.zfile is not None
-        sample = farm if farm is not None and farm.traces_pixels else \
-            LocalFarm(self.chunk_tracer(ctx, view, hres, vres))
+        local = self.chunk_tracer(ctx, view, hres, vres)
+        sample = farm if farm is not None else LocalFarm(local)
+        if defers_ambient(ctx.params):        # the pixels' ambient light computed here
+            sample = DeferredAmbientSampler(ctx, sample, local.pixels)
         drawer = source_drawer(ctx, view.prepared(), hres, vres, opts.pixel_sample, first_row)
         for block in render_rows(sample, hres, vres, opts.pixel_sample, opts.pixel_threshold,
                                  want_distance, first_row):

@@ -73,23 +73,29 @@ class PixelTracer:
         self._warned = False
 
     def __call__(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        rgb, distance = self.trace(x, y)
+        return self.finite(rgb), distance
+
+    def trace(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(rgb (N,3), distance (N,)) of the samples, non-finite values not yet replaced.
+        The primary rays' slots are the samples' rows (terms deferred to later, such as the
+        ambient light of pyrad.render.ambient.deferred, are added to the right pixel)."""
         n = len(x)
         self.samples += n
-        rgb = np.zeros((n, 3))
         distance = np.zeros(n)
         if n == 0:
-            return rgb, distance
+            return np.zeros((0, 3)), distance
         hpos = (x + self._offsets(n)) / self.hres
         vpos = (y + self._offsets(n)) / self.vres
         origins, directions, maxdist = self.view.rays(hpos, vpos)
         inside = maxdist >= -FTINY
-        if not inside.all():
-            origins, directions, maxdist = origins[inside], directions[inside], maxdist[inside]
-        batch = RayBatch.primary(origins, directions, tmax=maxdist)
-        values = self.ctx.trace(batch, slots=len(batch))
-        rgb[inside] = self._finite(values)
+        rows = np.flatnonzero(inside)
+        if len(rows) < n:
+            origins, directions, maxdist = origins[rows], directions[rows], maxdist[rows]
+        batch = RayBatch.primary(origins, directions, tmax=maxdist, slot=rows)
+        rgb = self.ctx.trace(batch, slots=n)
         if self.want_distance:
-            distance[inside] = self._first_hit_distance(origins, directions, batch.tmax)
+            distance[rows] = self._first_hit_distance(origins, directions, batch.tmax)
         return rgb, distance
 
     def _offsets(self, n: int) -> np.ndarray:
@@ -101,7 +107,7 @@ class PixelTracer:
         hits = self.ctx.tracer.nearest(origins, directions, tmax)
         return np.where(hits.hit, hits.t, FHUGE)
 
-    def _finite(self, values: np.ndarray) -> np.ndarray:
+    def finite(self, values: np.ndarray) -> np.ndarray:
         bad = ~np.isfinite(values)
         if bad.any():
             if not self._warned and self.warn is not None:

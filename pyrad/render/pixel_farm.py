@@ -15,10 +15,11 @@ shadow-test statistics (-dc) start afresh with each chunk. A chunk traced here a
 chunk traced by a worker give the same numbers.
 
 With a shared ambient cache (-ab with -aa > 0) every value depends on the records made
-before it, in one cache, which a worker's cache would not be: the pixels stay in this process.
+before it, in one cache, which a worker's cache would not be: the cache stays in this process.
 When the records' hemisphere rays cannot reach the cache themselves (-ab 1, no -aw; most of
-such a render's time), the workers sample those hemispheres instead
-(pyrad.render.ambient.record_farm says how that too stays independent of the workers).
+such a render's time), the workers sample those hemispheres, and trace the pixels without
+their ambient light, which this process adds (pyrad.render.ambient.record_farm and
+pyrad.render.ambient.deferred say how that too stays independent of the workers).
 
 When everything stays in this process (``start_farm``):
   * a shared ambient cache whose records' hemispheres use it too (-ab 2 and more, or -aw);
@@ -89,10 +90,13 @@ class ChunkTracer:
     with random streams seeded by (seed, k); ``run("hemispheres", k, request)`` samples chunk k
     of new ambient records' hemispheres (pyrad.render.ambient.record_farm)."""
 
-    def __init__(self, ctx, pixels, seed: int):
+    def __init__(self, ctx, pixels, seed: int, defer_ambient: bool = False):
         self.ctx = ctx
         self.pixels = pixels            # a PixelTracer: (x, y) -> (rgb, distance)
         self.seed = int(seed)
+        # pixels answered as (rgb, distance, ambient requests) without their ambient light
+        # (pyrad.render.ambient.deferred)
+        self.defer_ambient = defer_ambient
 
     def run(self, kind: str, index: int, args) -> tuple[tuple, int]:
         """(the task's answer, the rays it traced)."""
@@ -110,6 +114,9 @@ class ChunkTracer:
         self.ctx.rng = np.random.default_rng([self.seed, index, 1])
         self.pixels.rng = np.random.default_rng([self.seed, index, 2])
         self.ctx.sources.reset_statistics()
+        if self.defer_ambient:
+            from pyrad.render.ambient.deferred import trace_deferred
+            return trace_deferred(self.ctx, self.pixels, x, y)
         return self.pixels(x, y)
 
 
@@ -128,7 +135,6 @@ class LocalFarm:
     """The tasks done here, in order, when they are collected."""
 
     workers = 1
-    traces_pixels = True
 
     def __init__(self, jobs: ChunkTracer):
         self.jobs = jobs
@@ -327,8 +333,7 @@ def start_farm(make_chunk_tracer: Callable[[], ChunkTracer], params, pixels: int
                prepare: Callable[[], None] = lambda: None) -> LocalFarm | None:
     """Worker processes for a picture of ``pixels`` pixels, or None when it is rendered in
     this process (see the module text for when). ``prepare()`` runs before the fork when
-    there will be workers (loading what they would each load otherwise). The farm's
-    ``traces_pixels`` is False when it is there for ambient records' hemispheres only."""
+    there will be workers (loading what they would each load otherwise)."""
     from pyrad.render.ambient.record_farm import hemispheres_leave_cache_alone
     workers = worker_count()
     shared = shares_ambient_cache(params)
@@ -338,6 +343,4 @@ def start_farm(make_chunk_tracer: Callable[[], ChunkTracer], params, pixels: int
     prepare()
     if not fork_is_safe():
         return None
-    farm = ProcessFarm(make_chunk_tracer, workers)
-    farm.traces_pixels = not shared
-    return farm
+    return ProcessFarm(make_chunk_tracer, workers)

@@ -52,6 +52,9 @@ class AmbientEngine:
         self.ambient_file = attach_ambient_file(ctx, self.cache)
         self.level = 0                  # Radiance's static rdepth in multambient
         self.gathered = True            # requests of a work list computed together
+        # a list while pixels are traced without their ambient light: the gathered requests
+        # are kept there, to be computed elsewhere (pyrad.render.ambient.deferred)
+        self.deferred: list | None = None
         self._listed = None
         # new records' hemispheres: by rpict's workers when it has them (ctx.record_farm)
         self.sample_records = RecordSampler(ctx, ctx.record_farm)
@@ -271,6 +274,9 @@ class _GatheredRequests:
         coef = np.concatenate([p[1] for p in self.parts])
         normal = np.concatenate([p[2] for p in self.parts])
         self.parts = []
+        if self.engine.deferred is not None:
+            self.engine.deferred.append((shading, coef, normal))
+            return
         self.engine.ctx.add(shading, self.engine.compute(shading, coef, normal))
 
 

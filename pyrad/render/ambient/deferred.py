@@ -1,0 +1,95 @@
+"""rpict's pixels traced without their ambient light, which this process then adds.
+
+With -ab 1 and the irradiance cache (the tutorial's image-based lighting) the records'
+hemispheres go to worker processes (pyrad.render.ambient.record_farm), but the cache and every
+lookup in it stay in this process: each value depends on the records made before it. The
+pixels' own rays (eye rays, the glass and mirror paths they start, their light source tests)
+need no cache until the very end of their work list, where the diffuse hits they reached ask
+for their ambient light all together (pyrad.render.ambient._GatheredRequests). So the workers
+trace the pixels and keep those requests instead of computing them (AmbientEngine.deferred);
+this process computes the requests of all the chunks of a sampler's request at once and adds
+their light to the pixels. Before, the pixels were traced here while the workers waited.
+
+The same is done without workers (a LocalFarm), so the picture does not depend on their
+number: each pixel chunk has its random streams (pyrad.render.pixel_farm), and the ambient
+calculation of a request runs with the stream (seed, its first chunk, STREAM).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pyrad.render.ambient.record_farm import hemispheres_leave_cache_alone
+
+STREAM = 4          # random streams (seed, k, 4): apart from pixels' 1, 2 and records' 3
+
+
+def defers_ambient(params) -> bool:
+    """Whether rpict's pixels are traced with their ambient requests deferred: a shared
+    cache (-ab with -aa > 0) whose records' hemispheres leave it alone (-ab 1, no -aw)."""
+    return (params.ambient_bounces != 0 and params.ambient_accuracy > 0
+            and hemispheres_leave_cache_alone(params))
+
+
+def trace_deferred(ctx, pixels, x: np.ndarray, y: np.ndarray):
+    """A chunk of pixel samples traced by ``pixels`` (a PixelTracer) with the ambient
+    requests kept: (rgb without their light, distance, requests), requests None or
+    (shading, coef, normal) whose rays' slots are the samples' rows."""
+    from pyrad.render.ambient import concatenate_shading
+    engine = ctx.ambient
+    engine.deferred = []
+    try:
+        rgb, distance = pixels.trace(x, y)
+        parts = engine.deferred
+    finally:
+        engine.deferred = None
+    if not parts:
+        return rgb, distance, None
+    shading = concatenate_shading([p[0] for p in parts])
+    return (rgb, distance, (shading, np.concatenate([p[1] for p in parts]),
+                            np.concatenate([p[2] for p in parts])))
+
+
+class DeferredAmbientSampler:
+    """render_rows' sampler: pixel chunks traced by ``farm`` with their ambient requests
+    deferred (ChunkTracer with defer_ambient), the requests computed here with ``ctx``'s
+    cache, the non-finite values replaced by ``pixels`` (a PixelTracer) at the end."""
+
+    def __init__(self, ctx, farm, pixels):
+        self.ctx, self.farm, self.pixels = ctx, farm, pixels
+
+    def submit(self, x: np.ndarray, y: np.ndarray):
+        return self.farm.submit(x, y)
+
+    def collect(self, ticket) -> tuple[np.ndarray, np.ndarray]:
+        answers = self.farm.collect_tasks(ticket)
+        rgb = np.concatenate([a[0] for a in answers])
+        distance = np.concatenate([a[1] for a in answers])
+        offset, requests, rows = 0, [], []
+        for chunk_rgb, _, request in answers:
+            if request is not None:
+                requests.append(request)
+                rows.append(request[0].rays.slot + offset)  # the chunk's rows -> the request's
+            offset += len(chunk_rgb)
+        if requests:
+            self._add_ambient(rgb, requests, np.concatenate(rows), ticket.tasks[0][0])
+        return self.pixels.finite(rgb), distance
+
+    def __call__(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.collect(self.submit(x, y))
+
+    def _add_ambient(self, rgb: np.ndarray, requests, rows: np.ndarray,
+                     first_chunk: int) -> None:
+        from pyrad.render.ambient import concatenate_shading
+        from pyrad.render.integrator import add_to_slots
+        shading = concatenate_shading([r[0] for r in requests])
+        coef = np.concatenate([r[1] for r in requests])
+        normal = np.concatenate([r[2] for r in requests])
+        ctx = self.ctx
+        saved = ctx.rng
+        ctx.rng = np.random.default_rng([int(ctx.params.seed), first_chunk, STREAM])
+        try:
+            value = ctx.ambient.compute(shading, coef, normal)
+        finally:
+            ctx.rng = saved
+        add_to_slots(rgb, rows, shading.rays.coef * value)
