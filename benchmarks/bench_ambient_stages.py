@@ -5,7 +5,8 @@
 Stages the tutorial's IBL scene (scenes/scene_ibl.rad) lit by an overcast-sky probe that
 Radiance renders (gensky -c, rpict -vta, pflip, as `pyrad demo` makes its probe), then renders
 it in this process with pyrad's rpict at the tutorial's ambient settings and prints the wall
-seconds of the ambient stages (lookups, record making, sample tracing and shading, Hessian
+seconds of the ambient stages (the gathered requests computed at the end of a work list, or
+with -ab 1 after the pixels, lookups, record making, sample tracing and shading, Hessian
 analysis), the counts that explain them (flushes of gathered requests, record batches, sample
 batches, rays, records) and Radiance's rpict wall time on the same scene and settings.
 (benchmarks/bench_ambient.py is the end-to-end comparison with error measures.)
@@ -89,9 +90,10 @@ def main() -> int:
         [sys.executable, "-m", "pyrad", "oconv", "scene.rad"], check=True,
         capture_output=True).stdout)
     from pyrad.render import ambient
-    from pyrad.render.ambient import cache, sampling
+    from pyrad.render.ambient import cache, deferred, sampling
     times, counts = collections.Counter(), collections.Counter()
     timed(ambient._GatheredRequests, "flush", times, counts)
+    timed(deferred.DeferredAmbientSampler, "_add_ambient", times, counts)
     timed(ambient.AmbientEngine, "_make_records", times, counts)
     timed(cache.AmbientCache, "lookup", times, counts)
     timed(sampling, "trace_samples", times, counts)
@@ -119,7 +121,8 @@ def main() -> int:
     radiance = time.perf_counter() - start
     print(f"{opts.size}x{opts.size} -ab {opts.ab} {SETTINGS}")
     print(f"pyrad rpict {total:.1f} s wall in this process; Radiance rpict {radiance:.1f} s")
-    for name in ("flush", "lookup", "_make_records", "trace_samples", "_analyse"):
+    for name in ("flush", "_add_ambient", "lookup", "_make_records", "trace_samples",
+                 "_analyse"):
         print(f"  {name:15s} {times[name]:7.2f} s  {counts[name]:6d} calls")
     print(f"  records made {counts['records']}")
     print("  " + (rays[0] if rays else "(no ray count)"))

@@ -220,15 +220,8 @@ class Tracer:
         return origins, dirs, tmax
 
     def _run_chunks(self, work, n: int) -> None:
-        slices = [slice(i, min(i + CHUNK, n)) for i in range(0, n, CHUNK)]
-        # a query made from inside a worker (a callback tracing more rays) runs inline: waiting
-        # on the shared pool from one of its own threads could deadlock it
-        inside_worker = threading.current_thread().name.startswith(POOL_PREFIX)
-        if self.threads == 1 or len(slices) <= 1 or inside_worker:
-            for s in slices:
-                work(s)
-            return
-        list(_pool(self.threads).map(work, slices))
+        run_threaded(work, [slice(i, min(i + CHUNK, n)) for i in range(0, n, CHUNK)],
+                     self.threads)
 
     def _nearest_t(self, origins, dirs, tmax):
         """(t, kind, primitive) of the nearest hit of each ray of one chunk."""
@@ -374,6 +367,19 @@ def embree_started() -> bool:
 _POOLS: dict[int, concurrent.futures.ThreadPoolExecutor] = {}
 _POOLS_LOCK = threading.Lock()
 POOL_PREFIX = "pyrad-trace"
+
+
+def run_threaded(work, items: list, threads: int) -> None:
+    """work(item) for every item, on the shared pool of ``threads`` threads (for work that
+    releases the GIL: the compiled kernels). Called from one of the pool's own threads (a
+    callback tracing more rays) it runs inline: waiting on the pool from inside it could
+    deadlock it."""
+    inside_pool = threading.current_thread().name.startswith(POOL_PREFIX)
+    if threads == 1 or len(items) <= 1 or inside_pool:
+        for item in items:
+            work(item)
+        return
+    list(_pool(threads).map(work, items))
 
 
 def _pool(threads: int) -> concurrent.futures.ThreadPoolExecutor:

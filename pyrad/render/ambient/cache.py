@@ -26,6 +26,7 @@ The sums run bottom-up over the visited nodes of each query.
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 
@@ -36,6 +37,8 @@ MIN_ANGLE = 10.0 * math.pi / 180.0
 MAX_DEPTH = 19
 COS70_SQ = 0.1169778
 LOOKUP_CHUNK = 1 << 15   # query points searched at once
+PARALLEL_LOOKUP = 1024   # from this many query points, lookups use the tracer's threads
+_RAY_COUNT_LOCK = threading.Lock()
 USE_KERNELS = True       # compiled node search (cache_kernels); False: numpy reference
 TRANSPARENT_TYPES = {"glass", "dielectric", "interface", "trans", "trans2", "transfunc",
                      "transdata", "transpict", "mist"}
@@ -174,12 +177,26 @@ class AmbientCache:
         if n == 0 or not len(self.records):
             return acol, wsum
         self._build_index()
-        if n > LOOKUP_CHUNK:                        # bounded memory: (n,64,3) candidates
-            for first in range(0, n, LOOKUP_CHUNK):
-                part = slice(first, first + LOOKUP_CHUNK)
-                acol[part], wsum[part] = self.lookup(ctx, point[part], ron[part], rn[part],
-                                                     ray_weight[part], level)
+        threads = ctx.tracer.threads if n >= PARALLEL_LOOKUP else 1
+        if n > LOOKUP_CHUNK or threads > 1:
+            # in pieces: bounded memory ((n,64,3) candidates), and on the tracer's threads
+            # (the kernels release the GIL; each query's answer is its own, whatever piece
+            # it is in)
+            pieces = max(-(-n // LOOKUP_CHUNK), threads)
+            bounds = [n * k // pieces for k in range(pieces + 1)]
+
+            def piece(k):
+                part = slice(bounds[k], bounds[k + 1])
+                acol[part], wsum[part] = self._lookup_piece(ctx, point[part], ron[part],
+                                                            rn[part], ray_weight[part], level)
+            from pyrad.render.trace import run_threaded
+            run_threaded(piece, list(range(pieces)), threads)
             return acol, wsum
+        return self._lookup_piece(ctx, point, ron, rn, ray_weight, level)
+
+    def _lookup_piece(self, ctx, point, ron, rn, ray_weight, level):
+        """lookup() for at most LOOKUP_CHUNK points, the index built."""
+        n = len(point)
         pairs = self._visited_nodes(point)          # list per depth of (query, node key)
         own_w, own_c = self._own_sums(ctx, pairs, point, ron, rn, ray_weight, level)
         return self._combine(pairs, own_w, own_c, n)
@@ -442,7 +459,8 @@ class AmbientCache:
             if not len(todo):
                 break
             hits = ctx.tracer.nearest(origin[todo], direction[todo], remaining[todo])
-            ctx.ray_count += len(todo)
+            with _RAY_COUNT_LOCK:               # lookups run on several threads
+                ctx.ray_count += len(todo)
             hit = hits.hit
             if not hit.any():
                 break
