@@ -1,6 +1,6 @@
 """Benchmark: the ambient calculation, pyrad rpict against Radiance's rpict (a script, not a test).
 
-    python benchmarks/bench_ambient.py [--size 800] [--ref-size 128] [--profile]
+    python benchmarks/bench_ambient.py [--size 800] [--ref-size 128] [--repeat N] [--profile]
 
 The tutorial's IBL scene (scenes/scene_ibl.rad) lit by an overcast-sky angular-map probe that
 Radiance makes (tests/ibl_probe.py), rendered at the tutorial's settings
@@ -10,8 +10,11 @@ count), ambient records (the -af file each writes, counted from Radiance 6's rec
 peak resident memory (GNU time) and the error against a converged Radiance reference (no
 cache: -aa 0 -ad 1024 -as 0 -lw 1e-4 -ss 8, 3x supersampled, pfilt -1 -x /3 -y /3 -r 0.6, at
 --ref-size): the reference reduced by the oracle's pfilt -1 -r 1 -x 128 -y 128 -pa 1, each
-render by pfilt -1 -r 1 to exactly that size, then radcompare's rule (tests/picture_compare.py). --profile then runs pyrad's render once more
-under cProfile (at --profile-size) and prints its most expensive functions.
+render by pfilt -1 -r 1 to exactly that size, then radcompare's rule (tests/picture_compare.py).
+--repeat N renders with each engine N times, alternately, and gives the ratio of the median
+times (on a machine shared with other work the speed drifts by 10-20% within minutes).
+--profile then runs pyrad's render once more under cProfile (at --profile-size) and prints
+its most expensive functions.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import importlib.util
 import io
 import os
 import pstats
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -84,6 +88,20 @@ def profile_pyrad(work: Path, size: int, top: int = 25) -> str:
     return text.getvalue()
 
 
+def render_once(oracle, work: Path, name: str, command: list[str], octree: str, env,
+                size: int, ref_values) -> dict:
+    """One tutorial-settings render: seconds, peak, rays, records, rms and max error."""
+    ambfile = work / f"{name}.amb"
+    ambfile.unlink(missing_ok=True)
+    picture = work / f"{name}.hdr"
+    r = timed_render([*command, *tutorial_words(size, ambfile.name), octree], picture, work,
+                     env)
+    r["records"] = ibl.ambient_file_records(ambfile)
+    error = pc.compare_arrays(ref_values, reduce_like(oracle, picture, ref_values, work))
+    r["rms"], r["max"] = error.rms, error.max
+    return r
+
+
 def reduce_like(oracle, picture: Path, reference, work: Path):
     """The measure's reduction (pfilt -1 -r 1) of a picture to exactly the reduced reference's
     size: a picture of another resolution rounds the 128 reduction to another height
@@ -101,6 +119,9 @@ def main() -> None:
     parser.add_argument("--ref-size", type=int, default=128,
                         help="converged reference's final size (3x that is rendered)")
     parser.add_argument("--probe-size", type=int, default=ibl.PROBE_SIZE)
+    parser.add_argument("--repeat", type=int, default=1, help="render with each engine this "
+                        "many times, alternately (a machine shared with other work drifts in "
+                        "speed): medians and their ratio")
     parser.add_argument("--profile", action="store_true", help="profile pyrad's render")
     parser.add_argument("--profile-size", type=int, default=200)
     parser.add_argument("--keep", type=Path, help="work in this directory and keep it (a "
@@ -127,25 +148,30 @@ def main() -> None:
               f"{time.perf_counter() - started:.1f} s")
         ref_values = pc.reduce_picture(oracle, reference, work)
         print(f"rpict {' '.join(ibl.TUTORIAL)} -vf camera.vp -x {args.size} -y {args.size}")
-        print(f"{'':10}{'seconds':>9}{'rays':>12}{'rays/s':>10}{'records':>9}"
+        print(f"{'':12}{'seconds':>7}{'rays':>12}{'rays/s':>10}{'records':>9}"
               f"{'peak MiB':>10}{'RMS vs ref':>12}{'max':>8}")
-        results = {}
-        for name, command, octree, env in (
-                ("pyrad", [sys.executable, "-m", "pyrad", "rpict"], "pyrad.oct", None),
-                ("Radiance", [str(oracle.bindir / "rpict")], "radiance.oct", oracle.env())):
-            ambfile = work / f"{name}.amb"
-            ambfile.unlink(missing_ok=True)
-            picture = work / f"{name}.hdr"
-            r = timed_render([*command, *tutorial_words(args.size, ambfile.name), octree],
-                             picture, work, env)
-            r["records"] = ibl.ambient_file_records(ambfile)
-            error = pc.compare_arrays(ref_values, reduce_like(oracle, picture, ref_values, work))
-            results[name] = r
-            print(f"{name:10}{r['seconds']:9.2f}{r['rays']:12d}"
-                  f"{r['rays'] / r['seconds']:10.0f}{r['records']:9d}{r['peak']:10.0f}"
-                  f"{error.rms:12.4f}{error.max:8.3f}")
-        print(f"pyrad/Radiance wall time: "
-              f"{results['pyrad']['seconds'] / results['Radiance']['seconds']:.1f}x")
+        engines = (("pyrad", [sys.executable, "-m", "pyrad", "rpict"], "pyrad.oct", None),
+                   ("Radiance", [str(oracle.bindir / "rpict")], "radiance.oct", oracle.env()))
+        results = {name: [] for name, *_ in engines}
+        for run in range(args.repeat):          # alternately: drifts in speed hit both
+            for name, command, octree, env in engines:
+                r = render_once(oracle, work, name, command, octree, env, args.size,
+                                ref_values)
+                results[name].append(r)
+                label = name if args.repeat == 1 else f"{name} #{run + 1}"
+                print(f"{label:12}{r['seconds']:7.2f}{r['rays']:12d}"
+                      f"{r['rays'] / r['seconds']:10.0f}{r['records']:9d}{r['peak']:10.0f}"
+                      f"{r['rms']:12.4f}{r['max']:8.3f}")
+        ours = [r["seconds"] for r in results["pyrad"]]
+        theirs = [r["seconds"] for r in results["Radiance"]]
+        ratio = statistics.median(ours) / statistics.median(theirs)
+        if args.repeat == 1:
+            print(f"pyrad/Radiance wall time: {ratio:.2f}x")
+        else:
+            pairs = [a / b for a, b in zip(ours, theirs)]
+            print(f"pyrad/Radiance wall time: {ratio:.2f}x (medians of {args.repeat} runs "
+                  f"each: {statistics.median(ours):.1f} s and {statistics.median(theirs):.1f} s;"
+                  f" run by run {min(pairs):.2f}x to {max(pairs):.2f}x)")
         if args.profile:
             print(f"\npyrad profile at {args.profile_size}px:")
             print(profile_pyrad(work, args.profile_size))

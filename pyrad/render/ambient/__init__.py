@@ -12,8 +12,9 @@ leaving a batch of diffuse hits for material coefficients ``coef`` and (perturbe
   with the ray's weight), and on textured surfaces scaled by the rotational gradient;
 * otherwise the cache is searched (cache.AmbientCache.lookup); rows it covers interpolate;
   the others get new records: a subset chosen by spatial hashing (one per cell and normal
-  direction, cells halving each round from the largest radius x -aa) is sampled together,
-  its records stored, and the remaining rows searched again, until every row has a value.
+  direction, cells halving each round from FIRST_CELL x the largest radius x -aa) is sampled
+  together, its records stored, and the remaining rows searched again, until every row has
+  a value.
   A row that made a record uses that record's value (extrapolated to its perturbed normal),
   as Radiance's makeambient() returns it.
 
@@ -40,6 +41,10 @@ from pyrad.render.ambient.sampling import MINADIV, pbright, sample_hemispheres
 FTINY = 1e-6
 MAX_ROUNDS = 40
 NEARLY_ALL = 0.9    # a round whose spread picks this share of the pending rows takes them all
+# The first round's cells: this x the largest record radius x -aa, halving each round. Measured
+# at the tutorial's IBL 800x800: 1 made 104,510 records (42.2M rays), 2 made 100,119 (39.9M),
+# Radiance 97,904 (38.4M); RMS against the converged reference 0.0657, 0.0655, Radiance 0.0656.
+FIRST_CELL = 2.0
 MAX_SAMPLE_RAYS = 1 << 19   # first sample rays traced at once (bounds memory): 4096 x -ad 128
 
 
@@ -176,7 +181,7 @@ class AmbientEngine:
         value = np.zeros((n, 3))
         ok = np.zeros(n, bool)
         pending = np.arange(n)
-        cell = self.cache.maxarad * self.cache.accuracy
+        cell = FIRST_CELL * self.cache.maxarad * self.cache.accuracy
         finest = self.cache.minarad * self.cache.accuracy * 0.5
         for _ in range(MAX_ROUNDS):
             acol, wsum = self.cache.lookup(self.ctx, shading.point[pending], ron[pending],
