@@ -245,6 +245,34 @@ def test_sampled_lobe_mean(radiance, tmp_path, material, sampling):
 
 # ----- analytic results ----------------------------------------------------------------------
 
+@pytest.mark.parametrize("options", [NOISE_FREE + ["-lw", "0", "-lr", "8", "-st", "1"],
+                                     NOISE_FREE + ["-lw", "0", "-lr", "8", "-st", "0", "-av", ".1", ".2",
+                                                   ".3"]])
+def test_like_materials_shaded_together_give_what_each_gives_alone(monkeypatch, options):
+    """Small groups of plastic and metal hits shade as one group per smoothness
+    (RenderContext._merged_groups, NormalMaterial.shade_together); where nothing is random
+    (-dj 0 -ds 0 -ss 0, and -lw 0 -lr 8: no Russian roulette) that changes no value beyond the
+    order of additions."""
+    from pyrad.materials.normal import NormalMaterial
+    from pyrad.render import integrator
+    materials = PLASTICS + METALS
+    text = tiles_scene(materials)
+    rays = np.vstack([tile_rays(k) for k in range(len(materials))])
+    assert len(rays) <= integrator.MERGE_ROWS
+    merged = []
+    together = NormalMaterial.shade_together
+
+    def counting(ctx, shading, models, counts):
+        merged.append(len(models))
+        together(ctx, shading, models, counts)
+    monkeypatch.setattr(NormalMaterial, "shade_together", staticmethod(counting))
+    joined = pyrad_trace(text, rays, options)
+    assert merged and max(merged) >= 8          # smooth and rough groups of many modifiers
+    monkeypatch.setattr(integrator, "MERGE_ROWS", 0)
+    apart = pyrad_trace(text, rays, options)
+    np.testing.assert_allclose(joined, apart, rtol=1e-12, atol=1e-15)
+
+
 def test_lambertian_plane_is_rho_e_over_pi():
     rho = np.array([0.2, 0.5, 0.8])
     av = np.array([0.03, 0.02, 0.01])

@@ -32,6 +32,7 @@ FHUGE = 1e10          # Radiance's "infinite" distance, for points on distant so
 MAX_BATCH = 1 << 18   # rays traced at once: bounds the memory of one step
 IRRADIANCE_MATERIAL = ("plastic", (np.pi, np.pi, np.pi, 0.0, 0.0))   # Radiance's "Lamb"
 SCATTER_MIN = 8192    # rows from which summing into slots by bincount beats np.add.at
+MERGE_ROWS = 4096     # hits of one step up to which groups of like materials shade together
 
 
 def modifier_order(modifiers: np.ndarray, last=None) -> np.ndarray:
@@ -313,8 +314,46 @@ class RenderContext:
             return
         starts = [0, *bounds.tolist()]
         stops = [*bounds.tolist(), len(modifiers)]
+        merged = self._merged_groups(modifiers, starts, stops)
         for start, stop in zip(starts, stops):
-            self._shade_chain(shading.subset(slice(start, stop)), int(modifiers[start]))
+            modifier = int(modifiers[start])
+            if modifier not in merged:
+                self._shade_chain(shading.subset(slice(start, stop)), modifier)
+            elif merged[modifier] is not None:
+                self._shade_merged(shading, merged[modifier])
+
+    def _merged_groups(self, modifiers, starts, stops) -> dict:
+        """Small groups of hits whose modifiers are bare materials (no patterns) that can
+        shade several modifiers' rows at once (equal ``merge_key``s and ``shade_together``,
+        as plastic and metal of equal smoothness): each such modifier maps to its list
+        of (modifier, start, stop) at its first member, to None at the others. A group costs
+        a fixed ~0.5 ms of numpy calls whatever its size; in a record batch of a few dozen
+        hemispheres (IBL, -ps 4) that was half its time. Large groups stay apart (merging
+        copies their rows)."""
+        if len(starts) < 2 or stops[-1] > MERGE_ROWS or self.params.irradiance:
+            return {}
+        families: dict = {}
+        for start, stop in zip(starts, stops):
+            modifier = int(modifiers[start])
+            chain = self._chain(modifier)
+            if chain.outer or chain.inner or chain.material < 0:
+                continue
+            key = getattr(self._model(chain.material, MATERIALS), "merge_key", None)
+            if key is not None:
+                families.setdefault(key, []).append((modifier, start, stop))
+        merged: dict = {}
+        for members in families.values():
+            if len(members) > 1:
+                merged[members[0][0]] = members
+                merged.update((m, None) for m, _, _ in members[1:])
+        return merged
+
+    def _shade_merged(self, shading: Shading, members) -> None:
+        """Shade the rows of several modifiers of one material family as one group."""
+        rows = np.concatenate([np.arange(start, stop) for _, start, stop in members])
+        models = [self._model(self._chain(m).material, MATERIALS) for m, _, _ in members]
+        models[0].shade_together(self, shading.subset(rows), models,
+                                 [stop - start for _, start, stop in members])
 
     def _shade_chain(self, shading: Shading, modifier: int) -> None:
         chain = self._chain(modifier)
