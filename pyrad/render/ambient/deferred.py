@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from pyrad.render.ambient.record_farm import hemispheres_leave_cache_alone
+from pyrad.render.pixel_farm import shares_ambient_cache
 
 STREAM = 4          # random streams (seed, k, 4): apart from pixels' 1, 2 and records' 3
 
@@ -27,8 +28,7 @@ STREAM = 4          # random streams (seed, k, 4): apart from pixels' 1, 2 and r
 def defers_ambient(params) -> bool:
     """Whether rpict's pixels are traced with their ambient requests deferred: a shared
     cache (-ab with -aa > 0) whose records' hemispheres leave it alone (-ab 1, no -aw)."""
-    return (params.ambient_bounces != 0 and params.ambient_accuracy > 0
-            and hemispheres_leave_cache_alone(params))
+    return shares_ambient_cache(params) and hemispheres_leave_cache_alone(params)
 
 
 def trace_deferred(ctx, pixels, x: np.ndarray, y: np.ndarray):

@@ -11,9 +11,9 @@ The picture must not depend on the number of workers, so whenever the hemisphere
 workers they are sampled the same way, workers or not: each batch of records is cut into
 chunks by its size alone (as many as ``pixel_farm.chunk_bounds`` makes; of P chunks, chunk j
 takes records j, j + P, j + 2P, ...), chunk k numbered in the order the engine makes them is
-sampled with the random stream (seed, k, 3) and the light sources'
-shadow-test statistics (-dc) started afresh, and in this process the render's own generator,
-statistics and ambient level are put back afterwards.
+sampled with the random stream (seed, k, 3) and the light sources' shadow-test statistics
+(-dc) started afresh, and in this process the render's own generator, statistics and ambient
+level are put back afterwards.
 """
 
 from __future__ import annotations
