@@ -198,16 +198,21 @@ MULTIBOUNCE = ["-aa", "0.2", "-ad", "256", "-as", "128", "-ar", "16", "-lw", "1e
                "-ss", "8", "-ps", "1", "-pj", "0", *ibl.final_view(SIZE)]
 
 
-# Not strict: the ratio's estimate moves with Radiance's seeds (it has come out 1.1x-1.4x),
-# so an occasional pass says nothing; the issue stays open until -ab 3 agrees reliably.
+# Not strict: the ratio is a single pyrad render against six Radiance seeds, so it moves with
+# that render (clean CI runs: 1.158, 0.995, 1.051, 1.088, over 1.2, 0.991); the issue stays open
+# until -ab 3 agrees reliably. Radiance against itself (14 -u+ renders, each in turn as "pyrad"
+# against six others, 2026-12-18): 0.85-1.20, median 0.93; three pyrad seeds: 1.13, 1.12, 2.61.
 AB3_XFAIL = pytest.mark.xfail(strict=False, reason=(
-    "pyrad bug (measured 2026-12-12): at -ab 3 pyrad's picture differs from three Radiance "
-    "seeds by mean RMS 0.0239 = 1.34x Radiance's own seed spread 0.0179 (limit 1.2x). No "
-    "overall bias (mean grey pyrad/Radiance 0.9997); the excess is in a dark pocket (grey "
-    "0.001-0.017) at rows 32-37, columns 84-90 of the 128x81 reduction, where pyrad differs "
-    "from Radiance's mean by up to 0.79 relative (0.0076 vs 0.0037): its third-bounce "
-    "values there are noisier than Radiance's. -ab 2 passes (1.11x). With six Radiance "
-    "seeds the clean CI runs measured 1.158 (2026-12-16) and 0.995 (2026-12-17)."))
+    "pyrad differs (measured 2026-12-18): (1) one pixel, column 8 row 51 of the 128x81 picture, "
+    "where the eye ray meets a genworm crease (cone c13 against sphere s13 within 1e-6): pyrad "
+    "hits the cone and lights the point (0.0133), Radiance hits the sphere and its shadow ray "
+    "is stopped by the cone 1.16e-6 away, just beyond FTINY (0.0006 in every seed): shadow "
+    "acne on Radiance's side, but a relative difference of ~1.8 that alone adds ~0.007 to an "
+    "RMS of ~0.02; (2) some pyrad renders have a cluster of fireflies in the dark pocket by "
+    "the crystal ball (rows 32-37, columns 84-90; one seed: 0.039 against Radiance's "
+    "0.0013 +- 0.0005 at row 33 column 88, 16 pixels beyond 6 sigma), not yet traced to its "
+    "path; without them the pocket agrees (a 48x28 window there, 8 Radiance and 4 pyrad "
+    "seeds: mean grey Radiance 0.1199, pyrad 0.1197; the dark pixels' spread 0.91x Radiance's)."))
 
 
 @pytest.mark.slow
