@@ -14,7 +14,8 @@ Sizes (the slow pass must stay well under 30 minutes on 2 cores): final pictures
 (128x85 with camera.vp's 60x40 view, which is also what the measure reduces to), references
 3x supersampled (384x256). Radiance's pictures are rendered once per session (ReferenceStore,
 keyed by command line) and shared by the tests. Measured on a loaded 2-core machine: the IBL
-tests ~5 min together, -ab 2 ~3 min, -ab 3 ~10 min (pyrad's -ab 3 render; Radiance's takes 9 s).
+tests ~5 min together, -ab 2 ~3 min, -ab 3 ~10 min (2026-12-12; on 2026-12-18 pyrad's -ab 3
+render took 21 s, Radiance's 12 s, and the whole slow pass 16 minutes).
 """
 
 from __future__ import annotations
