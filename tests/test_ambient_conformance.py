@@ -209,11 +209,13 @@ AB3_XFAIL = pytest.mark.xfail(strict=False, reason=(
     "hits the cone and lights the point (0.0133), Radiance hits the sphere and its shadow ray "
     "is stopped by the cone 1.16e-6 away, just beyond FTINY (0.0006 in every seed): shadow "
     "acne on Radiance's side, but a relative difference of ~1.8 that alone adds ~0.007 to an "
-    "RMS of ~0.02; (2) some pyrad renders have a cluster of fireflies in the dark pocket by "
-    "the crystal ball (rows 32-37, columns 84-90; one seed: 0.039 against Radiance's "
-    "0.0013 +- 0.0005 at row 33 column 88, 16 pixels beyond 6 sigma), not yet traced to its "
-    "path; without them the pocket agrees (a 48x28 window there, 8 Radiance and 4 pyrad "
-    "seeds: mean grey Radiance 0.1199, pyrad 0.1197; the dark pixels' spread 0.91x Radiance's)."))
+    "RMS of ~0.02; (2) clusters of bright pixels (a bright record) in the dark pocket by the "
+    "crystal ball (rows 32-37, columns 84-90; one seed: 0.039 against Radiance's "
+    "0.0013 +- 0.0005 at row 33 column 88). Radiance has them too: in a 48x28 window on the "
+    "pocket, pixels over 3x the largest of five other renders (+0.002): Radiance 2-10 per "
+    "render (8 seeds), pyrad 0, 2, 4, 8, 21, 30 (6 seeds): pyrad's tail is heavier, or six "
+    "seeds are too few to tell. Otherwise the pocket agrees (mean grey Radiance 0.1199, pyrad "
+    "0.1197; the dark pixels' spread 0.91x Radiance's)."))
 
 
 @pytest.mark.slow
