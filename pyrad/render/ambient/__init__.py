@@ -275,14 +275,18 @@ class _GatheredRequests:
         self.parts.append((shading, coef, normal))
 
     def flush(self) -> None:
-        shading = concatenate_shading([p[0] for p in self.parts])
-        coef = np.concatenate([p[1] for p in self.parts])
-        normal = np.concatenate([p[2] for p in self.parts])
+        shading, coef, normal = concatenate_requests(self.parts)
         self.parts = []
         if self.engine.deferred is not None:
             self.engine.deferred.append((shading, coef, normal))
             return
         self.engine.ctx.add(shading, self.engine.compute(shading, coef, normal))
+
+
+def concatenate_requests(parts: list[tuple[Shading, np.ndarray, np.ndarray]]):
+    """Ambient requests (shading, coef, normal) of several groups as one (copies)."""
+    return (concatenate_shading([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
+            np.concatenate([p[2] for p in parts]))
 
 
 def concatenate_shading(parts: list[Shading]) -> Shading:

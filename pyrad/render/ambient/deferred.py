@@ -35,7 +35,7 @@ def trace_deferred(ctx, pixels, x: np.ndarray, y: np.ndarray):
     """A chunk of pixel samples traced by ``pixels`` (a PixelTracer) with the ambient
     requests kept: (rgb without their light, distance, requests), requests None or
     (shading, coef, normal) whose rays' slots are the samples' rows."""
-    from pyrad.render.ambient import concatenate_shading
+    from pyrad.render.ambient import concatenate_requests
     engine = ctx.ambient
     engine.deferred = []
     try:
@@ -43,11 +43,7 @@ def trace_deferred(ctx, pixels, x: np.ndarray, y: np.ndarray):
         parts = engine.deferred
     finally:
         engine.deferred = None
-    if not parts:
-        return rgb, distance, None
-    shading = concatenate_shading([p[0] for p in parts])
-    return (rgb, distance, (shading, np.concatenate([p[1] for p in parts]),
-                            np.concatenate([p[2] for p in parts])))
+    return rgb, distance, concatenate_requests(parts) if parts else None
 
 
 class DeferredAmbientSampler:
@@ -80,11 +76,9 @@ class DeferredAmbientSampler:
 
     def _add_ambient(self, rgb: np.ndarray, requests, rows: np.ndarray,
                      first_chunk: int) -> None:
-        from pyrad.render.ambient import concatenate_shading
+        from pyrad.render.ambient import concatenate_requests
         from pyrad.render.integrator import add_to_slots
-        shading = concatenate_shading([r[0] for r in requests])
-        coef = np.concatenate([r[1] for r in requests])
-        normal = np.concatenate([r[2] for r in requests])
+        shading, coef, normal = concatenate_requests(requests)
         ctx = self.ctx
         saved = ctx.rng
         ctx.rng = np.random.default_rng([int(ctx.params.seed), first_chunk, STREAM])
