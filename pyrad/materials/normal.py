@@ -211,13 +211,18 @@ class NormalParameters:
     is_metal: np.ndarray     # (N,) bool
     pure: bool
 
+    PER_ROW = ("color", "specularity", "alpha2", "is_metal")
+
+    def subset(self, index) -> "NormalParameters":
+        return NormalParameters(*(getattr(self, name)[index] for name in self.PER_ROW),
+                                self.pure)
+
     @staticmethod
     def concatenate(parts: list["NormalParameters"]) -> "NormalParameters":
         if len({p.pure for p in parts}) != 1:
             raise ValueError("internal error: smooth and rough groups shaded together")
         return NormalParameters(*(np.concatenate([getattr(p, name) for p in parts])
-                                  for name in ("color", "specularity", "alpha2", "is_metal")),
-                                parts[0].pure)
+                                  for name in NormalParameters.PER_ROW), parts[0].pure)
 
 
 def shade_normal(ctx, shading: Shading, par: NormalParameters) -> None:
@@ -227,12 +232,12 @@ def shade_normal(ctx, shading: Shading, par: NormalParameters) -> None:
         return
     if opaque_to_shadows.any():
         keep = ~opaque_to_shadows
-        shading, par = shading.subset(keep), _rows(par, keep)
+        shading, par = shading.subset(keep), par.subset(keep)
     back = shading.rod < 0.0
     if back.any() and not ctx.params.back_visible:
         passing = shading.subset(back)
         ctx.spawn(passing, TRANS, passing.rays.direction, np.ones((len(passing), 3)))
-        shading, par = shading.subset(~back), _rows(par, ~back)
+        shading, par = shading.subset(~back), par.subset(~back)
         back = back[~back]
     if len(shading) == 0:
         return
@@ -245,11 +250,6 @@ def shade_normal(ctx, shading: Shading, par: NormalParameters) -> None:
         _sample_lobe(ctx, nd)
     _ambient(ctx, nd)
     ctx.direct(shading, nd.brdf)
-
-
-def _rows(par: NormalParameters, index) -> NormalParameters:
-    return NormalParameters(par.color[index], par.specularity[index], par.alpha2[index],
-                            par.is_metal[index], par.pure)
 
 
 def _normal_data(ctx, shading: Shading, back: np.ndarray, par: NormalParameters) -> _NormalData:

@@ -326,7 +326,7 @@ class RenderContext:
         """Small groups of hits whose modifiers are bare materials (no patterns) that can
         shade several modifiers' rows at once (equal ``merge_key``s and ``shade_together``,
         as plastic and metal of equal smoothness): each such modifier maps to its list
-        of (modifier, start, stop) at its first member, to None at the others. A group costs
+        of (model, start, stop) at its first member, to None at the others. A group costs
         a fixed ~0.5 ms of numpy calls whatever its size; in a record batch of a few dozen
         hemispheres (IBL, -ps 4) that was half its time. Large groups stay apart (merging
         copies their rows)."""
@@ -338,20 +338,21 @@ class RenderContext:
             chain = self._chain(modifier)
             if chain.outer or chain.inner or chain.material < 0:
                 continue
-            key = getattr(self._model(chain.material, MATERIALS), "merge_key", None)
+            model = self._model(chain.material, MATERIALS)
+            key = getattr(model, "merge_key", None)
             if key is not None:
-                families.setdefault(key, []).append((modifier, start, stop))
+                families.setdefault(key, []).append((modifier, model, start, stop))
         merged: dict = {}
         for members in families.values():
             if len(members) > 1:
-                merged[members[0][0]] = members
-                merged.update((m, None) for m, _, _ in members[1:])
+                merged[members[0][0]] = [m[1:] for m in members]
+                merged.update((m[0], None) for m in members[1:])
         return merged
 
     def _shade_merged(self, shading: Shading, members) -> None:
         """Shade the rows of several modifiers of one material family as one group."""
         rows = np.concatenate([np.arange(start, stop) for _, start, stop in members])
-        models = [self._model(self._chain(m).material, MATERIALS) for m, _, _ in members]
+        models = [model for model, _, _ in members]
         models[0].shade_together(self, shading.subset(rows), models,
                                  [stop - start for _, start, stop in members])
 
