@@ -16,6 +16,7 @@ cwd=)` (tests/conftest.py's `Radiance`, or the benchmark's own).
 from __future__ import annotations
 
 import hashlib
+import time
 from pathlib import Path
 
 from pyrad.commands.demo import PROBE_FLIP, PROBE_VIEW, scene_with_probe
@@ -123,6 +124,7 @@ class ReferenceStore:
         self.directory = Path(directory)
         self.directory.mkdir(parents=True, exist_ok=True)
         self.renders = 0          # pictures actually rendered (for the tests' own report)
+        self._last_seeded = -1    # the clock second the last -u+ render started in
 
     def _path(self, key: str) -> Path:
         return self.directory / (hashlib.sha256(key.encode()).hexdigest()[:20] + ".hdr")
@@ -132,6 +134,8 @@ class ReferenceStore:
         words = [str(a) for a in args]
         path = self._path(f"{digest}|rpict {' '.join(words)}|{tag}")
         if not path.exists():
+            if "-u+" in words:
+                self._next_seed_second()
             picture = self.radiance.run("rpict", *words, Path(octree).name,
                                         cwd=Path(octree).parent).stdout
             tmp = path.with_suffix(".part")
@@ -139,6 +143,14 @@ class ReferenceStore:
             tmp.replace(path)
             self.renders += 1
         return path
+
+    def _next_seed_second(self) -> None:
+        """Radiance seeds -u+ from the clock in whole seconds (srandom(time(0)) in rpmain.c):
+        two renders started within one second would be the same "seed". Wait for a new
+        second after the last -u+ render started."""
+        while int(time.time()) == self._last_seeded:
+            time.sleep(0.05)
+        self._last_seeded = int(time.time())
 
     def filtered(self, octree: Path, digest: str, args, filter_args, tag: str = "") -> Path:
         """`rpict ARGS octree | pfilt FILTER_ARGS` (the big picture is stored too)."""

@@ -15,7 +15,7 @@ Sizes (the slow pass must stay well under 30 minutes on 2 cores): final pictures
 3x supersampled (384x256). Radiance's pictures are rendered once per session (ReferenceStore,
 keyed by command line) and shared by the tests. Measured on a loaded 2-core machine: the IBL
 tests ~5 min together, -ab 2 ~3 min, -ab 3 ~10 min (2026-12-12; on 2026-12-18 pyrad's -ab 3
-render took 21 s, Radiance's 12 s, and the whole slow pass 16 minutes).
+render took 15-21 s, Radiance's 5-12 s, and the whole slow pass 16 minutes).
 """
 
 from __future__ import annotations
@@ -199,37 +199,37 @@ MULTIBOUNCE = ["-aa", "0.2", "-ad", "256", "-as", "128", "-ar", "16", "-lw", "1e
                "-ss", "8", "-ps", "1", "-pj", "0", *ibl.final_view(SIZE)]
 
 
-# Not strict: the ratio is a single pyrad render against six Radiance seeds, so it moves with
-# that render (clean CI runs: 1.158, 0.995, 1.051, 1.088, over 1.2, 0.991); the issue stays open
-# until -ab 3 agrees reliably. Radiance against itself (14 -u+ renders, each in turn as "pyrad"
-# against six others, 2026-12-18): 0.85-1.20, median 0.93; three pyrad seeds: 1.13, 1.12, 2.61.
-AB3_XFAIL = pytest.mark.xfail(strict=False, reason=(
-    "pyrad differs (measured 2026-12-18): (1) one pixel, column 8 row 51 of the 128x81 picture, "
-    "where the eye ray meets a genworm crease (cone c13 against sphere s13 within 1e-6): pyrad "
-    "hits the cone and lights the point (0.0133), Radiance hits the sphere and its shadow ray "
-    "is stopped by the cone 1.16e-6 away, just beyond FTINY (0.0006 in every seed): shadow "
-    "acne on Radiance's side, but a relative difference of ~1.8 that alone adds ~0.007 to an "
-    "RMS of ~0.02; (2) clusters of bright pixels (a bright record) in the dark pocket by the "
-    "crystal ball (rows 32-37, columns 84-90; one seed: 0.039 against Radiance's "
-    "0.0013 +- 0.0005 at row 33 column 88). Radiance has them too: in a 48x28 window on the "
-    "pocket, pixels over 3x the largest of five other renders (+0.002): Radiance 2-10 per "
-    "render (8 seeds), pyrad 0, 2, 4, 8, 21, 30 (6 seeds): pyrad's tail is heavier, or six "
-    "seeds are too few to tell. Otherwise the pocket agrees (mean grey Radiance 0.1199, pyrad "
-    "0.1197; the dark pixels' spread 0.91x Radiance's)."))
+# Radiance renders compared: -u- and RADIANCE_SEEDS - 1 -u+ seeds. The statistic is one pyrad
+# render's mean RMS against them over their own mean pairwise RMS; measured 2026-12-18 with 17
+# Radiance and 12 pyrad renders, over random choices of the reference set:
+#   -ab 3: Radiance standing in for pyrad (one of its renders against the others) has ratio
+#     quantiles 10/50/90 % of 0.82/0.93/1.38, pyrad's -u+ renders 0.92/0.99/1.11, its -u- render
+#     0.90/0.97/1.08 (over 1.2 in 0.7 % of reference sets);
+#   -ab 2: Radiance 0.89/0.97/1.18, pyrad's -u+ renders 1.02/1.14/1.67 (over 1.2 in 39 %), its
+#     -u- render 1.08/1.12/1.18 with six references (over 1.2 in 6 %), 1.09/1.12/1.16 with nine
+#     (1.3 %). pyrad's -ab 2 renders are noisier than Radiance's (per-pixel robust spread
+#     0.0127 against 0.0104), with bright patches now and then where an ambient record made by a
+#     light ray (-ss 8's specular samples off the gold ball: weight ~0.1, 7 x 7 divisions, the
+#     largest radius) has an outlying value; Radiance makes such records too (traced with
+#     Radiance's own rtrace reading pyrad's ambient file: it shows the same patch). Nine
+#     references keep the test's own noise down; the -ab 2 excess is open work (issue
+#     "Ambient bounces").
+RADIANCE_SEEDS = 9
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("bounces", [2, pytest.param(3, marks=AB3_XFAIL)])
+@pytest.mark.parametrize("bounces", [2, 3])
 def test_traditional_scene_more_bounces_converged(radiance, store, traditional_scene, bounces):
     s = traditional_scene
     settings = ["-ab", bounces, *MULTIBOUNCE]
-    # six Radiance renders (-u- and five -u+ seeds): the spread is the mean over their 15
-    # pairs. Fewer are too few here: the differences sit in a few dark pixels by the crystal
-    # ball (values ~0.005, where radcompare's 0.007 floor makes every difference large), and
-    # with three renders the spread alone moved between 0.019 and 0.037 from run to run.
+    # Radiance's renders (-u- and -u+ seeds): the spread is the mean over their pairs. Few are
+    # too few here: the differences sit in a few dark pixels by the crystal ball (values
+    # ~0.005, where radcompare's 0.007 floor makes every difference large), and with three
+    # renders the spread alone moved between 0.019 and 0.037 from run to run.
     refs = [store.rpict(s.radiance_octree, s.digest, [*settings, "-u-"])]
     refs += [store.rpict(s.radiance_octree, s.digest, [*settings, "-u+"], tag=f"seed {i}")
-             for i in range(1, 6)]
+             for i in range(1, RADIANCE_SEEDS)]
+    assert len({p.read_bytes() for p in refs}) == len(refs), "Radiance's seeds repeated"
     ours = pyrad_picture(s, [*settings, "-u-"], f"ab{bounces}_pyrad")
     assert_finite_picture(radiance, ours)
     spreads = [s.compare(radiance, a, b) for a, b in itertools.combinations(refs, 2)]
