@@ -201,19 +201,21 @@ MULTIBOUNCE = ["-aa", "0.2", "-ad", "256", "-as", "128", "-ar", "16", "-lw", "1e
 
 # Radiance renders compared: -u- and RADIANCE_SEEDS - 1 -u+ seeds. The statistic is one pyrad
 # render's mean RMS against them over their own mean pairwise RMS; measured 2026-12-18 with 17
-# Radiance and 12 pyrad renders, over random choices of the reference set:
-#   -ab 3: Radiance standing in for pyrad (one of its renders against the others) has ratio
-#     quantiles 10/50/90 % of 0.82/0.93/1.38, pyrad's -u+ renders 0.92/0.99/1.11, its -u- render
-#     0.90/0.97/1.08 (over 1.2 in 0.7 % of reference sets);
-#   -ab 2: Radiance 0.89/0.97/1.18, pyrad's -u+ renders 1.02/1.14/1.67 (over 1.2 in 39 %), its
-#     -u- render 1.08/1.12/1.18 with six references (over 1.2 in 6 %), 1.09/1.12/1.16 with nine
-#     (1.3 %). pyrad's -ab 2 renders are noisier than Radiance's (per-pixel robust spread
-#     0.0127 against 0.0104), with bright patches now and then where an ambient record made by a
-#     light ray (-ss 8's specular samples off the gold ball: weight ~0.1, 7 x 7 divisions, the
-#     largest radius) has an outlying value; Radiance makes such records too (traced with
-#     Radiance's own rtrace reading pyrad's ambient file: it shows the same patch). Nine
-#     references keep the test's own noise down; the -ab 2 excess is open work (issue
-#     "Ambient bounces").
+# Radiance and 12 pyrad renders, over random choices of six references (10/50/90 % quantiles):
+#   -ab 3: Radiance standing in for pyrad (one of its renders against six others) 0.82/0.93/
+#     1.38, pyrad's -u+ renders 0.92/0.99/1.11, its -u- render 0.90/0.97/1.08 (over 1.2 for
+#     0.7 % of reference sets);
+#   -ab 2: Radiance 0.89/0.97/1.18, pyrad's -u+ renders 1.02/1.14/1.67 (over 1.2: 39 %), its
+#     -u- render 1.08/1.12/1.18 (6 %; with nine references 1.09/1.12/1.16, 1.3 %).
+# So at -ab 2 pyrad's renders are noisier than Radiance's (per-pixel robust spread 0.0140
+# against 0.0115), with a bright patch now and then where an ambient record made by a light
+# ray (-ss 8's specular samples: weight ~0.1, 7 x 7 divisions, the largest radius) has an
+# outlying value; Radiance makes such records too (its own rtrace reading pyrad's ambient file
+# shows the same patch). Radiance rendering with only pyrad's level-0 records was noisier than
+# with its own in one set of six seeds, not in another of eight; record placement variants
+# (heaviest ray first, records made 16-256 at a time) moved the statistic within what eight
+# renders resolve. Nine references keep the test's own noise down; the -ab 2 excess is open
+# work (issue "Ambient bounces").
 RADIANCE_SEEDS = 9
 
 
