@@ -214,8 +214,10 @@ class NormalParameters:
     PER_ROW = ("color", "specularity", "alpha2", "is_metal")
 
     def subset(self, index) -> "NormalParameters":
-        return NormalParameters(*(getattr(self, name)[index] for name in self.PER_ROW),
-                                self.pure)
+        """The rows selected as Shading.subset selects them (views for a slice)."""
+        index = selection(index)
+        return NormalParameters(*(take_rows(getattr(self, name), index)
+                                  for name in self.PER_ROW), self.pure)
 
     @staticmethod
     def concatenate(parts: list["NormalParameters"]) -> "NormalParameters":
@@ -231,14 +233,15 @@ def shade_normal(ctx, shading: Shading, par: NormalParameters) -> None:
     if opaque_to_shadows.all():
         return
     if opaque_to_shadows.any():
-        keep = ~opaque_to_shadows
+        keep = selection(~opaque_to_shadows)       # once for both subsets
         shading, par = shading.subset(keep), par.subset(keep)
     back = shading.rod < 0.0
     if back.any() and not ctx.params.back_visible:
         passing = shading.subset(back)
         ctx.spawn(passing, TRANS, passing.rays.direction, np.ones((len(passing), 3)))
-        shading, par = shading.subset(~back), par.subset(~back)
-        back = back[~back]
+        front = selection(~back)
+        shading, par = shading.subset(front), par.subset(front)
+        back = back[front]
     if len(shading) == 0:
         return
     nd = _normal_data(ctx, shading, back, par)
