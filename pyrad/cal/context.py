@@ -76,6 +76,10 @@ def _with_call_args(env: RayEnv, call_args: Sequence):
     it, as one array of rays does)."""
     shape, flat_vars, flat_args = env.flattened()
     call_arrays = [np.asarray(a, dtype=np.float64) for a in call_args]
+    if all(a.shape == shape or a.ndim == 0 for a in call_arrays):
+        # the usual case (colorpict's channels, one value per ray): nothing to broadcast;
+        # checking it first saves broadcast_shapes, a third of a small batch's evaluation
+        return shape, flat_vars, flat_args, [_flat(a, shape) for a in call_arrays]
     try:
         full = np.broadcast_shapes(shape, *(a.shape for a in call_arrays))
     except ValueError as err:
@@ -89,6 +93,8 @@ def _with_call_args(env: RayEnv, call_args: Sequence):
 def _flat(a: np.ndarray, shape):
     if a.ndim == 0:
         return a[()]
+    if a.ndim == 1 and a.shape == shape:
+        return a                # already a flat batch (the compiled code never writes inputs)
     return np.broadcast_to(a, shape).reshape(-1)
 
 
@@ -129,6 +135,8 @@ def _shape_result(value, shape) -> np.ndarray:
     if value.ndim == 0:
         return np.full(shape, float(value))
     # a copy: the value may be an input array or a cached intermediate
+    if value.shape == (size,):
+        return value.reshape(shape).copy()
     return np.array(np.broadcast_to(value, (size,)).reshape(shape))
 
 

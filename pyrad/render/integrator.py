@@ -33,6 +33,11 @@ MAX_BATCH = 1 << 18   # rays traced at once: bounds the memory of one step
 IRRADIANCE_MATERIAL = ("plastic", (np.pi, np.pi, np.pi, 0.0, 0.0))   # Radiance's "Lamb"
 SCATTER_MIN = 8192    # rows from which summing into slots by bincount beats np.add.at
 MERGE_ROWS = 4096     # hits of one step up to which groups of like materials shade together
+# Misses of one step below this many are shaded with the work list's others at its end
+# (RenderContext._shade_misses). A hemisphere chunk of two records at the tutorial's IBL
+# settings: 33 -> 23 ms; gathering them all, large steps too, cost their copies (1024
+# records: 640 -> 720 ms).
+GATHER_MISSES = 2048
 
 
 def modifier_order(modifiers: np.ndarray, last=None) -> np.ndarray:
@@ -56,6 +61,30 @@ def add_to_slots(result: np.ndarray, slot: np.ndarray, value: np.ndarray) -> Non
     for channel in range(result.shape[1]):
         result[:, channel] += np.bincount(slot, weights=value[:, channel],
                                           minlength=len(result))
+
+
+MISSES = "misses"     # gather() key of the rays that hit nothing
+
+
+class _GatheredMisses:
+    """The rays of one work list that hit nothing (RenderContext._shade_misses)."""
+
+    def __init__(self, ctx: "RenderContext"):
+        self.ctx = ctx
+        self.parts: list[RayBatch] = []
+        self.count = 0
+
+    def add(self, rays: RayBatch) -> None:
+        self.parts.append(rays)
+        self.count += len(rays)
+        if self.count >= MAX_BATCH:     # bounded memory (a long work list): shade them now
+            self.flush()
+
+    def flush(self) -> None:
+        if self.parts:
+            rays = RayBatch.concatenate(self.parts)
+            self.parts, self.count = [], 0
+            self.ctx._shade_distant(rays)
 
 
 @dataclass
@@ -280,18 +309,32 @@ class RenderContext:
 
     def _shade_misses(self, rays: RayBatch, rows: np.ndarray) -> None:
         """Rays (these rows of the batch) that hit no surface may still see a distant source
-        (Radiance's sourcehit); only those that do are gathered.
+        (Radiance's sourcehit). Fewer than GATHER_MISSES of them are gathered over the work
+        list's steps and shaded together when it has no rays left: what a distant source
+        gives a ray depends on nothing else in the work list, and its shading (the probe's
+        .cal and picture in image-based lighting) costs about as much for a few rays as for
+        a thousand, while deep glass paths make a dozen steps of a few rays each.
 
         A ray with a distance limit (rtrace -ld, view -va) ends at Radiance's aft clipping
         plane instead and sees nothing."""
         rows = rows[np.isinf(rays.tmax[rows])]
-        surface = self.sources.distant_surfaces(take_rows(rays.direction, rows),
-                                                rays.source[rows])
+        if len(rows) >= GATHER_MISSES:
+            self._shade_distant(rays, rows)
+        elif len(rows):
+            self.gather(MISSES, lambda: _GatheredMisses(self)).add(rays.subset(rows))
+
+    def _shade_distant(self, rays: RayBatch, rows: np.ndarray | None = None) -> None:
+        """Shade these rows of the rays (None: all) with the distant sources they see."""
+        direction = rays.direction if rows is None else take_rows(rays.direction, rows)
+        source = rays.source if rows is None else rays.source[rows]
+        surface = self.sources.distant_surfaces(direction, source)
         seen = surface >= 0
         if not seen.any():
             return
-        rays = rays.subset(rows[seen])
-        surface = surface[seen]
+        if rows is not None:
+            rays, surface = rays.subset(rows[seen]), surface[seen]
+        elif not seen.all():
+            rays, surface = rays.subset(seen), surface[seen]
         n = len(rays)
         shading = Shading(rays, rays.origin + FHUGE * rays.direction, -rays.direction,
                           np.full(n, np.inf), surface, np.zeros((n, 2)))
