@@ -412,15 +412,38 @@ def test_node_search_kernel_matches_numpy_reference():
     params.ambient_accuracy, params.ambient_resolution = 0.1, 256
     cache = AmbientCache(scene, params)
     rng = np.random.default_rng(1)
-    cache.add_records(random_records(cache, rng, 1500, 3.0))
-    cache._build_index()
-    points = np.vstack([rng.uniform(-3.5, 3.5, (4000, 3)), cache.records.position[:50]])
-    reference = cache._visited_nodes_numpy(points)
-    compiled = cache._visited_nodes(points)
-    assert len(reference) == len(compiled) == cache._max_depth + 1 > 3
+    # records in batches with searches between them, as a render adds them: the kernel's
+    # hash set of the tree keys takes the new keys in, and is made anew as it grows
+    table_sizes = set()
+    for batch in (20, 200, 1280):
+        cache.add_records(random_records(cache, rng, batch, 3.0))
+        cache._build_index()
+        points = np.vstack([rng.uniform(-3.5, 3.5, (4000, 3)), cache.records.position[:50]])
+        reference = cache._visited_nodes_numpy(points)
+        compiled = cache._visited_nodes(points)
+        table_sizes.add(len(cache._key_table))
+        assert len(reference) == len(compiled) == cache._max_depth + 1 > 3
+        for (q0, k0), (q1, k1) in zip(reference, compiled):
+            assert np.array_equal(q0, q1) and np.array_equal(k0, k1)
+    assert len(table_sizes) > 1
     assert sum(len(q) for q, _ in reference) > 10 * len(points)
-    for (q0, k0), (q1, k1) in zip(reference, compiled):
-        assert np.array_equal(q0, q1) and np.array_equal(k0, k1)
+
+
+def test_node_key_hash_set_membership():
+    """cache_kernels' hash set answers as a sorted search does, for present and absent keys
+    (node keys reach 19 << 57: the hashing must not lose their high bits)."""
+    from pyrad.render.ambient import cache_kernels as ck
+    rng = np.random.default_rng(3)
+    keys = np.unique(np.concatenate([rng.integers(0, 1 << 62, 3000),
+                                     (np.arange(1, 20, dtype=np.int64) << 57), [0]]))
+    bits = 14
+    table = np.full(1 << bits, ck.EMPTY, np.int64)
+    ck.hash_insert(table, bits, keys)
+    ck.hash_insert(table, bits, keys[:100])          # inserting again changes nothing
+    assert (table != ck.EMPTY).sum() == len(keys)
+    probes = np.concatenate([keys, rng.integers(0, 1 << 62, 3000), keys + 1])
+    found = np.array([ck._exists(table, bits, k) for k in probes])
+    np.testing.assert_array_equal(found, np.isin(probes, keys))
 
 
 def test_pair_test_kernel_matches_numpy_reference():

@@ -94,6 +94,8 @@ class AmbientCache:
         self._keys_sorted = np.zeros(0, np.int64)
         self._order = np.zeros(0, np.int64)
         self._tree_keys = np.zeros(0, np.int64)
+        self._key_table, self._key_bits = np.zeros(0, np.int64), 0   # _hash_keys
+        self._unhashed: list[np.ndarray] = []
         self._max_depth = 0
 
     # ----- records in, records out (the ambient-file module uses these) ---------------------
@@ -161,9 +163,24 @@ class AmbientCache:
         self._node_end = np.append(self._node_start[1:], len(self._keys_sorted))
         self._node_minlevel = np.minimum.reduceat(rec.level[self._order], self._node_start)
         # every node on the way from the root to a record node (the tree Radiance walks)
-        self._tree_keys = _sorted_union(self._tree_keys, _ancestor_keys(keys, depth, coords))
+        ancestors = _ancestor_keys(keys, depth, coords)
+        self._tree_keys = _sorted_union(self._tree_keys, ancestors)
+        self._unhashed.append(ancestors)
         self._max_depth = max(self._max_depth, int(depth.max()))
         self._indexed = len(rec)
+
+    def _hash_keys(self) -> None:
+        """Bring the compiled node search's hash set of the tree keys up to date: the keys
+        added since (_unhashed) go in, or once it would be more than a quarter full, it is
+        made anew with eight slots a key."""
+        from pyrad.render.ambient import cache_kernels
+        if len(self._tree_keys) * 4 > len(self._key_table):
+            self._key_bits = max(10, int(len(self._tree_keys) * 8 - 1).bit_length())
+            self._key_table = np.full(1 << self._key_bits, cache_kernels.EMPTY, np.int64)
+            self._unhashed = [self._tree_keys]
+        for keys in self._unhashed:
+            cache_kernels.hash_insert(self._key_table, self._key_bits, keys)
+        self._unhashed = []
 
     # ----- lookup ------------------------------------------------------------------------------
 
@@ -177,6 +194,8 @@ class AmbientCache:
         if n == 0 or not len(self.records):
             return acol, wsum
         self._build_index()
+        if USE_KERNELS and self._unhashed:
+            self._hash_keys()           # here, before the pieces' threads start
         threads = ctx.tracer.threads if n >= PARALLEL_LOOKUP else 1
         if n > LOOKUP_CHUNK or threads > 1:
             # in pieces: bounded memory ((n,64,3) candidates), and on the tracer's threads
@@ -210,11 +229,13 @@ class AmbientCache:
         n = len(point)
         point = np.ascontiguousarray(point, np.float64)
         origin = np.ascontiguousarray(self.origin, np.float64)
+        if self._unhashed:              # (lookup() has done it before its threads start)
+            self._hash_keys()
         out = [(np.arange(n), np.zeros(n, np.int64))]             # the root
         for depth in range(1, self._max_depth + 1):
             cells = 1 << depth
             out.append(cache_kernels.nodes_at_depth(point, origin, self.size / cells, cells,
-                                                    depth, self._tree_keys))
+                                                    depth, self._key_table, self._key_bits))
         return out
 
     def _visited_nodes_numpy(self, point):

@@ -1,5 +1,5 @@
 """Compiled (numba) kernels of the irradiance cache: the node search
-(AmbientCache._visited_nodes), the (record, query) pair tests (AmbientCache._pair_weights) and
+(AmbientCache._visited_nodes, over a hash set of the tree's keys), the (record, query) pair tests (AmbientCache._pair_weights) and
 the bottom-up sums over the visited nodes (AmbientCache._combine).
 
 The numpy node search (AmbientCache._visited_nodes_numpy) builds a (queries, 64, 3) array of
@@ -26,16 +26,48 @@ from numba import njit
 JIT = dict(cache=True, nogil=True)
 
 
-@njit(**JIT)
-def _exists(sorted_keys, key):
-    pos = np.searchsorted(sorted_keys, key)
-    return pos < len(sorted_keys) and sorted_keys[pos] == key
+# ---- the tree's node keys as a hash set -----------------------------------------------------
+# A query tests 27 candidate cells at each of up to 16 depths for existence; a binary search
+# of the ~90,000 sorted keys each time was 55 % of a lookup (800x800 IBL). Open addressing
+# with linear probing, keys >= 0 (EMPTY marks a free slot), Fibonacci hashing of the key.
+EMPTY = -1
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 
 
 @njit(**JIT)
-def nodes_at_depth(point, origin, s, cells, depth, tree_keys):
+def _slot(key, bits):
+    return np.int64((np.uint64(key) * _GOLDEN) >> np.uint64(64 - bits))
+
+
+@njit(**JIT)
+def hash_insert(table, bits, keys):
+    """Add keys (int64 >= 0) to the table of 2**bits slots (it must keep free slots)."""
+    mask = (np.int64(1) << bits) - 1
+    for key in keys:
+        h = _slot(key, bits)
+        while table[h] != key:
+            if table[h] == EMPTY:
+                table[h] = key
+                break
+            h = (h + 1) & mask
+
+
+@njit(**JIT)
+def _exists(table, bits, key):
+    mask = (np.int64(1) << bits) - 1
+    h = _slot(key, bits)
+    while table[h] != EMPTY:
+        if table[h] == key:
+            return True
+        h = (h + 1) & mask
+    return False
+
+
+@njit(**JIT)
+def nodes_at_depth(point, origin, s, cells, depth, table, bits):
     """(query index, node key) of the existing tree nodes at ``depth`` (cube size ``s``,
-    ``cells`` per axis) whose cube widened by ``s`` on each side holds the query point."""
+    ``cells`` per axis) whose cube widened by ``s`` on each side holds the query point;
+    ``table``, ``bits``: the tree's keys (hash_insert)."""
     n = point.shape[0]
     q_out = np.empty(n * 64, np.int64)
     k_out = np.empty(n * 64, np.int64)
@@ -63,7 +95,7 @@ def nodes_at_depth(point, origin, s, cells, depth, tree_keys):
                             or point[i, 2] > lo2 + 2.0 * s):
                         continue
                     key = top | (c0 << 38) | (c1 << 19) | c2
-                    if _exists(tree_keys, key):
+                    if _exists(table, bits, key):
                         q_out[m] = i
                         k_out[m] = key
                         m += 1
@@ -187,12 +219,11 @@ def combine(q, keys, own_w, own_c, depth_start, size, accuracy, minarad, n):
                 continue
             while first < lo and q[first] < q[i]:     # queries come in order
                 first += 1
-            last = first
-            while last < lo and q[last] == q[i]:
-                last += 1
             parent = _parent_key(keys[i], depth - 1)
-            j = first + np.searchsorted(keys[first:last], parent)
-            if j >= last or keys[j] != parent:
+            j = first               # a query has a few pairs a depth: a scan beats a search
+            while j < lo and q[j] == q[i] and keys[j] != parent:
+                j += 1
+            if j >= lo or q[j] != q[i]:
                 continue        # cannot happen: a visited node's parent is visited too
             kid_w[j] += total_w
             kid_c[j, 0] += t0
