@@ -48,7 +48,11 @@ import numpy as np
 from pyrad.errors import PyradError, UsageError
 
 CHUNK_PIXELS = 1 << 16        # the most pixel samples traced as one chunk
-MIN_CHUNK_PIXELS = 1 << 10    # below twice this a request is one chunk
+# Below twice this a request is one chunk. The adaptive sampler's later subdivision levels
+# ask for a few hundred pixels at a time, and the main process waits for each: in two chunks
+# both workers take part (1 << 10 before: 800x800 IBL, one worker busy 3.8 s of 31.9, 2.7 s
+# after this and MIN_RECORDS_PER_CHUNK 8).
+MIN_CHUNK_PIXELS = 1 << 8
 # Chunks sent to a worker at a time. One: a second one sent while the worker is sending its
 # answer would fill both directions of the pipe and block both processes.
 IN_FLIGHT = 1

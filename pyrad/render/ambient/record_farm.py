@@ -27,7 +27,7 @@ from pyrad.render.ambient.sampling import HemisphereResult, sample_hemispheres
 from pyrad.render.pixel_farm import chunk_bounds
 
 RECORDS_PER_CHUNK = 2048         # the most hemispheres sampled as one chunk
-MIN_RECORDS_PER_CHUNK = 32       # below twice this a batch is one chunk
+MIN_RECORDS_PER_CHUNK = 8        # below twice this a batch is one chunk (see MIN_CHUNK_PIXELS)
 STREAM = 3                       # random streams (seed, k, 3): apart from the pixels' 1 and 2
 FTINY = 1e-6
 
