@@ -189,65 +189,74 @@ def near_columns(i0, i1, i2):
     return 3 if i0 < 0 else 0, 4 if i1 < 0 else 1, 5 if i2 < 0 else 2
 
 
-@njit(inline="always", **JIT)
-def traverse(box, left, right, first, count, data, family, row, o0, o1, o2, d0, d1, d2,
-             tmin, limit, any_hit, stack, stack_t):
-    """(t, j) of the nearest quadric hit with t in (tmin, limit] (with any_hit: the first hit
-    found), j its position in leaf order; (inf, -1) for none.  stack, stack_t: scratch
-    arrays of STACK_SIZE."""
-    best_t, best = np.inf, -1
-    if box.shape[0] == 0:
-        return best_t, best
-    i0, i1, i2 = 1.0 / d0, 1.0 / d1, 1.0 / d2
-    n0, n1, n2 = near_columns(i0, i1, i2)
-    entry = _box_entry(box, 0, o0, o1, o2, i0, i1, i2, n0, n1, n2, tmin, limit)
-    if entry == np.inf:
-        return best_t, best
-    stack[0], stack_t[0], top = 0, entry, 1
-    while top > 0:
-        top -= 1
-        node = stack[top]
-        if stack_t[top] > limit:
-            continue                     # a nearer hit was found since this box was pushed
-        if count[node] > 0:
-            for j in range(first[node], first[node] + count[node]):
-                kind = family[j]
-                if kind == SPHERE_FAMILY:
-                    t = sphere_t(data, j, o0, o1, o2, d0, d1, d2, tmin, limit)
-                elif kind == CONE_FAMILY:
-                    t = cone_t(data, j, o0, o1, o2, d0, d1, d2, tmin, limit)
-                else:
-                    t = ring_t(data, j, o0, o1, o2, d0, d1, d2, tmin, limit)
-                if t < best_t or (best >= 0 and t == best_t and (
-                        kind < family[best] or (kind == family[best] and row[j] < row[best]))):
-                    best_t, best, limit = t, j, t
-                    if any_hit:
-                        return best_t, best
+@njit(**JIT)
+def traverse_rays(tree, origins, dirs, tmin, limit, any_hit, out_t, out_j):
+    """For each ray i, (t, j) of the nearest quadric hit with t in (tmin[i], limit[i]] (with
+    any_hit: the first hit found) into out_t[i], out_j[i], j its position in leaf order;
+    (inf, -1) for none.  A ray whose limit is not above its tmin is not traced.
+
+    One function with the loop over the rays inside: the same traversal written as a
+    per-ray function inlined into its callers took half as long again (0.25 against 0.17 us
+    a ray, on the IBL scene's hemisphere rays)."""
+    box, left, right, first, count, data, family, row = tree[:8]
+    stack = np.empty(STACK_SIZE, np.int64)
+    stack_t = np.empty(STACK_SIZE, np.float64)
+    for i in range(origins.shape[0]):
+        out_t[i], out_j[i] = np.inf, -1
+        lim, t_min = limit[i], tmin[i]
+        if box.shape[0] == 0 or not lim > t_min:
             continue
-        a, b = left[node], right[node]
-        ta = _box_entry(box, a, o0, o1, o2, i0, i1, i2, n0, n1, n2, tmin, limit)
-        tb = _box_entry(box, b, o0, o1, o2, i0, i1, i2, n0, n1, n2, tmin, limit)
-        if tb < ta:                      # visit the nearer child first: push it last
-            a, b, ta, tb = b, a, tb, ta
-        if tb != np.inf:
-            stack[top], stack_t[top] = b, tb
-            top += 1
-        if ta != np.inf:
-            stack[top], stack_t[top] = a, ta
-            top += 1
-    return best_t, best
+        o0, o1, o2 = origins[i, 0], origins[i, 1], origins[i, 2]
+        d0, d1, d2 = dirs[i, 0], dirs[i, 1], dirs[i, 2]
+        i0, i1, i2 = 1.0 / d0, 1.0 / d1, 1.0 / d2
+        n0, n1, n2 = near_columns(i0, i1, i2)
+        entry = _box_entry(box, 0, o0, o1, o2, i0, i1, i2, n0, n1, n2, t_min, lim)
+        if entry == np.inf:
+            continue
+        best_t, best = np.inf, -1
+        stack[0], stack_t[0], top = 0, entry, 1
+        while top > 0:
+            top -= 1
+            node = stack[top]
+            if stack_t[top] > lim:
+                continue                 # a nearer hit was found since this box was pushed
+            if count[node] > 0:
+                for j in range(first[node], first[node] + count[node]):
+                    kind = family[j]
+                    if kind == SPHERE_FAMILY:
+                        t = sphere_t(data, j, o0, o1, o2, d0, d1, d2, t_min, lim)
+                    elif kind == CONE_FAMILY:
+                        t = cone_t(data, j, o0, o1, o2, d0, d1, d2, t_min, lim)
+                    else:
+                        t = ring_t(data, j, o0, o1, o2, d0, d1, d2, t_min, lim)
+                    if t < best_t or (best >= 0 and t == best_t and (
+                            kind < family[best] or (kind == family[best] and row[j] < row[best]))):
+                        best_t, best, lim = t, j, t
+                        if any_hit:
+                            top = 0              # the first hit will do: stop this ray
+                            break
+                continue
+            a, b = left[node], right[node]
+            ta = _box_entry(box, a, o0, o1, o2, i0, i1, i2, n0, n1, n2, t_min, lim)
+            tb = _box_entry(box, b, o0, o1, o2, i0, i1, i2, n0, n1, n2, t_min, lim)
+            if tb < ta:                  # visit the nearer child first: push it last
+                a, b, ta, tb = b, a, tb, ta
+            if tb != np.inf:
+                stack[top], stack_t[top] = b, tb
+                top += 1
+            if ta != np.inf:
+                stack[top], stack_t[top] = a, ta
+                top += 1
+        out_t[i], out_j[i] = best_t, best
 
 
 @njit(**JIT)
 def nearest_quadrics(tree, origins, dirs, tmin, limit, any_hit, out_t, out_family, out_row):
     """QuadricIndex.nearest for a batch (results into out_*); tree is kernel_arguments()."""
-    box, left, right, first, count, data, family, row, inward, surface = tree
-    stack = np.empty(STACK_SIZE, np.int64)
-    stack_t = np.empty(STACK_SIZE, np.float64)
+    family, row = tree[6], tree[7]
+    j_of = np.empty(origins.shape[0], np.int64)
+    traverse_rays(tree, origins, dirs, tmin, limit, any_hit, out_t, j_of)
     for i in range(origins.shape[0]):
-        t, j = traverse(box, left, right, first, count, data, family, row, origins[i, 0],
-                        origins[i, 1], origins[i, 2], dirs[i, 0], dirs[i, 1], dirs[i, 2],
-                        tmin[i], limit[i], any_hit, stack, stack_t)
-        out_t[i] = t
+        j = j_of[i]
         if j >= 0:
             out_family[i], out_row[i] = family[j], row[j]

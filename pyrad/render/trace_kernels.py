@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 from pyrad.geometry.quadratic import FTINY
-from pyrad.geometry.quadric_numba import JIT, STACK_SIZE, quadric_normal, traverse
+from pyrad.geometry.quadric_numba import JIT, quadric_normal, traverse_rays
 
 MISS, TRIANGLE, SPHERE = -1, 0, 1   # as pyrad.render.trace; quadric family k is kind SPHERE + k
 EMBREE_FAR = float(np.float32(3e38))
@@ -92,18 +92,20 @@ def finish_nearest(origins, dirs, tmax, t_tri, tri, tree, triangles,
     """Nearest hit of each ray: the quadric BVH limited to just before the triangle's t (ties
     go to the triangle), then point, normal, surface and (u, v), into the output arrays.
     tree: QuadricIndex.kernel_arguments(); triangles: Tracer._triangle_arguments()."""
-    box, left, right, first, count, data, family, row, inward, quadric_surface = tree
+    data, family, row, inward, quadric_surface = tree[5], tree[6], tree[7], tree[8], tree[9]
     vertices, indices, report_normal, triangle_surface = triangles
-    stack = np.empty(STACK_SIZE, np.int64)
-    stack_t = np.empty(STACK_SIZE, np.float64)
-    for i in range(origins.shape[0]):
+    n = origins.shape[0]
+    limit = np.empty(n)
+    for i in range(n):
+        limit[i] = np.nextafter(t_tri[i], -np.inf) if np.isfinite(t_tri[i]) else tmax[i]
+    tq = np.empty(n)
+    j_of = np.empty(n, np.int64)
+    traverse_rays(tree, origins, dirs, np.full(n, FTINY), limit, False, tq, j_of)
+    for i in range(n):
         o0, o1, o2 = origins[i, 0], origins[i, 1], origins[i, 2]
         d0, d1, d2 = dirs[i, 0], dirs[i, 1], dirs[i, 2]
-        limit = np.nextafter(t_tri[i], -np.inf) if np.isfinite(t_tri[i]) else tmax[i]
-        tq, j = traverse(box, left, right, first, count, data, family, row, o0, o1, o2, d0, d1,
-                         d2, FTINY, limit, False, stack, stack_t)
-        k = tri[i]
-        t = tq if j >= 0 else t_tri[i]
+        j, k = j_of[i], tri[i]
+        t = tq[i] if j >= 0 else t_tri[i]
         t_out[i] = t
         step = t if np.isfinite(t) else 0.0
         p0, p1, p2 = o0 + step * d0, o1 + step * d1, o2 + step * d2
@@ -125,14 +127,12 @@ def finish_nearest(origins, dirs, tmax, t_tri, tri, tree, triangles,
 @njit(**JIT)
 def finish_occluded(origins, dirs, tmax, t_tri, tree, result):
     """True where a triangle (t_tri) or any quadric lies at FTINY < t < tmax."""
-    box, left, right, first, count, data, family, row = tree[:8]
-    stack = np.empty(STACK_SIZE, np.int64)
-    stack_t = np.empty(STACK_SIZE, np.float64)
-    for i in range(origins.shape[0]):
-        if t_tri[i] < tmax[i]:
-            result[i] = True
-            continue
-        tq, j = traverse(box, left, right, first, count, data, family, row, origins[i, 0],
-                         origins[i, 1], origins[i, 2], dirs[i, 0], dirs[i, 1], dirs[i, 2],
-                         FTINY, np.nextafter(tmax[i], -np.inf), True, stack, stack_t)
-        result[i] = j >= 0
+    n = origins.shape[0]
+    limit = np.empty(n)
+    for i in range(n):         # a ray a triangle blocks is not traced (limit below FTINY)
+        limit[i] = -np.inf if t_tri[i] < tmax[i] else np.nextafter(tmax[i], -np.inf)
+    tq = np.empty(n)
+    j_of = np.empty(n, np.int64)
+    traverse_rays(tree, origins, dirs, np.full(n, FTINY), limit, True, tq, j_of)
+    for i in range(n):
+        result[i] = t_tri[i] < tmax[i] or j_of[i] >= 0
