@@ -12,7 +12,8 @@ cache: -aa 0 -ad 1024 -as 0 -lw 1e-4 -ss 8, 3x supersampled, pfilt -1 -x /3 -y /
 --ref-size): the reference reduced by the oracle's pfilt -1 -r 1 -x 128 -y 128 -pa 1, each
 render by pfilt -1 -r 1 to exactly that size, then radcompare's rule (tests/picture_compare.py).
 --repeat N renders with each engine N times, alternately, and gives the ratio of the median
-times (on a machine shared with other work the speed drifts by 10-20% within minutes).
+times (on a machine shared with other work the speed drifts by 10-20% within minutes) and the
+range of each engine's errors; with --seeds every render has its own seed (-u+).
 --profile then runs pyrad's render once more under cProfile (at --profile-size) and prints
 its most expensive functions.
 """
@@ -70,8 +71,11 @@ def timed_render(command: list[str], output: Path, cwd: Path, env=None) -> dict:
     return {"seconds": seconds, "peak": peak, "rays": rays}
 
 
-def tutorial_words(size: int, ambfile: str) -> list[str]:
-    return [*ibl.TUTORIAL, *map(str, ibl.final_view(size)), "-t", "100000", "-af", ambfile]
+def tutorial_words(size: int, ambfile: str, seeds: bool = False) -> list[str]:
+    """The render's options; with ``seeds`` -u+ (a new random seed each run: Radiance seeds
+    from the clock in seconds, and its renders here are half a minute apart)."""
+    return [*ibl.TUTORIAL, *(["-u+"] if seeds else []), *map(str, ibl.final_view(size)),
+            "-t", "100000", "-af", ambfile]
 
 
 def profile_pyrad(work: Path, size: int, top: int = 25) -> str:
@@ -89,13 +93,13 @@ def profile_pyrad(work: Path, size: int, top: int = 25) -> str:
 
 
 def render_once(oracle, work: Path, name: str, command: list[str], octree: str, env,
-                size: int, ref_values) -> dict:
+                size: int, ref_values, seeds: bool = False) -> dict:
     """One tutorial-settings render: seconds, peak, rays, records, rms and max error."""
     ambfile = work / f"{name}.amb"
     ambfile.unlink(missing_ok=True)
     picture = work / f"{name}.hdr"
-    r = timed_render([*command, *tutorial_words(size, ambfile.name), octree], picture, work,
-                     env)
+    r = timed_render([*command, *tutorial_words(size, ambfile.name, seeds), octree], picture,
+                     work, env)
     r["records"] = ibl.ambient_file_records(ambfile)
     error = pc.compare_arrays(ref_values, reduce_like(oracle, picture, ref_values, work))
     r["rms"], r["max"] = error.rms, error.max
@@ -122,6 +126,8 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=1, help="render with each engine this "
                         "many times, alternately (a machine shared with other work drifts in "
                         "speed): medians and their ratio")
+    parser.add_argument("--seeds", action="store_true", help="render with -u+ (a new seed "
+                        "each run), so that --repeat shows each engine's spread of errors")
     parser.add_argument("--profile", action="store_true", help="profile pyrad's render")
     parser.add_argument("--profile-size", type=int, default=200)
     parser.add_argument("--keep", type=Path, help="work in this directory and keep it (a "
@@ -156,7 +162,7 @@ def main() -> None:
         for run in range(args.repeat):          # alternately: drifts in speed hit both
             for name, command, octree, env in engines:
                 r = render_once(oracle, work, name, command, octree, env, args.size,
-                                ref_values)
+                                ref_values, args.seeds)
                 results[name].append(r)
                 label = name if args.repeat == 1 else f"{name} #{run + 1}"
                 print(f"{label:12}{r['seconds']:7.2f}{r['rays']:12d}"
@@ -172,6 +178,10 @@ def main() -> None:
             print(f"pyrad/Radiance wall time: {ratio:.2f}x (medians of {args.repeat} runs "
                   f"each: {statistics.median(ours):.1f} s and {statistics.median(theirs):.1f} s;"
                   f" run by run {min(pairs):.2f}x to {max(pairs):.2f}x)")
+            for name in results:
+                rms = [r["rms"] for r in results[name]]
+                print(f"{name} RMS vs ref: median {statistics.median(rms):.4f} "
+                      f"({min(rms):.4f}-{max(rms):.4f})")
         if args.profile:
             print(f"\npyrad profile at {args.profile_size}px:")
             print(profile_pyrad(work, args.profile_size))
