@@ -1,6 +1,7 @@
 """Compiled (numba) kernels of the irradiance cache: the node search
-(AmbientCache._visited_nodes, over a hash set of the tree's keys), the (record, query) pair tests (AmbientCache._pair_weights) and
-the bottom-up sums over the visited nodes (AmbientCache._combine).
+(AmbientCache._visited_nodes, over a hash set of the tree's keys), the (record, query) pair
+tests (AmbientCache._pair_weights) and the bottom-up sums over the visited nodes
+(AmbientCache._combine).
 
 The numpy node search (AmbientCache._visited_nodes_numpy) builds a (queries, 64, 3) array of
 candidate cells per tree depth, which at deep -ab levels (hundreds of thousands of queries per
