@@ -75,8 +75,10 @@ def test_modifier_order_is_a_stable_sort_with_shadows_last(mods, seed):
     np.testing.assert_array_equal(order, expected)
 
 
-def _render(monkeypatch, max_batch: int) -> tuple[np.ndarray, int]:
+def _render(monkeypatch, max_batch: int, gather_misses: int = integrator.GATHER_MISSES
+            ) -> tuple[np.ndarray, int]:
     monkeypatch.setattr(integrator, "MAX_BATCH", max_batch)
+    monkeypatch.setattr(integrator, "GATHER_MISSES", gather_misses)
     scene = compile_scene(read_scene_text(SCENE, "batching.rad"))
     params = RenderParams.for_rpict()
     params.direct_jitter = 0.0
@@ -101,6 +103,19 @@ def test_the_batch_size_limit_changes_nothing(monkeypatch):
     assert whole_rays == pieces_rays > 20000
     assert whole.max() > 0.0
     np.testing.assert_allclose(pieces, whole, rtol=1e-9, atol=1e-12)
+
+
+def test_gathering_the_misses_changes_nothing(monkeypatch):
+    """Rays that hit nothing (the shadow rays that reach the sun among them) shaded step by
+    step, or gathered over the work list and shaded at its end, or gathered up to a small
+    MAX_BATCH at a time: the same values (only summation order differs)."""
+    at_once, rays = _render(monkeypatch, 1 << 30, gather_misses=0)
+    gathered, gathered_rays = _render(monkeypatch, 1 << 30, gather_misses=1 << 30)
+    bounded, bounded_rays = _render(monkeypatch, 1 << 10, gather_misses=1 << 30)
+    assert rays == gathered_rays == bounded_rays
+    assert at_once.max() > 0.0
+    np.testing.assert_allclose(gathered, at_once, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(bounded, at_once, rtol=1e-9, atol=1e-12)
 
 
 def test_tracer_errors_reach_the_caller():
