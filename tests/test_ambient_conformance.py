@@ -170,22 +170,32 @@ def test_ibl_tutorial_settings_error_no_worse_than_radiances(radiance, store, ib
     assert result.passes, str(result)
 
 
+# Radiance's converged renders compared: -u- and CONVERGED_SEEDS - 1 -u+ seeds. With one pair
+# the test was a coin toss: its ratio came out 0.868, 1.176 and 1.305 in three runs of the
+# same pyrad picture (2026-12-18; pyrad -u- against Radiance -u- 0.0275 every time, Radiance
+# -u- against its -u+ 0.0211 to 0.0294), so the spread is the mean over the renders' pairs
+# and pyrad's difference the mean over the renders, as in the -ab 2 and -ab 3 tests.
+CONVERGED_SEEDS = 5
+
+
 @pytest.mark.slow
 def test_ibl_converged_matches_radiances_seed_spread(radiance, store, ibl_scene):
     """pyrad converged against Radiance converged: no more than 1.2x the difference between
-    two Radiance converged renders with different seeds (-u- and -u+)."""
+    Radiance converged renders with different seeds (-u- and -u+: the mean over pairs)."""
     s = ibl_scene
-    first = store.converged(s.radiance_octree, s.digest, [*IBL_CONVERGED, "-u-"], SIZE)
-    second = store.converged(s.radiance_octree, s.digest, [*IBL_CONVERGED, "-u+"], SIZE,
-                             tag="seed 1")
+    refs = [store.converged(s.radiance_octree, s.digest, [*IBL_CONVERGED, "-u-"], SIZE)]
+    refs += [store.converged(s.radiance_octree, s.digest, [*IBL_CONVERGED, "-u+"], SIZE,
+                             tag=f"seed {i}") for i in range(1, CONVERGED_SEEDS)]
+    assert len({p.read_bytes() for p in refs}) == len(refs), "Radiance's seeds repeated"
     ours = pyrad_converged(s, [*IBL_CONVERGED, "-u-"], "ibl_converged_pyrad")
     assert_finite_picture(radiance, ours)
-    spread = s.compare(radiance, first, second)
-    against = [s.compare(radiance, ref, ours) for ref in (first, second)]
+    spreads = [s.compare(radiance, a, b) for a, b in itertools.combinations(refs, 2)]
+    against = [s.compare(radiance, ref, ours) for ref in refs]
+    spread_rms = float(np.mean([c.rms for c in spreads]))
     ours_rms = float(np.mean([c.rms for c in against]))
-    print(f"\nIBL converged {SIZE}px: Radiance seeds {spread}; pyrad vs Radiance "
-          f"{[str(c) for c in against]}; ratio {ours_rms / spread.rms:.3f}")
-    assert ours_rms <= 1.2 * spread.rms
+    print(f"\nIBL converged {SIZE}px: Radiance seeds {[str(c) for c in spreads]}; pyrad vs "
+          f"Radiance {[str(c) for c in against]}; ratio {ours_rms / spread_rms:.3f}")
+    assert ours_rms <= 1.2 * spread_rms
 
 
 # ---------------------------------------------------------------------------------------------
