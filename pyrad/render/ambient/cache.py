@@ -173,6 +173,8 @@ class AmbientCache:
         """Bring the compiled node search's hash set of the tree keys up to date: the keys
         added since (_unhashed) go in, or once it would be more than a quarter full, it is
         made anew with eight slots a key."""
+        if not self._unhashed:
+            return
         from pyrad.render.ambient import cache_kernels
         if len(self._tree_keys) * 4 > len(self._key_table):
             self._key_bits = max(10, int(len(self._tree_keys) * 8 - 1).bit_length())
@@ -194,7 +196,7 @@ class AmbientCache:
         if n == 0 or not len(self.records):
             return acol, wsum
         self._build_index()
-        if USE_KERNELS and self._unhashed:
+        if USE_KERNELS:
             self._hash_keys()           # here, before the pieces' threads start
         threads = ctx.tracer.threads if n >= PARALLEL_LOOKUP else 1
         if n > LOOKUP_CHUNK or threads > 1:
@@ -229,8 +231,7 @@ class AmbientCache:
         n = len(point)
         point = np.ascontiguousarray(point, np.float64)
         origin = np.ascontiguousarray(self.origin, np.float64)
-        if self._unhashed:              # (lookup() has done it before its threads start)
-            self._hash_keys()
+        self._hash_keys()               # (lookup() has done it before its threads start)
         out = [(np.arange(n), np.zeros(n, np.int64))]             # the root
         for depth in range(1, self._max_depth + 1):
             cells = 1 << depth
