@@ -42,6 +42,7 @@ redwall polygon west 0 0 12 0 0 0  0 0 2.5  0 3 2.5  0 3 0
 wall sphere blocker 0 0 4 2.5 1.5 0.6 0.4
 bulb sphere lamp 0 0 4 2 1.5 2.1 0.1
 """
+BLOCKER_CENTRE, BLOCKER_RADIUS = np.array([2.5, 1.5, 0.6]), 0.4
 
 
 def context(text, **options):
@@ -494,14 +495,21 @@ def _rtrace_both(radiance, tmp_path, options, n, seed, repeats=(1, 1)):
     """Values at n room points from Radiance's rtrace and pyrad's, the lamp's own points left
     out: two arrays (repeats, points). Each ray is sent ``repeats`` (Radiance's, pyrad's)
     times in a row in one run; with -u+ and the cache off every copy is an independent sample
-    (with the cache on they would share records, so use (1, 1) there)."""
+    (with the cache on they would share records, so use (1, 1) there).
+
+    Rays starting inside the blocker are left out before tracing: they see its dark inside,
+    where Radiance gives 0 or ~1e-10 by chance, so a filter on values would keep a different
+    set of points from run to run."""
     from conftest import run_pyrad
     (tmp_path / "room.rad").write_text(ROOM)
     theirs = tmp_path / "room.oct"
     theirs.write_bytes(radiance.run("oconv", "room.rad", cwd=tmp_path).stdout)
     ours = tmp_path / "room.pyoct"
     ours.write_bytes(run_pyrad("oconv", "room.rad", cwd=tmp_path, check=True).stdout)
-    rays = np.hstack(room_rays(n, seed))
+    origin, direction = room_rays(n, seed)
+    outside = np.linalg.norm(origin - BLOCKER_CENTRE, axis=1) > BLOCKER_RADIUS
+    rays = np.hstack([origin, direction])[outside]
+    n = len(rays)
     args = ["-h", "-ov", "-u+", "-ds", "0", "-dj", "0", "-lr", "8", "-lw", "1e-4", *options]
 
     def ray_text(copies):
@@ -517,7 +525,7 @@ def _rtrace_both(radiance, tmp_path, options, n, seed, repeats=(1, 1)):
                             cwd=tmp_path).stdout, r_copies)
     p = values(run_pyrad("rtrace", *args, ours, input=ray_text(p_copies), cwd=tmp_path,
                          check=True).stdout, p_copies)
-    keep = (r[0] > 0) & (r[0] < 40)              # not the lamp itself
+    keep = r[0] < 40                             # not the lamp itself (it shows 50)
     return r[:, keep], p[:, keep]
 
 
@@ -564,5 +572,6 @@ def test_room_cache_error_like_radiance(radiance, tmp_path):
     (rb,), (pb,) = _rtrace_both(radiance, tmp_path, exact, 600, 12)
     theirs = _rel_rms(ra, rb)
     ours = _rel_rms(pa, pb)
+    print(f"\ncache against no cache: pyrad {ours:.4f}, Radiance {theirs:.4f}")
     assert ours < 1.5 * theirs + 0.003
     assert pa.mean() == pytest.approx(ra.mean(), rel=0.01)
