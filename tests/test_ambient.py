@@ -447,10 +447,12 @@ def test_node_key_hash_set_membership():
     np.testing.assert_array_equal(found, np.isin(probes, keys))
 
 
-def test_pair_test_kernel_matches_numpy_reference():
-    """The compiled pair tests (cache_kernels.pair_weights) give the numpy reference's weights
-    and values, for records at two levels and many weights, with gradients and corral flags
-    (the light-leak test traces rays through a box in the middle), at queries near them."""
+def test_own_sums_kernel_matches_numpy_reference():
+    """The compiled own sums (cache_kernels.own_sums: each visited node's records through the
+    pair tests) give the numpy reference's weights and colours (to rounding: the reference's
+    einsum sums its products in its own order), and trace the same light-leak rays, for records at two levels and many weights, with gradients and
+    corral flags (the leak test traces rays through a box in the middle, and plugs some), at
+    queries near them with normals flipped and perturbed, and light rays (weight < 0.6)."""
     scene = compile_scene(read_scene_text(
         "void plastic w 0 0 5 .5 .5 .5 0 0\n"
         "w sphere s 0 0 4 0 0 0 3\n"
@@ -466,8 +468,8 @@ def test_pair_test_kernel_matches_numpy_reference():
         gpos=rng.normal(0, 2, (r, 2)), gdir=rng.normal(0, 2, (r, 2)),
         corral=np.where(rng.random(r) < 0.5, rng.integers(1, 2 ** 32, r), 0),
         value=rng.uniform(0, 1, (r, 3))))
+    cache._build_index()
     normal = cache.records.normal
-    # queries close to records, normals near theirs (some flipped, some perturbed)
     near = rng.integers(0, r, 3000)
     point = cache.records.position[near] + rng.normal(0, 0.02, (3000, 3))
     ron = normal[near] + rng.normal(0, 0.1, (3000, 3))
@@ -476,18 +478,25 @@ def test_pair_test_kernel_matches_numpy_reference():
     rn = ron + rng.normal(0, 0.05, (3000, 3))
     rn /= np.linalg.norm(rn, axis=1)[:, None]
     ray_weight = rng.uniform(0.05, 1.0, 3000)
-    qi = np.repeat(np.arange(3000), 20)
-    ridx = np.concatenate([near[:, None], rng.integers(0, r, (3000, 19))], axis=1).ravel()
-    maxangle = rng.uniform(0.2, 0.6, len(qi))
-    args = (ctx, ridx, qi, point, ron, rn, ray_weight, 0, maxangle)
+    pairs = cache._visited_nodes(point)
+    args = (ctx, pairs, point, ron, rn, ray_weight, 0)
     before = ctx.ray_count
-    w0, v0 = cache._pair_weights_numpy(*args)
+    w0, c0 = cache._own_sums_numpy(*args)
     numpy_rays = ctx.ray_count - before
-    w1, v1 = cache._pair_weights(*args)
+    w1, c1 = cache._own_sums(*args)
     assert ctx.ray_count - before == 2 * numpy_rays > 0      # the same leak tests
-    assert (w0 > 0).sum() > 300 and ((w0 > 0) == (w1 > 0)).all()
-    np.testing.assert_allclose(w1, w0, rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(v1, v0, rtol=1e-12, atol=1e-15)
+    assert sum(int((w > 0).sum()) for w in w0) > 300
+    for depth in range(len(pairs)):
+        assert ((w1[depth] > 0) == (w0[depth] > 0)).all()
+        np.testing.assert_allclose(w1[depth], w0[depth], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(c1[depth], c0[depth], rtol=1e-12, atol=1e-15)
+    # and some records were plugged (a pair's sum without a leak test would differ)
+    ctx_no_leaks = RenderContext(scene, params)
+    cache.records.corral[:] = 0
+    w2, _ = cache._own_sums(ctx_no_leaks, *args[1:])
+    assert ctx_no_leaks.ray_count == 0
+    assert any((a != b).any() for a, b in zip(w2, w1))
+
 
 # ----- against Radiance's rtrace ----------------------------------------------------------------
 

@@ -4,9 +4,9 @@ Records live in arrays (pyrad.render.ambient.records) and are indexed like Radia
 octree: a record goes into the node of the scene cube whose size s is the largest with
 s/2 <= radius[1] x -aa (avinsert), and a query visits every node whose cube, widened by its
 size on each side (by 2 sizes above it, OCTSCALE 1), holds the query point (sumambient).
-Nodes are keys (depth, ix, iy, iz) in a sorted array; a query's candidate nodes are found
-with searchsorted, expanded to (query, record) pairs and tested all at once with Radiance's
-rules:
+Nodes are keys (depth, ix, iy, iz) in a sorted array (and a hash set); each (query, node)
+pair a query visits takes the node's records through Radiance's rules (cache_kernels; the
+numpy reference expands them to (query, record) pairs and tests those all at once):
 
 * level: a record made at a deeper ambient level, or at the same level by a much lighter
   ray (weight < 0.9 x the ray's), is not used;
@@ -270,7 +270,41 @@ class AmbientCache:
         return out
 
     def _own_sums(self, ctx, pairs, point, ron, rn, ray_weight, level):
-        """The weight and weighted colour each visited node's own records give (per pair)."""
+        """The weight and weighted colour each visited node's own records give (per pair):
+        the compiled kernel (cache_kernels.own_sums), with USE_KERNELS off the numpy
+        reference. The kernel reports the records the light-leak test must look at; when it
+        plugs some, the pairs that hold them are summed again without them."""
+        if not USE_KERNELS:
+            return self._own_sums_numpy(ctx, pairs, point, ron, rn, ray_weight, level)
+        from pyrad.render.ambient import cache_kernels
+        rec = self.records
+        point, ron, rn, ray_weight = (np.ascontiguousarray(a, np.float64)
+                                      for a in (point, ron, rn, ray_weight))
+        tree = (self._node_keys, self._node_start, self._node_end, self._node_minlevel,
+                self._order, point, ron, rn, ray_weight, int(level), MIN_ANGLE,
+                float(self.minarad * self.accuracy), float(self.accuracy))
+        records = (rec.level, rec.weight, rec.normal, rec.position, rec.radius, rec.udir,
+                   rec.corral, rec.gpos, rec.gdir, rec.value)
+        nothing = np.zeros(0, np.int64)
+        own_w, own_c = [], []
+        for q, keys in pairs:
+            q, keys = np.ascontiguousarray(q, np.int64), np.ascontiguousarray(keys, np.int64)
+            w, c, (pair, r, angle) = cache_kernels.own_sums(
+                np.arange(len(q)), q, keys, *tree, nothing, nothing, *records)
+            if len(pair):
+                plug = self._plug_leaks(ctx, rec.position[r], rec.normal[r], point[q[pair]],
+                                        ron[q[pair]], rec.corral[r], angle)
+                if plug.any():
+                    again = np.unique(pair[plug])
+                    w[again], c[again], _ = cache_kernels.own_sums(
+                        again, q, keys, *tree, pair[plug], r[plug], *records)
+            own_w.append(w)
+            own_c.append(c)
+        return own_w, own_c
+
+    def _own_sums_numpy(self, ctx, pairs, point, ron, rn, ray_weight, level):
+        """_own_sums over numpy arrays: every (query, record) pair of a depth expanded and
+        tested at once."""
         acc = self.accuracy
         own_w, own_c = [], []
         for q, keys in pairs:
@@ -298,8 +332,8 @@ class AmbientCache:
                                 * np.power(ray_weight[q[pair_idx]], 0.13) + math.pi / 2,
                                 maxangle)
             maxangle = np.repeat(maxangle, count)
-            weight, value = self._pair_weights(ctx, ridx, qi, point, ron, rn, ray_weight,
-                                               level, maxangle)
+            weight, value = self._pair_weights_numpy(ctx, ridx, qi, point, ron, rn,
+                                                     ray_weight, level, maxangle)
             # per-pair sums in pair order (what np.add.at gives, several times faster)
             w += np.bincount(pair_of, weights=weight, minlength=len(w))
             for channel in range(3):
@@ -308,31 +342,6 @@ class AmbientCache:
             own_w.append(w)
             own_c.append(c)
         return own_w, own_c
-
-    def _pair_weights(self, ctx, ridx, qi, point, ron, rn, ray_weight, level, maxangle):
-        """(weight (M,), weighted value (M,3)) of record ridx[k] at query qi[k]: the compiled
-        kernel (cache_kernels.pair_weights), with USE_KERNELS off the numpy reference."""
-        if not USE_KERNELS:
-            return self._pair_weights_numpy(ctx, ridx, qi, point, ron, rn, ray_weight, level,
-                                            maxangle)
-        from pyrad.render.ambient import cache_kernels
-        rec = self.records
-        as_int = lambda a: np.ascontiguousarray(a, np.int64)          # noqa: E731
-        as_float = lambda a: np.ascontiguousarray(a, np.float64)      # noqa: E731
-        weight, value, leaky, angle = cache_kernels.pair_weights(
-            as_int(ridx), as_int(qi), as_float(point), as_float(ron), as_float(rn),
-            as_float(ray_weight), int(level), as_float(maxangle),
-            float(self.minarad * self.accuracy), float(self.accuracy), rec.level, rec.weight,
-            rec.normal, rec.position, rec.radius, rec.udir, rec.corral, rec.gpos, rec.gdir,
-            rec.value)
-        if leaky.any():
-            li = np.flatnonzero(leaky)
-            plug = self._plug_leaks(ctx, rec.position[ridx[li]], rec.normal[ridx[li]],
-                                    point[qi[li]], ron[qi[li]], rec.corral[ridx[li]],
-                                    angle[li])
-            weight[li[plug]] = 0.0
-            value[li[plug]] = 0.0
-        return weight, value
 
     def _pair_weights_numpy(self, ctx, ridx, qi, point, ron, rn, ray_weight, level,
                             maxangle):

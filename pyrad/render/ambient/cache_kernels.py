@@ -1,18 +1,22 @@
 """Compiled (numba) kernels of the irradiance cache: the node search
-(AmbientCache._visited_nodes, over a hash set of the tree's keys), the (record, query) pair
-tests (AmbientCache._pair_weights) and the bottom-up sums over the visited nodes
-(AmbientCache._combine).
+(AmbientCache._visited_nodes, over a hash set of the tree keys), each visited node's own sums
+(AmbientCache._own_sums: the (record, query) pair tests) and the bottom-up sums over the
+visited nodes (AmbientCache._combine).
 
 The numpy node search (AmbientCache._visited_nodes_numpy) builds a (queries, 64, 3) array of
 candidate cells per tree depth, which at deep -ab levels (hundreds of thousands of queries per
 round) was the largest stage of the lookup. This kernel visits the same candidates in the
 same order (query, then offsets dx, dy, dz from -2 to 1) with the same arithmetic, so both
-give identical (query, node key) lists. The numpy pair tests (_pair_weights_numpy) make a
-dozen (pairs, 3) temporaries for millions of pairs: profiled at -ab 2, over 80% of a render
-went to them; the kernel takes each pair through the tests once and stops at the first that
-fails. The numpy sums find each pair's parent pair by sorting and searching the pair lists of
-every depth, 10% of an 800x800 IBL render's main process; the kernel walks each query's
-pairs in order. tests/test_ambient.py checks the kernels against their references.
+give identical (query, node key) lists. The numpy own sums expand every visited node into its
+(query, record) pairs and test them with a dozen (pairs, 3) temporaries; the kernel walks each
+node's records and takes each pair through the tests once, stopping at the first that fails.
+At -ab 2 on the tutorial's traditional scene a query meets ~235 records (77M pairs in a
+128x85 render): with the pair tests compiled but the pairs expanded and summed in numpy, the
+own sums took 14.6 s of the lookup threads' time (4.6 s of it in the tests), and the lookups
+4.5-5.4 s of the render's 9.5-12 s; walking the nodes here, 1.4-2.0 s. The numpy sums find each
+pair's parent pair by sorting and searching the pair lists of every depth, 10% of an
+800x800 IBL render's main process; the kernel walks each query's pairs in order.
+tests/test_ambient.py checks the kernels against their references.
 
 Imported on first use; the kernels compile on first call (cached on disk).
 """
@@ -104,76 +108,115 @@ def nodes_at_depth(point, origin, s, cells, depth, table, bits):
 
 
 @njit(**JIT)
-def pair_weights(ridx, qi, point, ron, rn, ray_weight, level, maxangle, min_behind, acc,
-                 r_level, r_weight, r_normal, r_position, r_radius, r_udir, r_corral,
-                 r_gpos, r_gdir, r_value):
-    """AmbientCache._pair_weights_numpy for (record ridx[k], query qi[k]) pairs, one pair at a
-    time: Radiance's sumambient tests, then the hat weight and the extrapolated value.
+def own_sums(pairs, q, keys, node_keys, node_start, node_end, node_minlevel, order, point,
+             ron, rn, ray_weight, level, min_angle, min_behind, acc, plugged_pair,
+             plugged_rec, r_level, r_weight, r_normal, r_position, r_radius, r_udir,
+             r_corral, r_gpos, r_gdir, r_value):
+    """AmbientCache._own_sums_numpy for the visited pairs ``pairs`` (positions into q, keys)
+    of one depth: each pair's node found, its records taken through Radiance's sumambient
+    tests one at a time (stopping at the first that fails), the hat weights and extrapolated
+    values summed in the node's record order, as the reference's bincount sums them.
 
-    Returns (weight, value, leaky, angle): ``leaky`` marks the pairs that passed the tests up
-    to the light-leak one and whose record has corral flags (the caller runs plugaleak on
-    them, which traces rays, and zeroes those it plugs); ``angle`` is their atan2(v, u)."""
-    m = ridx.shape[0]
-    weight = np.zeros(m)
-    value = np.zeros((m, 3))
-    leaky = np.zeros(m, np.bool_)
-    angle = np.zeros(m)
-    for k in range(m):
-        r, q = ridx[k], qi[k]
-        if r_level[r] > level or (r_level[r] == level and r_weight[r] < 0.9 * ray_weight[q]):
-            continue
+    Returns (weight (P,), colour (P,3), leaks): leaks (pair, record, angle) of the records
+    that passed the tests up to the light-leak one and have corral flags, in iteration
+    order; the caller runs plugaleak on them (it traces rays) and calls again for the pairs
+    of the plugged ones, given as (plugged_pair, plugged_rec) in that order: those records
+    are then left out of the sums (the reference zeroes their weights). Pairs are named by
+    their index into q and keys."""
+    npairs = pairs.shape[0]
+    weight = np.zeros(npairs)
+    colour = np.zeros((npairs, 3))
+    nodes = node_keys.shape[0]
+    cap = 256
+    leak_pair = np.empty(cap, np.int64)
+    leak_rec = np.empty(cap, np.int64)
+    leak_angle = np.empty(cap)
+    leaks = 0
+    skip = 0                                    # next plugged record to leave out
+    for p in range(npairs):
+        i = pairs[p]
+        node = np.searchsorted(node_keys, keys[i])
+        if node >= nodes or node_keys[node] != keys[i]:
+            continue                            # a tree node without records of its own
+        qq = q[i]
+        limit = min_angle + acc
+        if node_minlevel[node] <= level and ray_weight[qq] < 0.6:
+            limit = (limit - math.pi / 2) * ray_weight[qq] ** 0.13 + math.pi / 2
         sgn = 1.0
-        if ron[q, 0] * rn[q, 0] + ron[q, 1] * rn[q, 1] + ron[q, 2] * rn[q, 2] < 0:
+        if ron[qq, 0] * rn[qq, 0] + ron[qq, 1] * rn[qq, 1] + ron[qq, 2] * rn[qq, 2] < 0:
             sgn = -1.0
-        n0, n1, n2 = r_normal[r, 0], r_normal[r, 1], r_normal[r, 2]
-        d = sgn * (n0 * ron[q, 0] + n1 * ron[q, 1] + n2 * ron[q, 2])
-        if not d > 0.0:
-            continue
-        delta_r2 = 2.0 - 2.0 * d
-        limit = maxangle[k]
-        if not delta_r2 < limit * limit:
-            continue
-        c0 = point[q, 0] - r_position[r, 0]
-        c1 = point[q, 1] - r_position[r, 1]
-        c2 = point[q, 2] - r_position[r, 2]
-        rad0, rad1 = np.float64(r_radius[r, 0]), np.float64(r_radius[r, 1])
-        dn = c0 * n0 + c1 * n1 + c2 * n2
-        if not dn >= -min_behind:
-            continue
-        t = dn / rad0
-        dt2 = t * t
-        if not dt2 < acc * acc:
-            continue
-        u0, u1, u2 = r_udir[r, 0], r_udir[r, 1], r_udir[r, 2]
-        v0, v1, v2 = n1 * u2 - n2 * u1, n2 * u0 - n0 * u2, n0 * u1 - n1 * u0
-        u = c0 * u0 + c1 * u1 + c2 * u2
-        v = c0 * v0 + c1 * v1 + c2 * v2
-        tu, tv = u / rad0, v / rad1
-        dt2 = dt2 + tu * tu + tv * tv
-        if not dt2 < acc * acc:
-            continue
-        if r_corral[r] != 0:
-            leaky[k] = True
-            angle[k] = math.atan2(v, u)
-        # extrapolation with the gradients (extambient)
-        gp0, gp1 = np.float64(r_gpos[r, 0]), np.float64(r_gpos[r, 1])
-        gd0, gd1 = np.float64(r_gdir[r, 0]), np.float64(r_gdir[r, 1])
-        ext = 1.0 + (c0 * (gp0 * u0 + gp1 * v0) + c1 * (gp0 * u1 + gp1 * v1)
-                     + c2 * (gp0 * u2 + gp1 * v2))
-        w0 = n1 * rn[q, 2] - n2 * rn[q, 1]
-        w1 = n2 * rn[q, 0] - n0 * rn[q, 2]
-        w2 = n0 * rn[q, 1] - n1 * rn[q, 0]
-        ext += (w0 * (gd0 * u0 + gd1 * v0) + w1 * (gd0 * u1 + gd1 * v1)
-                + w2 * (gd0 * u2 + gd1 * v2))
-        ext = min(max(ext, 0.05), 20.0)
-        if not ext > 0.05:
-            continue
-        hat = (1.0 - math.sqrt(max(delta_r2, 0.0)) / limit) * \
-            (1.0 - math.sqrt(max(dt2, 0.0)) / acc)
-        weight[k] = hat
-        for c in range(3):
-            value[k, c] = r_value[r, c] * (ext * hat)
-    return weight, value, leaky, angle
+        for j in range(node_start[node], node_end[node]):
+            r = order[j]
+            if r_level[r] > level or (r_level[r] == level
+                                      and r_weight[r] < 0.9 * ray_weight[qq]):
+                continue
+            n0, n1, n2 = r_normal[r, 0], r_normal[r, 1], r_normal[r, 2]
+            d = sgn * (n0 * ron[qq, 0] + n1 * ron[qq, 1] + n2 * ron[qq, 2])
+            if not d > 0.0:
+                continue
+            delta_r2 = 2.0 - 2.0 * d
+            if not delta_r2 < limit * limit:
+                continue
+            c0 = point[qq, 0] - r_position[r, 0]
+            c1 = point[qq, 1] - r_position[r, 1]
+            c2 = point[qq, 2] - r_position[r, 2]
+            rad0, rad1 = np.float64(r_radius[r, 0]), np.float64(r_radius[r, 1])
+            dn = c0 * n0 + c1 * n1 + c2 * n2
+            if not dn >= -min_behind:
+                continue
+            t = dn / rad0
+            dt2 = t * t
+            if not dt2 < acc * acc:
+                continue
+            u0, u1, u2 = r_udir[r, 0], r_udir[r, 1], r_udir[r, 2]
+            v0, v1, v2 = n1 * u2 - n2 * u1, n2 * u0 - n0 * u2, n0 * u1 - n1 * u0
+            u = c0 * u0 + c1 * u1 + c2 * u2
+            v = c0 * v0 + c1 * v1 + c2 * v2
+            tu, tv = u / rad0, v / rad1
+            dt2 = dt2 + tu * tu + tv * tv
+            if not dt2 < acc * acc:
+                continue
+            if r_corral[r] != 0:
+                if skip < plugged_pair.shape[0] and plugged_pair[skip] == i \
+                        and plugged_rec[skip] == r:
+                    skip += 1
+                    continue
+                if leaks == cap:
+                    cap *= 2
+                    leak_pair = _grown(leak_pair, cap)
+                    leak_rec = _grown(leak_rec, cap)
+                    leak_angle = _grown(leak_angle, cap)
+                leak_pair[leaks] = i
+                leak_rec[leaks] = r
+                leak_angle[leaks] = math.atan2(v, u)
+                leaks += 1
+            # extrapolation with the gradients (extambient)
+            gp0, gp1 = np.float64(r_gpos[r, 0]), np.float64(r_gpos[r, 1])
+            gd0, gd1 = np.float64(r_gdir[r, 0]), np.float64(r_gdir[r, 1])
+            ext = 1.0 + (c0 * (gp0 * u0 + gp1 * v0) + c1 * (gp0 * u1 + gp1 * v1)
+                         + c2 * (gp0 * u2 + gp1 * v2))
+            w0 = n1 * rn[qq, 2] - n2 * rn[qq, 1]
+            w1 = n2 * rn[qq, 0] - n0 * rn[qq, 2]
+            w2 = n0 * rn[qq, 1] - n1 * rn[qq, 0]
+            ext += (w0 * (gd0 * u0 + gd1 * v0) + w1 * (gd0 * u1 + gd1 * v1)
+                    + w2 * (gd0 * u2 + gd1 * v2))
+            ext = min(max(ext, 0.05), 20.0)
+            if not ext > 0.05:
+                continue
+            hat = (1.0 - math.sqrt(max(delta_r2, 0.0)) / limit) * \
+                (1.0 - math.sqrt(max(dt2, 0.0)) / acc)
+            weight[p] += hat
+            for c in range(3):
+                colour[p, c] += r_value[r, c] * (ext * hat)
+    return weight, colour, (leak_pair[:leaks].copy(), leak_rec[:leaks].copy(),
+                            leak_angle[:leaks].copy())
+
+
+@njit(**JIT)
+def _grown(a, size):
+    out = np.empty(size, a.dtype)
+    out[:a.shape[0]] = a
+    return out
 
 
 @njit(**JIT)
