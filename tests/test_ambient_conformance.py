@@ -175,7 +175,12 @@ def test_ibl_tutorial_settings_error_no_worse_than_radiances(radiance, store, ib
 # same pyrad picture (2026-12-18; pyrad -u- against Radiance -u- 0.0275 every time, Radiance
 # -u- against its -u+ 0.0211 to 0.0294), so the spread is the mean over the renders' pairs
 # and pyrad's difference the mean over the renders, as in the -ab 2 and -ab 3 tests.
-CONVERGED_SEEDS = 5
+# Measured with 21 Radiance -u+ renders and 13 pyrad -u+ renders besides the -u- ones, over
+# random reference sets (10/50/90 %, share over 1.2): Radiance standing in 0.93/0.99/1.08
+# (0.4 %), pyrad's -u+ renders 0.94/0.99/1.05 (none), so no bias; pyrad's -u- render, the
+# test's, 1.03/1.06/1.11 with four -u+ references (over 1.2 for 1.8 % of sets) and
+# 1.03/1.07/1.11 with five (0.4 %).
+CONVERGED_SEEDS = 6
 
 
 @pytest.mark.slow
