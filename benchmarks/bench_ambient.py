@@ -1,6 +1,7 @@
 """Benchmark: the ambient calculation, pyrad rpict against Radiance's rpict (a script, not a test).
 
-    python benchmarks/bench_ambient.py [--size 800] [--ref-size 128] [--repeat N] [--profile]
+    python benchmarks/bench_ambient.py [--size 800] [--ref-size 128] [--repeat N] [--ab N]
+                                       [--seeds] [--profile]
 
 The tutorial's IBL scene (scenes/scene_ibl.rad) lit by an overcast-sky angular-map probe that
 Radiance makes (tests/ibl_probe.py), rendered at the tutorial's settings
@@ -14,6 +15,9 @@ render by pfilt -1 -r 1 to exactly that size, then radcompare's rule (tests/pict
 --repeat N renders with each engine N times, alternately, and gives the ratio of the median
 times (on a machine shared with other work the speed drifts by 10-20% within minutes) and the
 range of each engine's errors; with --seeds every render has its own seed (-u+).
+--ab N renders with N ambient bounces instead of the tutorial's one; there is no converged
+reference then (no cache at -ab 2 is 1024 x 1024 rays a pixel), so no error columns: the
+conformance tests (tests/test_ambient_conformance.py) hold -ab 2 and 3 to Radiance's spread.
 --profile then runs pyrad's render once more under cProfile (at --profile-size) and prints
 its most expensive functions.
 """
@@ -71,10 +75,13 @@ def timed_render(command: list[str], output: Path, cwd: Path, env=None) -> dict:
     return {"seconds": seconds, "peak": peak, "rays": rays}
 
 
-def tutorial_words(size: int, ambfile: str, seeds: bool = False) -> list[str]:
+def tutorial_words(size: int, ambfile: str, seeds: bool = False, bounces: int = 1
+                   ) -> list[str]:
     """The render's options; with ``seeds`` -u+ (a new random seed each run: Radiance seeds
     from the clock in seconds, and its renders here are half a minute apart)."""
-    return [*ibl.TUTORIAL, *(["-u+"] if seeds else []), *map(str, ibl.final_view(size)),
+    words = list(ibl.TUTORIAL)
+    words[words.index("-ab") + 1] = str(bounces)
+    return [*words, *(["-u+"] if seeds else []), *map(str, ibl.final_view(size)),
             "-t", "100000", "-af", ambfile]
 
 
@@ -93,17 +100,36 @@ def profile_pyrad(work: Path, size: int, top: int = 25) -> str:
 
 
 def render_once(oracle, work: Path, name: str, command: list[str], octree: str, env,
-                size: int, ref_values, seeds: bool = False) -> dict:
-    """One tutorial-settings render: seconds, peak, rays, records, rms and max error."""
+                size: int, ref_values, seeds: bool = False, bounces: int = 1) -> dict:
+    """One tutorial-settings render: seconds, peak, rays, records, rms and max error (NaN
+    without a reference)."""
     ambfile = work / f"{name}.amb"
     ambfile.unlink(missing_ok=True)
     picture = work / f"{name}.hdr"
-    r = timed_render([*command, *tutorial_words(size, ambfile.name, seeds), octree], picture,
-                     work, env)
+    r = timed_render([*command, *tutorial_words(size, ambfile.name, seeds, bounces), octree],
+                     picture, work, env)
     r["records"] = ibl.ambient_file_records(ambfile)
-    error = pc.compare_arrays(ref_values, reduce_like(oracle, picture, ref_values, work))
-    r["rms"], r["max"] = error.rms, error.max
+    r["rms"] = r["max"] = float("nan")
+    if ref_values is not None:
+        error = pc.compare_arrays(ref_values, reduce_like(oracle, picture, ref_values, work))
+        r["rms"], r["max"] = error.rms, error.max
     return r
+
+
+def converged_reference(oracle, work: Path, args):
+    """The converged -ab 1 reference reduced by the measure (made by Radiance; with --keep a
+    reference.hdr already there is reused)."""
+    started = time.perf_counter()
+    reference = work / "reference.hdr"
+    if not (args.keep and reference.exists()):
+        big = pc.radiance_rpict(oracle, work / "radiance.oct",
+                                ["-ab", "1", *ibl.CONVERGED_AMBIENT,
+                                 *ibl.converged_view(args.ref_size)],
+                                work / "reference_big.hdr")
+        pc.radiance_pfilt(oracle, big, ibl.CONVERGED_FILTER, reference)
+    print(f"converged reference ({args.ref_size}px final, Radiance): "
+          f"{time.perf_counter() - started:.1f} s")
+    return pc.reduce_picture(oracle, reference, work)
 
 
 def reduce_like(oracle, picture: Path, reference, work: Path):
@@ -128,6 +154,8 @@ def main() -> None:
                         "speed): medians and their ratio")
     parser.add_argument("--seeds", action="store_true", help="render with -u+ (a new seed "
                         "each run), so that --repeat shows each engine's spread of errors")
+    parser.add_argument("--ab", type=int, default=1, help="ambient bounces (tutorial: 1; "
+                        "other than 1: no converged reference, no error columns)")
     parser.add_argument("--profile", action="store_true", help="profile pyrad's render")
     parser.add_argument("--profile-size", type=int, default=200)
     parser.add_argument("--keep", type=Path, help="work in this directory and keep it (a "
@@ -142,18 +170,9 @@ def main() -> None:
         with open(work / "pyrad.oct", "wb") as out:
             subprocess.run([sys.executable, "-m", "pyrad", "oconv", scene.name], cwd=work,
                            stdout=out, check=True)
-        started = time.perf_counter()
-        reference = work / "reference.hdr"
-        if not (args.keep and reference.exists()):    # --keep: a kept reference is reused
-            big = pc.radiance_rpict(oracle, work / "radiance.oct",
-                                    ["-ab", "1", *ibl.CONVERGED_AMBIENT,
-                                     *ibl.converged_view(args.ref_size)],
-                                    work / "reference_big.hdr")
-            pc.radiance_pfilt(oracle, big, ibl.CONVERGED_FILTER, reference)
-        print(f"converged reference ({args.ref_size}px final, Radiance): "
-              f"{time.perf_counter() - started:.1f} s")
-        ref_values = pc.reduce_picture(oracle, reference, work)
-        print(f"rpict {' '.join(ibl.TUTORIAL)} -vf camera.vp -x {args.size} -y {args.size}")
+        ref_values = converged_reference(oracle, work, args) if args.ab == 1 else None
+        words = tutorial_words(args.size, "x.amb", bounces=args.ab)
+        print(f"rpict {' '.join(words[:words.index('-t')])}")
         print(f"{'':12}{'seconds':>7}{'rays':>12}{'rays/s':>10}{'records':>9}"
               f"{'peak MiB':>10}{'RMS vs ref':>12}{'max':>8}")
         engines = (("pyrad", [sys.executable, "-m", "pyrad", "rpict"], "pyrad.oct", None),
@@ -162,7 +181,7 @@ def main() -> None:
         for run in range(args.repeat):          # alternately: drifts in speed hit both
             for name, command, octree, env in engines:
                 r = render_once(oracle, work, name, command, octree, env, args.size,
-                                ref_values, args.seeds)
+                                ref_values, args.seeds, args.ab)
                 results[name].append(r)
                 label = name if args.repeat == 1 else f"{name} #{run + 1}"
                 print(f"{label:12}{r['seconds']:7.2f}{r['rays']:12d}"
@@ -178,7 +197,7 @@ def main() -> None:
             print(f"pyrad/Radiance wall time: {ratio:.2f}x (medians of {args.repeat} runs "
                   f"each: {statistics.median(ours):.1f} s and {statistics.median(theirs):.1f} s;"
                   f" run by run {min(pairs):.2f}x to {max(pairs):.2f}x)")
-            for name in results:
+            for name in results if ref_values is not None else ():
                 rms = [r["rms"] for r in results[name]]
                 print(f"{name} RMS vs ref: median {statistics.median(rms):.4f} "
                       f"({min(rms):.4f}-{max(rms):.4f})")
