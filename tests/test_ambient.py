@@ -450,9 +450,10 @@ def test_node_key_hash_set_membership():
 def test_own_sums_kernel_matches_numpy_reference():
     """The compiled own sums (cache_kernels.own_sums: each visited node's records through the
     pair tests) give the numpy reference's weights and colours (to rounding: the reference's
-    einsum sums its products in its own order), and trace the same light-leak rays, for records at two levels and many weights, with gradients and
-    corral flags (the leak test traces rays through a box in the middle, and plugs some), at
-    queries near them with normals flipped and perturbed, and light rays (weight < 0.6)."""
+    einsum sums its products in its own order) and trace the same light-leak rays, for
+    records at two levels and many weights, with gradients and corral flags (the leak test
+    traces rays through a box in the middle, and plugs some), at queries near them with
+    normals flipped and perturbed, and light rays (weight < 0.6)."""
     scene = compile_scene(read_scene_text(
         "void plastic w 0 0 5 .5 .5 .5 0 0\n"
         "w sphere s 0 0 4 0 0 0 3\n"
