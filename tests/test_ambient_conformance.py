@@ -215,22 +215,19 @@ MULTIBOUNCE = ["-aa", "0.2", "-ad", "256", "-as", "128", "-ar", "16", "-lw", "1e
 
 
 # Radiance renders compared: -u- and RADIANCE_SEEDS - 1 -u+ seeds. The statistic is one pyrad
-# render's mean RMS against them over their own mean pairwise RMS; measured 2026-12-18 with 17
-# Radiance and 12 pyrad renders, over random choices of six references (10/50/90 % quantiles):
-#   -ab 3: Radiance standing in for pyrad (one of its renders against six others) 0.82/0.93/
-#     1.38, pyrad's -u+ renders 0.92/0.99/1.11, its -u- render 0.90/0.97/1.08 (over 1.2 for
-#     0.7 % of reference sets);
-#   -ab 2: Radiance 0.89/0.97/1.18, pyrad's -u+ renders 1.02/1.14/1.67 (over 1.2: 39 %), its
-#     -u- render 1.08/1.12/1.18 (6 %; with nine references 1.09/1.12/1.16, 1.3 %).
-# So at -ab 2 pyrad's renders are noisier than Radiance's (per-pixel robust spread 0.0140
-# against 0.0115), with a bright patch now and then where an ambient record made by a light
-# ray (-ss 8's specular samples: weight ~0.1, 7 x 7 divisions, the largest radius) has an
-# outlying value; Radiance makes such records too (its own rtrace reading pyrad's ambient file
-# shows the same patch). Radiance rendering with only pyrad's level-0 records was noisier than
-# with its own in one set of six seeds, not in another of eight; record placement variants
-# (heaviest ray first, records made 16-256 at a time) moved the statistic within what eight
-# renders resolve. Nine references keep the test's own noise down; the -ab 2 excess is open
-# work (issue "Ambient bounces").
+# render's mean RMS against them over their own mean pairwise RMS. At these settings a render
+# now and then has a bright patch (an ambient record made by a light ray, -ss 8's specular
+# samples: weight ~0.1, 7 x 7 divisions, the largest radius, with an outlying value), Radiance's
+# as well as pyrad's. Measured 2026-12-18 (second session) over random choices of nine of 17
+# Radiance renders, 10/50/90 % quantiles, share over 1.2, and each render's median:
+#   Radiance standing in (one render against nine others): 0.81/0.90/1.60, 13.9 %; medians
+#     0.81 to 1.15, and 1.76 and 1.81 for two renders with patches;
+#   pyrad, 32 -u+ renders: 0.85/0.93/1.07, 4.0 %; medians 0.85 to 1.07, and 2.27 for one;
+#   its -u- render, the test's: 0.90/0.96/1.06, none over 1.2;
+#   pyrad before the last level's records were sampled in chunks (record_farm), 16 renders:
+#     0.87/1.02/1.44, 16.5 %; medians 0.86 to 1.12, 1.53 and 1.75.
+# -ab 3 (2026-12-18, six references): Radiance standing in 0.82/0.93/1.38, pyrad's -u+ renders
+# 0.92/0.99/1.11. Nine references keep the test's own noise down.
 RADIANCE_SEEDS = 9
 
 
