@@ -36,7 +36,10 @@ FTINY = 1e-6
 MIN_ANGLE = 10.0 * math.pi / 180.0
 MAX_DEPTH = 19
 COS70_SQ = 0.1169778
-LOOKUP_CHUNK = 1 << 15   # query points searched at once
+# Query points searched at once (a piece: each thread holds one). A query visits ~90 (node,
+# depth) pairs at -ab 2, each pair ~80 bytes through the search and the sums: pieces of 1 << 15
+# made the IBL 200x133 -ab 2 render's peak 1504 MiB; 1 << 12: 717 MiB, same time (63-64 s).
+LOOKUP_CHUNK = 1 << 12
 PARALLEL_LOOKUP = 1024   # from this many query points, lookups use the tracer's threads
 _RAY_COUNT_LOCK = threading.Lock()
 USE_KERNELS = True       # compiled node search (cache_kernels); False: numpy reference
