@@ -222,10 +222,11 @@ MULTIBOUNCE = ["-aa", "0.2", "-ad", "256", "-as", "128", "-ar", "16", "-lw", "1e
 # Radiance renders, 10/50/90 % quantiles, share over 1.2, and each render's median:
 #   Radiance standing in (one render against nine others): 0.81/0.90/1.60, 13.9 %; medians
 #     0.81 to 1.15, and 1.76 and 1.81 for two renders with patches;
-#   pyrad, 32 -u+ renders: 0.85/0.93/1.07, 4.0 %; medians 0.85 to 1.07, and 2.27 for one;
-#   its -u- render, the test's: 0.90/0.96/1.06, none over 1.2;
-#   pyrad before the last level's records were sampled in chunks (record_farm), 16 renders:
-#     0.87/1.02/1.44, 16.5 %; medians 0.86 to 1.12, 1.53 and 1.75.
+#   pyrad, 16 -u+ renders: 0.87/1.02/1.44, 16.5 %; medians 0.86 to 1.12, and 1.53 and 1.75;
+#   its -u- render, the test's: 0.91/0.97/1.08, none over 1.2.
+# (Sampling the level-1 records' hemispheres in chunks with their own random streams, as -ab 1
+# does for the workers, gave 32 renders at 0.85/0.93/1.07 (4.0 %), but its -u- render at -ab 3
+# went over 1.2 against 6 % of the reference sets: not kept for now.)
 # -ab 3 (2026-12-18, six references): Radiance standing in 0.82/0.93/1.38, pyrad's -u+ renders
 # 0.92/0.99/1.11. Nine references keep the test's own noise down.
 RADIANCE_SEEDS = 9

@@ -53,21 +53,16 @@ def test_a_shared_ambient_cache_keeps_the_picture_in_one_process():
 
 
 def test_only_hemispheres_at_the_last_bounce_leave_the_cache_alone():
-    from pyrad.render.ambient.record_farm import (hemispheres_leave_cache_alone,
-                                                  last_level_leaves_cache_alone)
+    from pyrad.render.ambient.record_farm import hemispheres_leave_cache_alone
     from pyrad.render.params import RenderParams
     params = RenderParams.for_rpict()
     params.ambient_bounces, params.ambient_accuracy = 1, 0.1
-    assert hemispheres_leave_cache_alone(params) and last_level_leaves_cache_alone(params)
+    assert hemispheres_leave_cache_alone(params)
     params.ambient_value_weight = 8          # -aw: the default value reads the cache
     assert not hemispheres_leave_cache_alone(params)
-    assert not last_level_leaves_cache_alone(params)
     params.ambient_value_weight = 0
-    params.ambient_bounces = 2               # level-0 records' samples make records themselves
+    params.ambient_bounces = 2               # level-1 samples make records themselves
     assert not hemispheres_leave_cache_alone(params)
-    assert last_level_leaves_cache_alone(params)         # the level-1 records' do not
-    params.ambient_accuracy = 0.0            # no cache
-    assert not last_level_leaves_cache_alone(params)
 
 
 # A fresh interpreter that records whether workers were started, then runs pyrad rpict.
@@ -112,8 +107,6 @@ def tutorial_octree(tmp_path_factory):
     # a cache: it stays in one process; the records' hemispheres go to the workers, and the
     # pixels, whose ambient light the cache's process adds (pyrad.render.ambient.deferred)
     ["-ps", "2", "-ab", "1", "-aa", "0.15", "-ad", "32", "-as", "8", "-ar", "16"],
-    # -ab 2: the level-1 records' hemispheres go to the workers, the rest stays here
-    ["-ps", "2", "-ab", "2", "-aa", "0.15", "-ad", "32", "-as", "8", "-ar", "16"],
 ])
 def test_same_seed_same_picture_whatever_the_number_of_processes(tutorial_octree, tmp_path,
                                                                   options):
@@ -129,9 +122,7 @@ def test_same_seed_same_picture_whatever_the_number_of_processes(tutorial_octree
         if processes > 1:
             cached = "-aa" in options and options[options.index("-aa") + 1] != "0"
             assert ("tasks: hemispheres" in err) == cached, err
-            # with a cache at -ab 1: the pixels with their ambient light deferred
-            one_bounce = "-ab" not in options or options[options.index("-ab") + 1] == "1"
-            assert ("tasks: pixels" in err) == (one_bounce or not cached), err
+            assert "tasks: pixels" in err, err     # with a cache: their ambient light deferred
         pictures.append(read_picture(tmp_path / f"p{processes}.hdr")[0])
         distances.append(zfile.read_bytes())
     assert pictures[0].shape[0] * pictures[0].shape[1] >= MIN_PARALLEL_PIXELS

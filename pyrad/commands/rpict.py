@@ -36,7 +36,7 @@ from pyrad.render.options_help import (RENDER_NOT_SUPPORTED, RENDER_OPTIONS_HELP
                                       VIEW_OPTIONS_HELP)
 from pyrad.render.picture_sampler import PixelTracer, render_rows
 from pyrad.render.ambient.deferred import DeferredAmbientSampler, defers_ambient
-from pyrad.render.pixel_farm import ChunkTracer, LocalFarm, shares_ambient_cache, start_farm
+from pyrad.render.pixel_farm import ChunkTracer, LocalFarm, start_farm
 from pyrad.render.rpict_options import MAXDIV, RpictOptions, parse_rpict_args
 from pyrad.render.srcdraw import source_drawer
 from pyrad.render.view import View, fit_resolution
@@ -69,9 +69,8 @@ output and reports:
   @file         read options from file
 
 Environment: PYRAD_PROCESSES=N worker processes (default: one per CPU, at most 8; 1: none).
-With a shared ambient cache (-ab with -aa > 0, no -aw) the workers sample the hemispheres of
-the new ambient records of the last bounce; at -ab 1 they trace the pixels too (the cache's
-process adds their ambient light), at -ab 2 and more the pixels use one process.
+With a shared ambient cache (-ab with -aa > 0) the pixels use one process; at -ab 1 (no -aw)
+the workers sample the new ambient records' hemispheres.
 
 Not supported (rejected with a message): -pm frac (motion blur, when non-zero), -pd dia (depth
 of field, when non-zero), -pc xr yr xg yg xb yb xw yw (other primaries), -pXYZ (XYZ output),
@@ -198,8 +197,8 @@ class Rpict:
         ctx = RenderContext(scene, self.opts.params.copy())
         farm = start_farm(lambda: self.chunk_tracer(ctx.for_worker_process(), view, hres, vres),
                           ctx.params, hres * vres, prepare=ctx.tracer.load_kernels)
-        if farm is not None and shares_ambient_cache(ctx.params):
-            ctx.record_farm = farm      # the last level's ambient records' hemispheres
+        if farm is not None and defers_ambient(ctx.params):
+            ctx.record_farm = farm      # the ambient records' hemispheres too
         try:
             yield ctx, farm
         finally:
@@ -223,12 +222,8 @@ class Rpict:
         opts = self.opts
         want_distance = opts.zfile is not None
         local = self.chunk_tracer(ctx, view, hres, vres)
-        deferred = defers_ambient(ctx.params)
-        # with a cache the pixels go to the workers only with their ambient light deferred
-        # (-ab 1): at -ab 2 and more the workers sample the last level's hemispheres alone
-        pixels_farmed = farm is not None and (deferred or not shares_ambient_cache(ctx.params))
-        sample = farm if pixels_farmed else LocalFarm(local)
-        if deferred:                            # the pixels' ambient light computed here
+        sample = farm if farm is not None else LocalFarm(local)
+        if defers_ambient(ctx.params):        # the pixels' ambient light computed here
             sample = DeferredAmbientSampler(ctx, sample, local.pixels)
         drawer = source_drawer(ctx, view.prepared(), hres, vres, opts.pixel_sample, first_row)
         for block in render_rows(sample, hres, vres, opts.pixel_sample, opts.pixel_threshold,

@@ -1,6 +1,5 @@
 """rpict's pixel samples traced in chunks, in worker processes when there are cores to use;
-with a cache, the hemispheres of the new ambient records of the last level too (and with
--ab 2 or more, those alone).
+with -ab 1 and a cache, the new ambient records' hemispheres instead.
 
 Why processes: the tracer's Embree and numba kernels release the GIL and scale over threads,
 but shading is numpy on arrays of a few thousand rays, run from Python one step at a time,
@@ -17,15 +16,13 @@ chunk traced by a worker give the same numbers.
 
 With a shared ambient cache (-ab with -aa > 0) every value depends on the records made
 before it, in one cache, which a worker's cache would not be: the cache stays in this process.
-The hemisphere rays of the records made at the last ambient level cannot reach the cache
-themselves (no -aw): the workers sample those hemispheres (most of an -ab 1 render's time).
-With -ab 1 they also trace the pixels without their ambient light, which this process adds
-(pyrad.render.ambient.record_farm and pyrad.render.ambient.deferred say how that too stays
-independent of the workers); with -ab 2 and more the pixels and the records of the levels
-above stay here, since their rays look the cache up.
+When the records' hemisphere rays cannot reach the cache themselves (-ab 1, no -aw; most of
+such a render's time), the workers sample those hemispheres, and trace the pixels without
+their ambient light, which this process adds (pyrad.render.ambient.record_farm and
+pyrad.render.ambient.deferred say how that too stays independent of the workers).
 
 When everything stays in this process (``start_farm``):
-  * a shared ambient cache with -aw (the -av default then averages the cache's records);
+  * a shared ambient cache whose records' hemispheres use it too (-ab 2 and more, or -aw);
   * a small picture (fewer than ``MIN_PARALLEL_PIXELS`` pixels, or with ambient bounces
     ``MIN_PARALLEL_AMBIENT_PIXELS``): starting workers costs more;
   * a process that has already started threads or built an Embree scene (a notebook that has
@@ -62,7 +59,8 @@ MIN_CHUNK_PIXELS = 1 << 8
 IN_FLIGHT = 1
 MAX_WORKERS = 8
 MIN_PARALLEL_PIXELS = 1 << 15
-# With ambient bounces a pixel costs hundreds of rays: workers pay for themselves sooner.
+# With ambient bounces a pixel costs hundreds of rays: workers pay for themselves sooner
+# (IBL 128x85 -ab 1: 6.6-7.5 s in one process, 3.8-4.9 s with two).
 MIN_PARALLEL_AMBIENT_PIXELS = 1 << 12
 WORKERS_VARIABLE = "PYRAD_PROCESSES"
 WORKER_DIED = "a pyrad worker process died (out of memory, or killed)"
@@ -344,13 +342,13 @@ def start_farm(make_chunk_tracer: Callable[[], ChunkTracer], params, pixels: int
     """Worker processes for a picture of ``pixels`` pixels, or None when it is rendered in
     this process (see the module text for when). ``prepare()`` runs before the fork when
     there will be workers (loading what they would each load otherwise)."""
-    from pyrad.render.ambient.record_farm import last_level_leaves_cache_alone
+    from pyrad.render.ambient.record_farm import hemispheres_leave_cache_alone
     workers = worker_count()
     shared = shares_ambient_cache(params)
     smallest = (MIN_PARALLEL_AMBIENT_PIXELS if params.ambient_bounces > 0
                 else MIN_PARALLEL_PIXELS)
     if (workers < 2 or pixels < smallest or not fork_is_safe()
-            or (shared and not last_level_leaves_cache_alone(params))):
+            or (shared and not hemispheres_leave_cache_alone(params))):
         return None
     prepare()
     if not fork_is_safe():

@@ -2,21 +2,18 @@
 them (pyrad.render.pixel_farm).
 
 With a cache the pixels stay in one process (each value depends on the records made before
-it). But the records made at the last ambient level (level -ab - 1: all of them with -ab 1,
-as in the tutorial's image-based lighting) have their hemisphere rays at the last bounce:
-what those hit gets the -av value, never the cache, so the hemispheres of a batch of such
-records can be sampled anywhere, and that sampling is most of such a render's time. -aw is
-the exception: its default value averages the records the cache holds. With -ab 2 and more
-the records of the levels above stay in this process: their hemisphere rays look the cache
-up, and the records those lookups make at the last level go to the workers in turn.
+it). But with -ab 1, as in the tutorial's image-based lighting, a record's hemisphere rays are
+at the last bounce: what they hit gets the -av value, never the cache, so the hemispheres of a
+batch of new records can be sampled anywhere, and that sampling is most of such a render's
+time. -aw is the exception: its default value averages the records the cache holds.
 
 The picture must not depend on the number of workers, so whenever the hemispheres could go to
-workers they are sampled the same way, workers or not: each batch of last-level records is cut
-into chunks by its size alone (as many as ``pixel_farm.chunk_bounds`` makes; of P chunks,
-chunk j takes records j, j + P, j + 2P, ...), chunk k numbered in the order the engine makes
-them is sampled with the random stream (seed, k, 3) and the light sources' shadow-test
-statistics (-dc) started afresh, and in this process the render's own generator, statistics
-and ambient level are put back afterwards.
+workers they are sampled the same way, workers or not: each batch of records is cut into
+chunks by its size alone (as many as ``pixel_farm.chunk_bounds`` makes; of P chunks, chunk j
+takes records j, j + P, j + 2P, ...), chunk k numbered in the order the engine makes them is
+sampled with the random stream (seed, k, 3) and the light sources' shadow-test statistics
+(-dc) started afresh, and in this process the render's own generator, statistics and ambient
+level are put back afterwards.
 """
 
 from __future__ import annotations
@@ -35,17 +32,11 @@ STREAM = 3                       # random streams (seed, k, 3): apart from the p
 FTINY = 1e-6
 
 
-def last_level_leaves_cache_alone(params) -> bool:
-    """Whether the hemisphere rays of records made at the last ambient level (-ab - 1) never
-    read or write the cache: a cache (-aa > 0), -ab 1 or more, and -aw off."""
-    return (params.ambient_bounces >= 1 and params.ambient_accuracy > FTINY
-            and params.ambient_value_weight <= 0)
-
-
 def hemispheres_leave_cache_alone(params) -> bool:
-    """Whether every record's hemisphere rays leave the cache alone: records are made at
-    level 0 only, which is the last level (-ab 1)."""
-    return params.ambient_bounces == 1 and last_level_leaves_cache_alone(params)
+    """Whether records' hemisphere rays never read or write the cache: records are made at
+    level 0 only and their samples are at the last bounce (-ab 1), and -aw is off."""
+    return (params.ambient_bounces == 1 and params.ambient_accuracy > FTINY
+            and params.ambient_value_weight <= 0)
 
 
 @dataclass
@@ -95,19 +86,16 @@ def sample_records(ctx, request: HemisphereRequest) -> HemisphereResult:
 
 class RecordSampler:
     """The engine's way of sampling new records' hemispheres: in numbered chunks (to the
-    workers of ``farm`` if there is one) when they leave the cache alone (records of the
-    last level), else directly."""
+    workers of ``farm`` if there is one) when they leave the cache alone, else directly."""
 
     def __init__(self, ctx, farm=None):
         self.ctx = ctx
         self.farm = farm
-        params = ctx.params
-        self.chunked_level = (params.ambient_bounces - 1
-                              if last_level_leaves_cache_alone(params) else None)
+        self.chunked = hemispheres_leave_cache_alone(ctx.params)
         self.next_chunk = 0
 
     def __call__(self, request: HemisphereRequest) -> HemisphereResult:
-        if request.level != self.chunked_level:
+        if not self.chunked:
             return sample_records(self.ctx, request)
         n = len(request.normal)
         pieces = len(chunk_bounds(n, RECORDS_PER_CHUNK, MIN_RECORDS_PER_CHUNK)) - 1
