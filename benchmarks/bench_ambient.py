@@ -75,13 +75,18 @@ def timed_render(command: list[str], output: Path, cwd: Path, env=None) -> dict:
     return {"seconds": seconds, "peak": peak, "rays": rays}
 
 
+def render_options(size: int, bounces: int = 1) -> list[str]:
+    """The tutorial's settings and view at ``bounces`` ambient bounces."""
+    words = list(ibl.TUTORIAL)
+    words[words.index("-ab") + 1] = str(bounces)
+    return [*words, *map(str, ibl.final_view(size))]
+
+
 def tutorial_words(size: int, ambfile: str, seeds: bool = False, bounces: int = 1
                    ) -> list[str]:
     """The render's options; with ``seeds`` -u+ (a new random seed each run: Radiance seeds
     from the clock in seconds, and its renders here are half a minute apart)."""
-    words = list(ibl.TUTORIAL)
-    words[words.index("-ab") + 1] = str(bounces)
-    return [*words, *(["-u+"] if seeds else []), *map(str, ibl.final_view(size)),
+    return [*render_options(size, bounces), *(["-u+"] if seeds else []),
             "-t", "100000", "-af", ambfile]
 
 
@@ -171,8 +176,7 @@ def main() -> None:
             subprocess.run([sys.executable, "-m", "pyrad", "oconv", scene.name], cwd=work,
                            stdout=out, check=True)
         ref_values = converged_reference(oracle, work, args) if args.ab == 1 else None
-        words = tutorial_words(args.size, "x.amb", bounces=args.ab)
-        print(f"rpict {' '.join(words[:words.index('-t')])}")
+        print(f"rpict {' '.join(render_options(args.size, args.ab))}")
         print(f"{'':12}{'seconds':>7}{'rays':>12}{'rays/s':>10}{'records':>9}"
               f"{'peak MiB':>10}{'RMS vs ref':>12}{'max':>8}")
         engines = (("pyrad", [sys.executable, "-m", "pyrad", "rpict"], "pyrad.oct", None),
@@ -197,10 +201,11 @@ def main() -> None:
             print(f"pyrad/Radiance wall time: {ratio:.2f}x (medians of {args.repeat} runs "
                   f"each: {statistics.median(ours):.1f} s and {statistics.median(theirs):.1f} s;"
                   f" run by run {min(pairs):.2f}x to {max(pairs):.2f}x)")
-            for name in results if ref_values is not None else ():
-                rms = [r["rms"] for r in results[name]]
-                print(f"{name} RMS vs ref: median {statistics.median(rms):.4f} "
-                      f"({min(rms):.4f}-{max(rms):.4f})")
+            if ref_values is not None:
+                for name in results:
+                    rms = [r["rms"] for r in results[name]]
+                    print(f"{name} RMS vs ref: median {statistics.median(rms):.4f} "
+                          f"({min(rms):.4f}-{max(rms):.4f})")
         if args.profile:
             print(f"\npyrad profile at {args.profile_size}px:")
             print(profile_pyrad(work, args.profile_size))

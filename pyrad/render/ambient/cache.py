@@ -283,9 +283,10 @@ class AmbientCache:
         rec = self.records
         point, ron, rn, ray_weight = (np.ascontiguousarray(a, np.float64)
                                       for a in (point, ron, rn, ray_weight))
-        tree = (self._node_keys, self._node_start, self._node_end, self._node_minlevel,
-                self._order, point, ron, rn, ray_weight, int(level), MIN_ANGLE,
-                float(self.minarad * self.accuracy), float(self.accuracy))
+        # the kernel's arguments that every depth shares: the node index, the queries, rules
+        shared = (self._node_keys, self._node_start, self._node_end, self._node_minlevel,
+                  self._order, point, ron, rn, ray_weight, int(level), MIN_ANGLE,
+                  float(self.minarad * self.accuracy), float(self.accuracy))
         records = (rec.level, rec.weight, rec.normal, rec.position, rec.radius, rec.udir,
                    rec.corral, rec.gpos, rec.gdir, rec.value)
         nothing = np.zeros(0, np.int64)
@@ -293,14 +294,14 @@ class AmbientCache:
         for q, keys in pairs:
             q, keys = np.ascontiguousarray(q, np.int64), np.ascontiguousarray(keys, np.int64)
             w, c, (pair, r, angle) = cache_kernels.own_sums(
-                np.arange(len(q)), q, keys, *tree, nothing, nothing, *records)
+                np.arange(len(q)), q, keys, *shared, nothing, nothing, *records)
             if len(pair):
                 plug = self._plug_leaks(ctx, rec.position[r], rec.normal[r], point[q[pair]],
                                         ron[q[pair]], rec.corral[r], angle)
                 if plug.any():
                     again = np.unique(pair[plug])
                     w[again], c[again], _ = cache_kernels.own_sums(
-                        again, q, keys, *tree, pair[plug], r[plug], *records)
+                        again, q, keys, *shared, pair[plug], r[plug], *records)
             own_w.append(w)
             own_c.append(c)
         return own_w, own_c
