@@ -19,7 +19,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pyrad.errors import SceneError
-from pyrad.materials import PATTERNS, MATERIALS, Shading, load_plugins
+from pyrad.render.interaction import Shading
+from pyrad.render.plugins import implementation, load_implementations
+from pyrad.scene.types import TYPES
 from pyrad.materials.dielectric import Dielectric, Glass, fresnel
 from pyrad.render.integrator import RenderContext
 from pyrad.render.params import RenderParams
@@ -28,7 +30,7 @@ from pyrad.scene.compile import compile_scene
 from pyrad.scene.compiled import ModifierRecord
 from pyrad.scene.reader import read_scene_text
 
-load_plugins()
+load_implementations()
 
 
 # ----- helpers ------------------------------------------------------------------------------
@@ -218,9 +220,9 @@ def test_extinction_from_transmission_per_unit_distance():
 
 def test_model_attributes_and_registry():
     for kind in ("dielectric", "interface", "glass"):
-        model = MATERIALS[kind]
-        assert model.is_light is False and model.is_transparent is True
-    assert MATERIALS["glass"] is Glass
+        assert TYPES[kind].light is False and TYPES[kind].transparent is True
+        assert implementation(kind) is not None
+    assert implementation("glass") is Glass
 
 
 @pytest.mark.parametrize("text", [
@@ -240,7 +242,7 @@ def test_bad_arguments_are_scene_errors(text):
                                          ("interface", [1, 1, 1, 1.5, 1, 1, 1, 0])])
 def test_models_reject_bad_records(kind, reals):
     with pytest.raises(SceneError) as info:
-        MATERIALS[kind](record(kind, reals), Recorder())
+        implementation(kind)(record(kind, reals), Recorder())
     assert info.value.line == 3
 
 
@@ -356,7 +358,7 @@ gp polygon top 0 0 12  -5 2 1.5  5 2 1.5  5 7 1.5  -5 7 1.5
     rays = SPHERE_RAYS + [[0, 4, 5, 0, 0, -1], [0, 4, 5, 0.5, 0, -1], [0, 4, -5, 0.5, 0, 1]]
     expected = rtrace_values(radiance, tmp_path, text, rays)
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setitem(PATTERNS, "texfunc", ConstantPerturbation)
+    monkeypatch.setattr(TYPES["texfunc"], "impl", ConstantPerturbation)
     assert_close(pyrad_values(text, rays), expected)
 
 

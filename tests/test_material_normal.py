@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 from pyrad.errors import SceneError
-from pyrad.materials import MATERIALS, PATTERNS, load_plugins
+from pyrad.render.plugins import implementation, load_implementations
+from pyrad.scene.types import TYPES
 from pyrad.render.integrator import RenderContext
 from pyrad.render.params import RenderParams, apply_render_option
 from pyrad.render.rays import RayBatch
@@ -171,7 +172,7 @@ def test_irradiance_mode(radiance, tmp_path):
 def constant_textures(monkeypatch):
     """Stand-ins for texfunc/colorfunc with constant expressions (the pattern engineer's
     real ones evaluate .cal); they add the perturbation / scale the colour as Radiance's do."""
-    load_plugins()
+    load_implementations()
 
     class ConstantTexture:
         def __init__(self, record, ctx):
@@ -184,8 +185,8 @@ def constant_textures(monkeypatch):
         def apply(self, ctx, shading):
             shading.pcol = shading.pcol * self.vector
 
-    monkeypatch.setitem(PATTERNS, "texfunc", ConstantTexture)
-    monkeypatch.setitem(PATTERNS, "colorfunc", ConstantColour)
+    monkeypatch.setattr(TYPES["texfunc"], "impl", ConstantTexture)
+    monkeypatch.setattr(TYPES["colorfunc"], "impl", ConstantColour)
 
 
 @pytest.mark.oracle
@@ -322,8 +323,8 @@ def test_bad_number_of_arguments(args):
 
 
 def test_models_are_registered_opaque():
-    load_plugins()
+    load_implementations()
     for name in ("plastic", "metal"):
-        assert MATERIALS[name].is_light is False
-        assert MATERIALS[name].is_transparent is False
-    assert "plastic2" not in MATERIALS and "metal2" not in MATERIALS
+        assert TYPES[name].light is False
+        assert TYPES[name].transparent is False
+    assert implementation("plastic2") is None and implementation("metal2") is None

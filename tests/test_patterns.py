@@ -16,7 +16,8 @@ from hypothesis import given, settings, strategies as st
 
 from pyrad.errors import SceneError
 from pyrad.image import Header, write_picture
-from pyrad.materials import PATTERNS, Shading, load_plugins
+from pyrad.render.interaction import Shading
+from pyrad.render.plugins import implementation, load_implementations
 from pyrad.patterns.calenv import FHUGE, FunctionFrame, ray_variables
 from pyrad.patterns.picture import PictureData
 from pyrad.render.integrator import RenderContext
@@ -345,7 +346,7 @@ def test_texfunc_perturbation_matches_rtrace_normals(radiance, tmp_path, monkeyp
     shading = Shading(RayBatch.primary(origins, directions), hits.point[hit],
                       hits.normal[hit], hits.t[hit], hits.surface[hit], hits.uv[hit])
     record = next(r for r in ctx.scene.modifiers if r.name == "bumps")
-    PATTERNS["texfunc"](record, ctx).apply(ctx, shading)
+    implementation("texfunc")(record, ctx).apply(ctx, shading)
     normal = shading.normal + shading.pert
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
     newdot = -np.einsum("ij,ij->i", normal, directions)
@@ -496,11 +497,11 @@ def test_non_finite_values_leave_the_pattern_out_with_one_warning(tmp_path, monk
 
 
 def test_pattern_families_registered():
-    load_plugins()
+    load_implementations()
     for name in ("brightfunc", "colorfunc", "texfunc", "colorpict", "brightdata", "colordata"):
-        assert name in PATTERNS
+        assert implementation(name) is not None
     for name in ("texdata", "colortext", "brighttext"):
-        assert name not in PATTERNS
+        assert implementation(name) is None
     assert math.isfinite(FHUGE)
 
 

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from pyrad.errors import SceneError
-from pyrad.materials import Shading
+from pyrad.render.interaction import Shading
 from pyrad.render.integrator import RenderContext
 from pyrad.render.params import RenderParams
 from pyrad.render.rays import RayBatch

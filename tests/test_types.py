@@ -98,11 +98,30 @@ def test_documented_but_not_enforced_counts_warn(capsys):
     assert "mist needs 0, 3, 6 or 7 real arguments, got 4" in err
 
 
-def test_registry_is_extensible():
-    info = T.TYPES["plastic"]
-    assert info.impl is None
-    T.register(T.TypeInfo("plastic", T.MATERIAL, reals=T.exactly(5), impl="shader"))
-    try:
-        assert T.TYPES["plastic"].impl == "shader"
-    finally:
-        T.register(info)
+def test_implementations_attach_to_their_types():
+    from pyrad.materials.normal import NormalMaterial
+    from pyrad.render.plugins import implementation
+    assert implementation("plastic") is NormalMaterial is T.TYPES["metal"].impl
+    assert implementation("plastic2") is None          # declared, not rendered
+
+
+def test_implements_refuses_unknown_and_second_implementations():
+    with pytest.raises(ValueError, match="not a type"):
+        T.implements("plastik")(object)
+    from pyrad.render.plugins import load_implementations
+    load_implementations()
+    with pytest.raises(ValueError, match="already implemented"):
+        T.implements("plastic")(object)
+
+
+def test_flags_follow_radiance():
+    """otspecial.h's istransp() as initotypes.c sets it, otypes.h's T_L and T_LV."""
+    transparent = {n for n, t in T.TYPES.items() if t.transparent}
+    assert transparent == {"trans", "trans2", "dielectric", "interface", "mist", "glass",
+                           "aBSDF"}
+    assert {n for n, t in T.TYPES.items() if t.light} == {"light", "glow", "spotlight",
+                                                          "illum"}
+    assert {n for n, t in T.TYPES.items() if t.virtual_light} == {"mirror", "prism1",
+                                                                  "prism2"}
+    assert all(T.TYPES[n].function for n in ("colorpict", "brightdata", "texfunc"))
+    assert not any(T.TYPES[n].function for n in ("plastic", "colortext", "instance"))

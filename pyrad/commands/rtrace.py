@@ -22,8 +22,10 @@ from pyrad.diagnostics import set_warnings_enabled, warn
 from pyrad.errors import PyradError, UsageError
 from pyrad.options import check_bool, expand_option_files, parse_int, unknown_option
 from pyrad.render import rtrace_output as out
+from pyrad.render.interaction import Shading
 from pyrad.render.options_help import (RENDER_NOT_SUPPORTED, RENDER_OPTIONS_HELP)
 from pyrad.render.params import RenderParams, apply_render_option
+from pyrad.render.rays import RayBatch
 from pyrad.render.rpict_options import reject_environment_options
 
 HELP = f"""\
@@ -524,9 +526,6 @@ def radiance_normalize(vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def immediate_irradiance(ctx, ray_origin: np.ndarray, ray_dir: np.ndarray) -> np.ndarray:
     """Irradiance at ray_origin + 1e-5 ray_dir on a surface facing -ray_dir (rtrace -I),
     shaded with the integrator's white Lambertian (Radiance's Lamb: plastic, reflectance pi)."""
-    from pyrad.materials import Shading
-    from pyrad.render.rays import RayBatch
-
     n = len(ray_origin)
     if n == 0:
         return np.zeros((0, 3))
@@ -550,11 +549,7 @@ def _open_error_file(opts: Options) -> None:
 
 
 def make_context(opts: Options, scene):
-    from pyrad.materials import MATERIALS, load_plugins
     from pyrad.render.integrator import RenderContext
-    load_plugins()
-    if opts.params.irradiance and "plastic" not in MATERIALS:
-        raise PyradError("-i needs the plastic material model, which is not available")
     opts.params.draw_seed()
     ctx = RenderContext(scene, opts.params, threads=opts.threads)
     from pyrad.render.ambient.ambfile import open_for_render

@@ -33,6 +33,7 @@ import numpy as np
 from pyrad.errors import PyradError, UsageError
 from pyrad.generators.transform import ArrayIndex, compose_segments, parse_segments
 from pyrad.scene.primitive import Primitive
+from pyrad.scene.types import TYPES
 
 
 # ---------------------------------------------------------------- argument planning
@@ -389,11 +390,9 @@ def _with_transform(prim, c):
     return strings, prim.reals
 
 
-_FUNCTION_TYPES = ("texfunc", "texdata", "plastic2", "metal2", "trans2", "plasfunc", "metfunc",
-                   "brightfunc", "brightdata", "colorpict", "transfunc", "BRTDfunc", "BSDF",
-                   "aBSDF", "plasdata", "metdata", "transdata", "colorfunc", "colordata",
-                   "mixfunc", "mixdata", "mixpict", "prism1", "prism2", "ashik2",
-                   "instance", "mesh")
+# Radiance's xform appends its transform to every type with functions, data or a picture
+# (hasfunc), and to instances and meshes.
+_FUNCTION_TYPES = (*(name for name, info in TYPES.items() if info.function), "instance", "mesh")
 _PLAIN_MODIFIERS = ("plastic", "metal", "glass", "trans", "light", "illum", "mirror",
                     "antimatter", "alias")
 

@@ -31,7 +31,9 @@ import numpy as np
 
 from pyrad.diagnostics import warn
 from pyrad.errors import SceneError
-from pyrad.materials import Shading, raynormal as radiance_normal, register_material
+from pyrad.render.context import ShadingContext
+from pyrad.render.interaction import Shading, raynormal as radiance_normal
+from pyrad.scene.types import implements
 from pyrad.render.rays import AMBIENT, REFLECTED, REFRACTED, SHADOW, TRANS, extinction
 
 FTINY = 1e-6
@@ -87,12 +89,10 @@ def fresnel(cos1: np.ndarray, ratio: np.ndarray):
     return refl, np.where(total, 0.0, cos2), total
 
 
-@register_material("dielectric", "interface")
+@implements("dielectric", "interface")
 class Dielectric:
-    is_light = False
-    is_transparent = True
 
-    def __init__(self, record, ctx):
+    def __init__(self, record, ctx: ShadingContext):
         self.record = record
         self.interface = record.type == "interface"
         reals = _check_reals(record, (8,) if self.interface else (5,))
@@ -111,12 +111,12 @@ class Dielectric:
         # the medium rays leave into from inside a dielectric: the global one (-me)
         self.global_cext = np.asarray(ctx.params.mist_extinction, np.float64)
 
-    def shade(self, ctx, shading: Shading) -> None:
+    def shade(self, ctx: ShadingContext, shading: Shading) -> None:
         rays = shading.rays
         n_rows = len(shading)
         rod = shading.rod
         dnorm, cos1, textured = radiance_normal(shading.normal, shading.pert, rays.direction,
-                                                rod, ctx, self.record)
+                                                rod, self.record)
         inside = cos1 < 0.0
         # hastexture of dielectric.c: +1 / -1 (inside) on textured rows, 0 elsewhere
         tex_sign = np.where(textured, np.where(inside, -1.0, 1.0), 0.0)
@@ -157,7 +157,7 @@ class Dielectric:
         rays.cext[changed] = cext[changed]
 
     @staticmethod
-    def _refract(ctx, shading, rows, refl, cos1, cos2, ratio, dnorm, tex_sign, beyond):
+    def _refract(ctx: ShadingContext, shading, rows, refl, cos1, cos2, ratio, dnorm, tex_sign, beyond):
         if not rows.any():
             return
         sub = _rows(shading, rows)
@@ -175,7 +175,7 @@ class Dielectric:
                   source=sub.rays.source, cext=beyond[rows])
 
     @staticmethod
-    def _reflect(ctx, shading, refl, cos1, dnorm, tex_sign, rod):
+    def _reflect(ctx: ShadingContext, shading, refl, cos1, dnorm, tex_sign, rod):
         rows = (shading.rays.crtype & SHADOW) == 0
         if not rows.any():
             return
@@ -190,12 +190,10 @@ class Dielectric:
         ctx.spawn(sub, REFLECTED, _normalize(direction), np.repeat(refl[rows, None], 3, axis=1))
 
 
-@register_material("glass")
+@implements("glass")
 class Glass:
-    is_light = False
-    is_transparent = True
 
-    def __init__(self, record, ctx):
+    def __init__(self, record, ctx: ShadingContext):
         self.record = record
         reals = _check_reals(record, (3, 4))
         self.index = reals[3] if len(reals) == 4 else GLASS_INDEX
@@ -206,7 +204,7 @@ class Glass:
         self.has_trans = color.max() > 1e-15
         self.color = np.maximum(color, 1e-15) if self.has_trans else color
 
-    def shade(self, ctx, shading: Shading) -> None:
+    def shade(self, ctx: ShadingContext, shading: Shading) -> None:
         rod = shading.rod
         if not ctx.params.back_visible:
             back = rod <= 0.0
@@ -230,7 +228,7 @@ class Glass:
         normal = shading.normal * flip[:, None]
         pert = shading.pert * flip[:, None]
         pnorm, pdot, textured = radiance_normal(normal, pert, shading.direction, rod * flip,
-                                                ctx, self.record)
+                                                self.record)
         n = self.index
         cos2 = np.sqrt((1.0 - 1.0 / (n * n)) + pdot * pdot / (n * n))
         pdot_safe = np.where(pdot > 0, pdot, FTINY)
@@ -254,7 +252,7 @@ class Glass:
         direction = sub.direction + 2.0 * pdot[keep, None] * pnorm[keep]
         ctx.spawn(sub, REFLECTED, _normalize(direction), refl[keep])
 
-    def _transmit(self, ctx, shading, trans, pert, textured) -> None:
+    def _transmit(self, ctx: ShadingContext, shading, trans, pert, textured) -> None:
         rays = shading.rays
         direction = rays.direction
         bent = textured & ((rays.crtype & (SHADOW | AMBIENT)) == 0)

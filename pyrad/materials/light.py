@@ -19,17 +19,18 @@ import math
 
 import numpy as np
 
-from pyrad.materials import Shading, register_material
+from pyrad.render.context import ShadingContext
+from pyrad.render.interaction import Shading
+from pyrad.scene.types import implements
 from pyrad.render.rays import AMBIENT, SHADOW, SPECULAR, TRANS
 
 FTINY = 1e-6
 
 
-@register_material("light", "glow", "spotlight", "illum")
+@implements("light", "glow", "spotlight", "illum")
 class LightMaterial:
-    is_light = True
 
-    def __init__(self, record, ctx):
+    def __init__(self, record, ctx: ShadingContext):
         self.record = record
         self.type = record.type
         self.color = np.asarray(record.reals[:3], np.float64)
@@ -42,7 +43,7 @@ class LightMaterial:
         if record.type == "illum" and record.strings and record.strings[0] != "void":
             self.alternate = record.refs.get(0, -1)
 
-    def shade(self, ctx, shading: Shading) -> None:
+    def shade(self, ctx: ShadingContext, shading: Shading) -> None:
         rays = shading.rays
         aimed = rays.source >= 0
         source_here = ctx.sources.source_of_surface(shading.surface)
@@ -70,7 +71,7 @@ class LightMaterial:
             self._distant_glow(shading.t)
         return indirect & ~exempt
 
-    def _ignored(self, ctx, shading: Shading) -> np.ndarray:
+    def _ignored(self, ctx: ShadingContext, shading: Shading) -> np.ndarray:
         if ctx.params.direct_visible:
             return np.zeros(len(shading), bool)
         shadow = (shading.rays.crtype & np.uint8(SHADOW)) != 0
@@ -84,7 +85,7 @@ class LightMaterial:
         cosines = -np.einsum("ij,j->i", shading.rays.direction, self.spot_axis)
         return cosines >= self.spot_cos
 
-    def _shade_illum(self, ctx, shading: Shading, is_its_shadow_ray: np.ndarray) -> None:
+    def _shade_illum(self, ctx: ShadingContext, shading: Shading, is_its_shadow_ray: np.ndarray) -> None:
         if is_its_shadow_ray.any():
             sub = shading.subset(is_its_shadow_ray & (shading.rod >= 0.0))
             if len(sub):

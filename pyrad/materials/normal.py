@@ -34,7 +34,9 @@ import numpy as np
 
 from pyrad.diagnostics import warn
 from pyrad.errors import SceneError
-from pyrad.materials import Shading, register_material
+from pyrad.render.context import ShadingContext
+from pyrad.render.interaction import Shading
+from pyrad.scene.types import implements
 from pyrad.render.rays import REFLECTED, SHADOW, SPECULAR, TRANS, selection, spawn, take_rows
 
 FTINY = 1e-6
@@ -55,7 +57,7 @@ def fresnel_estimate(cosine: np.ndarray) -> np.ndarray:
     return np.exp(-5.85 * cosine) - FRESNEL_OFFSET
 
 
-def multambient(ctx, shading: Shading, coef: np.ndarray, normal: np.ndarray) -> np.ndarray:
+def multambient(ctx: ShadingContext, shading: Shading, coef: np.ndarray, normal: np.ndarray) -> np.ndarray:
     """Ambient light leaving toward the rays for a diffuse coefficient ``coef`` (N,3):
     Radiance's multambient(), computed by the integrator's ambient engine (-av times the
     coefficient with -ab 0 or at the last bounce; the irradiance cache otherwise). ``normal``
@@ -156,14 +158,12 @@ class _NormalData:
         return self.scolor[rows] * (lobe * ldot * omega)[:, None]
 
 
-@register_material("plastic", "metal")
+@implements("plastic", "metal")
 class NormalMaterial:
     """plastic and metal (5 real arguments: red green blue specularity roughness)."""
 
-    is_light = False
-    is_transparent = False
 
-    def __init__(self, record, ctx):
+    def __init__(self, record, ctx: ShadingContext):
         self.record = record
         self.is_metal = record.type == "metal"
         # Radiance checks only the real arguments (strings are tolerated)
@@ -186,11 +186,11 @@ class NormalMaterial:
                                 np.full(n, self.specularity), np.full(n, self.alpha2),
                                 np.full(n, self.is_metal), self.pure)
 
-    def shade(self, ctx, shading: Shading) -> None:
+    def shade(self, ctx: ShadingContext, shading: Shading) -> None:
         shade_normal(ctx, shading, self.parameters(len(shading)))
 
     @staticmethod
-    def shade_together(ctx, shading: Shading, models: list["NormalMaterial"],
+    def shade_together(ctx: ShadingContext, shading: Shading, models: list["NormalMaterial"],
                        counts: list[int]) -> None:
         """shade() for the rows of several of these with equal merge_key: the first
         counts[0] rows are models[0]'s, and so on."""
@@ -227,7 +227,7 @@ class NormalParameters:
                                   for name in NormalParameters.PER_ROW), parts[0].pure)
 
 
-def shade_normal(ctx, shading: Shading, par: NormalParameters) -> None:
+def shade_normal(ctx: ShadingContext, shading: Shading, par: NormalParameters) -> None:
     """Radiance's m_normal for hits whose materials' arguments are ``par`` (per row)."""
     opaque_to_shadows = (shading.rays.crtype & np.uint8(SHADOW)) != 0
     if opaque_to_shadows.all():
@@ -255,7 +255,7 @@ def shade_normal(ctx, shading: Shading, par: NormalParameters) -> None:
     ctx.direct(shading, nd.brdf)
 
 
-def _normal_data(ctx, shading: Shading, back: np.ndarray, par: NormalParameters) -> _NormalData:
+def _normal_data(ctx: ShadingContext, shading: Shading, back: np.ndarray, par: NormalParameters) -> _NormalData:
     ron, _pert, rod, has_texture, pnorm, pdot = oriented_normal(shading, back)
     pdot = np.maximum(pdot, MIN_PDOT)
     mcolor = par.color * shading.pcol
@@ -296,7 +296,7 @@ def _reflection(nd: _NormalData) -> np.ndarray:
     vrefl[inside] = d[inside] + 2.0 * nd.rod[inside, None] * nd.ron[inside]
     return vrefl / np.linalg.norm(vrefl, axis=1, keepdims=True)
 
-def _mirror(ctx, nd: _NormalData) -> None:
+def _mirror(ctx: ShadingContext, nd: _NormalData) -> None:
     rows = nd.reflects
     if not rows.any():
         return
@@ -305,7 +305,7 @@ def _mirror(ctx, nd: _NormalData) -> None:
     ctx.spawn(sub, REFLECTED, take_rows(_reflection(nd), rows),
               take_rows(nd.scolor, rows))
 
-def _ambient(ctx, nd: _NormalData) -> None:
+def _ambient(ctx: ShadingContext, nd: _NormalData) -> None:
     rows = nd.rdiff > FTINY
     if not rows.any():
         return
@@ -318,7 +318,7 @@ def _ambient(ctx, nd: _NormalData) -> None:
 
 # ----- specular sampling (Radiance's gaussamp) -----------------------------------------
 
-def _sample_lobe(ctx, nd: _NormalData) -> None:
+def _sample_lobe(ctx: ShadingContext, nd: _NormalData) -> None:
     """SPECULAR rays into the Gaussian lobe around the mirror direction.
 
     One sample per hit, or with -ss > 1.5 about ss x ray weight samples, each weighted
@@ -356,7 +356,7 @@ def _sample_lobe(ctx, nd: _NormalData) -> None:
         batch.weight[many] /= wanted[sample_row[many]]
     ctx.queue(batch)
 
-def _lobe_directions(ctx, nd: _NormalData, rows, wanted, jitter):
+def _lobe_directions(ctx: ShadingContext, nd: _NormalData, rows, wanted, jitter):
     """Draw lobe directions for ``rows``; returns (directions (M,3), index into rows of
     each, cos with the geometric normal, attempts made per row)."""
     pnorm = nd.pnorm[rows]
@@ -421,7 +421,7 @@ def _perpendiculars(normal: np.ndarray):
     return u, v
 
 
-def _probe_children(ctx, shading: Shading, coef: np.ndarray):
+def _probe_children(ctx: ShadingContext, shading: Shading, coef: np.ndarray):
     """Apply Radiance's rayorigin() once per hit for a SPECULAR child with ``coef``.
 
     Returns the surviving children (origin at the hit, direction still unset) and the

@@ -7,8 +7,7 @@ One module per family of the scene language:
   data.py     brightdata, colordata             (Radiance data files, .cal coordinates)
   calenv.py   the ray variables the .cal functions see (Radiance's func.c)
 
-texdata, mixtures and text patterns are not implemented: the renderer
-reports them as "not supported by pyrad's renderer yet" (they are not registered).
+Each declares its types with ``@implements(...)`` (pyrad.scene.types); pyrad.render.plugins
+finds the modules. texdata, mixtures and text patterns are not implemented: the renderer
+reports them as "not supported by pyrad's renderer yet".
 """
-
-from pyrad.patterns import data, func, picture  # noqa: F401  (they register their types)

@@ -30,7 +30,9 @@ from pathlib import Path
 import numpy as np
 
 from pyrad.errors import SceneError
-from pyrad.materials import Shading, register_pattern
+from pyrad.render.context import ShadingContext
+from pyrad.render.interaction import Shading
+from pyrad.scene.types import implements
 from pyrad.patterns.func import FunctionModifier
 from pyrad.patterns.picture import _arity, _blend
 from pyrad.searchpath import find_file
@@ -134,7 +136,7 @@ def parse_data_file(text: str, name: str) -> DataArray:
     return DataArray(axes, values.reshape([a.count for a in axes]))
 
 
-def load_data(ctx, record, position: int) -> DataArray:
+def load_data(ctx: ShadingContext, record, position: int) -> DataArray:
     name = record.strings[position]
     path = record.paths.get(position)
     if path is None or not Path(path).is_file():
@@ -165,7 +167,7 @@ class DataPattern(FunctionModifier):
     data_positions: tuple[int, ...] = ()
     function_count = 1
 
-    def __init__(self, record, ctx):
+    def __init__(self, record, ctx: ShadingContext):
         if len(record.strings) <= max(self.data_positions) + 1:
             raise SceneError(f"{record.type} '{record.name}': bad # arguments",
                              record.file, record.line)
@@ -206,24 +208,24 @@ class DataPattern(FunctionModifier):
         return np.stack(values, axis=1), ok
 
 
-@register_pattern("brightdata")
+@implements("brightdata")
 class BrightData(DataPattern):
     data_positions = (1,)
     function_count = 1
 
-    def apply(self, ctx, shading: Shading) -> None:
+    def apply(self, ctx: ShadingContext, shading: Shading) -> None:
         if not len(shading):
             return
         value, ok = self.colour(shading)
         shading.pcol = shading.pcol * np.where(ok[:, None], value, 1.0)
 
 
-@register_pattern("colordata")
+@implements("colordata")
 class ColorData(DataPattern):
     data_positions = (3, 4, 5)
     function_count = 3
 
-    def apply(self, ctx, shading: Shading) -> None:
+    def apply(self, ctx: ShadingContext, shading: Shading) -> None:
         if not len(shading):
             return
         value, ok = self.colour(shading)

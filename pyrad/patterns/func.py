@@ -25,7 +25,9 @@ import numpy as np
 from pyrad.cal import CalContext, RayEnv
 from pyrad.diagnostics import warn
 from pyrad.errors import SceneError
-from pyrad.materials import Shading, register_pattern
+from pyrad.render.context import ShadingContext
+from pyrad.render.interaction import Shading
+from pyrad.scene.types import implements
 from pyrad.patterns.calenv import FunctionFrame, frame_from_words, ray_variables, \
     transform_start
 from pyrad.searchpath import find_file
@@ -43,7 +45,7 @@ class FunctionModifier:
     file_position: int = 0
     expression_positions: tuple[int, ...] = ()
 
-    def __init__(self, record, ctx):
+    def __init__(self, record, ctx: ShadingContext):
         self.record = record
         self._warned = False
         strings = list(record.strings)
@@ -133,14 +135,14 @@ class FunctionModifier:
         return ok
 
 
-@register_pattern("brightfunc")
+@implements("brightfunc")
 class BrightFunc(FunctionModifier):
     """pcol *= refl (one expression)."""
 
     file_position = 1
     expression_positions = (0,)
 
-    def apply(self, ctx, shading: Shading) -> None:
+    def apply(self, ctx: ShadingContext, shading: Shading) -> None:
         if not len(shading):
             return
         _, (value,) = self.evaluate(shading)
@@ -148,14 +150,14 @@ class BrightFunc(FunctionModifier):
         shading.pcol = shading.pcol * factor[:, None]
 
 
-@register_pattern("colorfunc")
+@implements("colorfunc")
 class ColorFunc(FunctionModifier):
     """pcol *= (red, green, blue) (three expressions)."""
 
     file_position = 3
     expression_positions = (0, 1, 2)
 
-    def apply(self, ctx, shading: Shading) -> None:
+    def apply(self, ctx: ShadingContext, shading: Shading) -> None:
         if not len(shading):
             return
         _, values = self.evaluate(shading)
@@ -164,7 +166,7 @@ class ColorFunc(FunctionModifier):
         shading.pcol = shading.pcol * factor
 
 
-@register_pattern("texfunc")
+@implements("texfunc")
 class TexFunc(FunctionModifier):
     """pert += the (xpert, ypert, zpert) displacement, brought from the function's
     coordinates back into the world (t_func.c: forward matrix, divided by its scale)."""
@@ -172,7 +174,7 @@ class TexFunc(FunctionModifier):
     file_position = 3
     expression_positions = (0, 1, 2)
 
-    def apply(self, ctx, shading: Shading) -> None:
+    def apply(self, ctx: ShadingContext, shading: Shading) -> None:
         if not len(shading):
             return
         _, values = self.evaluate(shading)

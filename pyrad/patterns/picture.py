@@ -33,7 +33,9 @@ import numpy as np
 from pyrad.cal import library
 from pyrad.errors import PyradError, SceneError
 from pyrad.image import read_picture
-from pyrad.materials import Shading, register_pattern
+from pyrad.render.context import ShadingContext
+from pyrad.render.interaction import Shading
+from pyrad.scene.types import implements
 from pyrad.patterns.func import FunctionModifier
 from pyrad.searchpath import find_file
 
@@ -100,7 +102,7 @@ def _blend(y0: np.ndarray, y1: np.ndarray, i: np.ndarray, x: np.ndarray) -> np.n
     return np.where(x > i + 2, beyond_high, np.where(x < i - 1, beyond_low, linear))
 
 
-def load_picture_data(ctx, path: str, name: str, record) -> PictureData:
+def load_picture_data(ctx: ShadingContext, path: str, name: str, record) -> PictureData:
     """The picture at ``path``, read once per render context."""
     cache = _PICTURES.setdefault(ctx, {}) if ctx is not None else {}
     data = cache.get(path)
@@ -119,12 +121,12 @@ def load_picture_data(ctx, path: str, name: str, record) -> PictureData:
     return data
 
 
-@register_pattern("colorpict")
+@implements("colorpict")
 class ColorPict(FunctionModifier):
     file_position = 4
     expression_positions = (5, 6)
 
-    def __init__(self, record, ctx):
+    def __init__(self, record, ctx: ShadingContext):
         super().__init__(record, ctx)
         self.channel_functions = [self._channel_function(record.strings[k]) for k in range(3)]
         name = record.strings[3]
@@ -150,7 +152,7 @@ class ColorPict(FunctionModifier):
             raise self.error(str(err)) from None
         return compiled, _arity(self.cal, name) >= 3
 
-    def apply(self, ctx, shading: Shading) -> None:
+    def apply(self, ctx: ShadingContext, shading: Shading) -> None:
         if not len(shading):
             return
         env, (u, v) = self.evaluate(shading)

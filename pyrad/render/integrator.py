@@ -16,17 +16,17 @@ A chain with no material transmits the ray unchanged (raytrans).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from pyrad.errors import SceneError
-from pyrad.materials import MATERIALS, PATTERNS, Shading, load_plugins, unsupported
+from pyrad.render.interaction import Shading
 from pyrad.render.params import RenderParams
+from pyrad.render.plugins import make_model, unsupported
 from pyrad.render.rays import (PRIMARY, SHADOW, TRANS, RayBatch, extinction, spawn,
                                take_rows)
 from pyrad.render.trace import Tracer
-from pyrad.scene.compiled import Scene
+from pyrad.scene.chains import ModifierChain, modifier_chain
+from pyrad.scene.compiled import ModifierRecord, Scene
+from pyrad.scene.types import PATTERN, TEXTURE, TYPES
 
 FHUGE = 1e10          # Radiance's "infinite" distance, for points on distant sources
 MAX_BATCH = 1 << 18   # rays traced at once: bounds the memory of one step
@@ -87,21 +87,11 @@ class _GatheredMisses:
             self.ctx._shade_distant(rays)
 
 
-@dataclass
-class ModifierChain:
-    """What shading a surface with one modifier means: patterns, then a material."""
-
-    outer: list[int]          # patterns/textures before the material, applied first
-    material: int             # the material's modifier index (-1: none, ray passes through)
-    inner: list[int]          # the material's own patterns/textures
-
-
 class RenderContext:
     """Everything a batch of rays needs: scene, tracer, options, random numbers, sources."""
 
     def __init__(self, scene: Scene, params: RenderParams | None = None,
                  tracer: Tracer | None = None, threads: int = 2):
-        load_plugins()
         self.scene = scene
         self.params = params or RenderParams.for_rpict()
         self.params.check()
@@ -162,19 +152,14 @@ class RenderContext:
 
         The batch's slots are replaced by its row numbers and its coefficients by ones, so
         nothing reaches the caller's picture until the caller adds it."""
-        fresh = batch.subset(slice(None))
-        fresh.slot = np.arange(len(batch), dtype=np.int64)
-        fresh.coef = np.ones((len(batch), 3))
-        return self.trace(fresh, slots=len(batch))
+        return self.trace(batch.apart(), slots=len(batch))
 
     def evaluate_traced(self, batch: RayBatch, hits) -> np.ndarray:
         """Like evaluate(), for rays already intersected: ``hits`` is the tracer's answer
         (Tracer.nearest) for exactly these rays. Hits and misses are shaded in one work
         list, without tracing the batch again (the ambient calculation traces its sample
         rays itself: it needs their first-hit distances)."""
-        fresh = batch.subset(slice(None))
-        fresh.slot = np.arange(len(batch), dtype=np.int64)
-        fresh.coef = np.ones((len(batch), 3))
+        fresh = batch.apart()
         return self.run_isolated(lambda: self._shade_step(fresh, hits), len(batch))
 
     def gather(self, key, factory):
@@ -229,18 +214,14 @@ class RenderContext:
         Radiance's srcvalue; rtrace -I's made-up surface), shaded now with coefficient 1 by
         ``shade(ctx, shading)`` (default: their surfaces' modifiers), any child rays traced to
         completion; nothing reaches the caller's picture."""
-        rays = shading.rays.subset(slice(None))
-        rays.slot = np.arange(len(rays), dtype=np.int64)
-        rays.coef = np.ones((len(rays), 3))
-        fresh = Shading(rays, shading.point, shading.normal, shading.t, shading.surface,
-                        shading.uv, shading.pcol, shading.pert)
+        fresh = shading.apart()
         if shade is None:
             def start():
                 self._shade_groups(fresh, self.scene.arrays["surface_modifier"][fresh.surface])
         else:
             def start():
                 shade(self, fresh)
-        return self.run_isolated(start, len(rays))
+        return self.run_isolated(start, len(fresh))
 
     def shade_with_modifier(self, shading: Shading, modifier: int) -> None:
         """Shade rays as if the surface had this modifier (illum alternates, mixtures)."""
@@ -381,7 +362,7 @@ class RenderContext:
             chain = self._chain(modifier)
             if chain.outer or chain.inner or chain.material < 0:
                 continue
-            model = self._model(chain.material, MATERIALS)
+            model = self._model(chain.material)
             key = getattr(model, "merge_key", None)
             if key is not None:
                 families.setdefault(key, []).append((modifier, model, start, stop))
@@ -404,12 +385,12 @@ class RenderContext:
         if self.params.irradiance and chain.material >= 0:
             if self._irradiance_hack(shading, chain):
                 return
-        for index in chain.outer + chain.inner:
-            self._model(index, PATTERNS).apply(self, shading)
+        for index in chain.patterns:
+            self._model(index).apply(self, shading)
         if chain.material < 0:
             self.spawn(shading, TRANS, shading.rays.direction, np.ones((len(shading), 3)))
             return
-        self._model(chain.material, MATERIALS).shade(self, shading)
+        self._model(chain.material).shade(self, shading)
 
     def _irradiance_hack(self, shading: Shading, chain: ModifierChain) -> bool:
         """-i: primary (and transmitted-primary) rays see every opaque, non-emitting surface
@@ -418,11 +399,11 @@ class RenderContext:
         eligible = (crtype & ~np.uint8(PRIMARY | TRANS)) == 0
         if not eligible.any():
             return False
-        record = self.scene.modifiers[chain.material]
-        model = self._model(chain.material, MATERIALS)
-        if getattr(model, "is_light", False):
+        info = TYPES[self.scene.modifiers[chain.material].type]
+        model = self._model(chain.material)
+        if info.light:
             return False
-        if getattr(model, "is_transparent", False):
+        if info.transparent:
             self.spawn(shading.subset(eligible), TRANS, shading.rays.direction[eligible],
                        np.ones((int(eligible.sum()), 3)))
         else:
@@ -430,65 +411,34 @@ class RenderContext:
         rest = ~eligible
         if rest.any():
             sub = shading.subset(rest)
-            for index in chain.outer + chain.inner:
-                self._model(index, PATTERNS).apply(self, sub)
+            for index in chain.patterns:
+                self._model(index).apply(self, sub)
             model.shade(self, sub)
-        del record
         return True
 
     def lambertian(self):
         """Radiance's white Lambertian "Lamb" (plastic, reflectance PI): -i and rtrace -I."""
         if self._irradiance_model is None:
-            from pyrad.scene.compiled import ModifierRecord
             kind, reals = IRRADIANCE_MATERIAL
             record = ModifierRecord(type=kind, name="Lambertian", kind="material",
                                     modifier=-1, strings=[], reals=list(reals))
-            self._irradiance_model = MATERIALS[kind](record, self)
+            self._irradiance_model = make_model(record, self)
         return self._irradiance_model
 
     # ----- modifier records -> models and chains ---------------------------------------------
 
-    def _model(self, index: int, registry: dict):
+    def _model(self, index: int):
         model = self._models.get(index)
         if model is None:
-            record = self.scene.modifiers[index]
-            factory = registry.get(record.type)
-            if factory is None:
-                raise unsupported(record)
-            model = factory(record, self)
-            self._models[index] = model
+            model = self._models[index] = make_model(self.scene.modifiers[index], self)
         return model
 
     def _chain(self, modifier: int) -> ModifierChain:
         chain = self._chains.get(modifier)
         if chain is None:
-            chain = self._build_chain(modifier)
-            self._chains[modifier] = chain
+            chain = self._chains[modifier] = modifier_chain(self.scene.modifiers, modifier)
+            for index in chain.patterns:        # mixtures are not rendered yet
+                record = self.scene.modifiers[index]
+                if record.kind not in (PATTERN, TEXTURE):
+                    raise unsupported(record)
         return chain
-
-    def _build_chain(self, modifier: int) -> ModifierChain:
-        mods = self.scene.modifiers
-        outer: list[int] = []
-        index = modifier
-        while index >= 0 and mods[index].kind != "material":
-            self._check_modifier_kind(mods[index])
-            outer.append(index)
-            index = mods[index].modifier
-        material = index
-        inner: list[int] = []
-        if material >= 0:
-            below = mods[material].modifier
-            while below >= 0:
-                record = mods[below]
-                if record.kind == "material":
-                    raise SceneError(f"conflicting material '{record.name}' in the modifiers of "
-                                     f"'{mods[material].name}'", record.file, record.line)
-                self._check_modifier_kind(record)
-                inner.append(below)
-                below = record.modifier
-        return ModifierChain(outer, material, inner)
-
-    @staticmethod
-    def _check_modifier_kind(record) -> None:
-        if record.kind not in ("pattern", "texture"):
-            raise unsupported(record)

@@ -74,6 +74,14 @@ class RayBatch:
         index = selection(index)
         return RayBatch(*(take_rows(getattr(self, name), index) for name in FIELD_NAMES))
 
+    def apart(self) -> "RayBatch":
+        """The same rays with slots of their own (their row numbers) and coefficients 1:
+        traced apart, nothing they find reaches the original rays' sums."""
+        rays = self.subset(slice(None))
+        rays.slot = np.arange(len(rays), dtype=np.int64)
+        rays.coef = np.ones((len(rays), 3))
+        return rays
+
     @staticmethod
     def concatenate(batches: list["RayBatch"]) -> "RayBatch":
         if len(batches) == 1:

@@ -31,7 +31,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from pyrad.errors import PyradError, UsageError
-from pyrad.materials import PATTERNS
+from pyrad.render.interaction import Shading, raynormal
+from pyrad.render.plugins import make_model
+from pyrad.render.rays import RayBatch
+from pyrad.scene.chains import find_material, modifier_chain
+from pyrad.scene.types import TEXTURE, TYPES
 
 FHUGE = 1e10
 FTINY = 1e-6
@@ -51,12 +55,6 @@ REJECTED = {
     "x": "-ox (unmirrored contribution) is not supported: pyrad does not split mirror paths",
     "X": "-oX (unmirrored ray length) is not supported: pyrad does not split mirror paths",
 }
-# Materials whose shading reverses the surface orientation for back-side hits (Radiance's
-# flipsurface in normal.c, aniso.c, ashikhmin.c, glass.c, m_brdf.c, m_bsdf.c): -on shows it.
-FLIPPING_MATERIALS = {"plastic", "metal", "trans", "plastic2", "metal2", "trans2", "ashik2",
-                      "glass", "BRTDfunc", "plasfunc", "metfunc", "transfunc", "plasdata",
-                      "metdata", "transdata", "BSDF", "aBSDF"}
-# Materials whose effective length (-ol) is the hit distance: nothing mirrored or transmitted.
 LIGHT_MATERIALS = {"light", "glow", "spotlight"}
 NORMAL_MATERIALS = {"plastic", "metal"}
 MISS, LOCAL, DISTANT, CLIPPED, IRRADIANCE_POINT = 0, 1, 2, 3, 4
@@ -108,7 +106,6 @@ class FirstHit:
 
 def first_hit(ctx, origin: np.ndarray, direction: np.ndarray, tmax: np.ndarray) -> FirstHit:
     """Nearest local hit, else the distant source seen, else nothing (or clipped by -ld)."""
-    from pyrad.render.rays import RayBatch
 
     result = FirstHit.nothing(origin)
     hits = ctx.tracer.nearest(origin, direction, tmax)
@@ -135,14 +132,6 @@ def first_hit(ctx, origin: np.ndarray, direction: np.ndarray, tmax: np.ndarray) 
 
 
 # ----- modifier chains -------------------------------------------------------------------------
-
-def first_material(scene, modifier: int) -> int:
-    """Radiance's findmaterial: the first material toward void (-1: none)."""
-    mods = scene.modifiers
-    while modifier >= 0 and mods[modifier].kind != "material":
-        modifier = mods[modifier].modifier
-    return modifier
-
 
 def material_name(scene, material: int) -> str:
     if material < 0:
@@ -178,7 +167,7 @@ def name_column(ctx, hit: FirstHit, letter: str) -> np.ndarray:
         elif letter == "m":
             names.append(scene.modifiers[modifier].name if modifier >= 0 else VOIDID)
         else:
-            names.append(material_name(scene, first_material(scene, modifier)))
+            names.append(material_name(scene, find_material(scene.modifiers, modifier)))
     table = np.array([f"{name}\t" for name in names], dtype=object)
     out[rows] = table[inverse]
     return out
@@ -189,9 +178,6 @@ def name_column(ctx, hit: FirstHit, letter: str) -> np.ndarray:
 def perturbed_normals(ctx, hit: FirstHit, origin, direction) -> np.ndarray:
     """Radiance's raynormal() after shading: textures' perturbation, orientation fix, and the
     flip a material makes for back-side hits."""
-    from pyrad.materials import Shading
-    from pyrad.render.rays import RayBatch
-
     # Radiance adds the perturbation (+0 without textures) even then, so -0 becomes +0
     normal = hit.normal + 0.0
     rows = np.flatnonzero(hit.kind == LOCAL)
@@ -204,15 +190,15 @@ def perturbed_normals(ctx, hit: FirstHit, origin, direction) -> np.ndarray:
     result = geometric + 0.0
     for modifier in np.unique(modifiers).tolist():
         sel = np.flatnonzero(modifiers == modifier)
-        chain = _pattern_chain(scene, modifier)
-        if any(scene.modifiers[i].kind == "texture" for i in chain):
+        chain = modifier_chain(scene.modifiers, modifier).patterns
+        if any(scene.modifiers[i].kind == TEXTURE for i in chain):
             shading = Shading(RayBatch.primary(origin[rows[sel]], direction[rows[sel]]),
                               hit.point[rows[sel]], geometric[sel], hit.t[rows[sel]],
                               hit.surface[rows[sel]], np.zeros((len(sel), 2)))
             for index in chain:
-                _pattern_model(ctx, index).apply(ctx, shading)
-            result[sel] = _raynormal(geometric[sel], shading.pert, direction[rows[sel]],
-                                     rod[sel])
+                make_model(scene.modifiers[index], ctx).apply(ctx, shading)
+            result[sel] = raynormal(geometric[sel], shading.pert, direction[rows[sel]],
+                                    rod[sel])[0]
         if _flips_back_side(ctx, modifier):
             back = sel[rod[sel] < 0]
             result[back] = -result[back]
@@ -220,64 +206,15 @@ def perturbed_normals(ctx, hit: FirstHit, origin, direction) -> np.ndarray:
     return normal
 
 
-def _pattern_chain(scene, modifier: int) -> list[int]:
-    """Patterns and textures of a chain, in the order Radiance applies them."""
-    mods = scene.modifiers
-    chain, index = [], modifier
-    while index >= 0:
-        if mods[index].kind in ("pattern", "texture"):
-            chain.append(index)
-        index = mods[index].modifier
-    material = first_material(scene, modifier)
-    outer = [i for i in chain if _before(scene, modifier, i, material)]
-    inner = [i for i in chain if i not in outer]
-    return outer + inner
-
-
-def _before(scene, start: int, index: int, material: int) -> bool:
-    """True when ``index`` comes before the material on the chain from ``start``."""
-    current = start
-    while current >= 0 and current != material:
-        if current == index:
-            return True
-        current = scene.modifiers[current].modifier
-    return False
-
-
-def _pattern_model(ctx, index: int):
-    record = ctx.scene.modifiers[index]
-    factory = PATTERNS.get(record.type)
-    if factory is None:
-        from pyrad.materials import unsupported
-        raise unsupported(record)
-    return factory(record, ctx)
-
-
-def _raynormal(normal, pert, direction, rod) -> np.ndarray:
-    n = normal + pert
-    length = np.linalg.norm(n, axis=1)
-    bad = length == 0
-    n = np.where(bad[:, None], normal, n / np.where(bad, 1.0, length)[:, None])
-    newdot = -np.einsum("ij,ij->i", n, direction)
-    fix = (newdot > 0) != (rod > 0)
-    n[fix] += 2.0 * newdot[fix, None] * direction[fix]
-    return n
-
-
 def _flips_back_side(ctx, modifier: int) -> bool:
-    material = first_material(ctx.scene, modifier)
+    material = find_material(ctx.scene.modifiers, modifier)
     if material < 0:
         return False
-    kind = ctx.scene.modifiers[material].type
+    info = TYPES[ctx.scene.modifiers[material].type]
     if ctx.params.irradiance:
         # -i shades primary hits on opaque, non-emitting surfaces with plastic (which flips)
-        return kind not in LIGHT_MATERIALS and kind != "illum" and not _is_transparent(kind)
-    return kind in FLIPPING_MATERIALS and ctx.params.back_visible
-
-
-def _is_transparent(kind: str) -> bool:
-    return kind in ("trans", "trans2", "glass", "dielectric", "interface", "transfunc",
-                    "transdata", "BRTDfunc", "BSDF", "aBSDF", "mist")
+        return not info.light and not info.transparent
+    return info.flips_surface and ctx.params.back_visible
 
 
 # ----- effective length (-ol) ------------------------------------------------------------------
@@ -334,13 +271,13 @@ def _length_rule(ctx, hit: FirstHit, direction):
 
 def _material_length_rule(ctx, modifier: int) -> str:
     scene = ctx.scene
-    material = first_material(scene, modifier)
+    material = find_material(scene.modifiers, modifier)
     if material < 0:
         return "pass"
     record = scene.modifiers[material]
     kind = record.type
-    if ctx.params.irradiance and kind not in LIGHT_MATERIALS and kind != "illum":
-        return "pass" if _is_transparent(kind) else "stop"
+    if ctx.params.irradiance and not TYPES[kind].light:
+        return "pass" if TYPES[kind].transparent else "stop"
     if kind in LIGHT_MATERIALS:
         return "stop"
     if kind in NORMAL_MATERIALS and len(record.reals) >= 5:

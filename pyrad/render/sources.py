@@ -41,11 +41,13 @@ import numpy as np
 from pyrad.diagnostics import warn
 from pyrad.errors import SceneError
 from pyrad.render import source_shapes as shapes
+from pyrad.render.interaction import Shading
 from pyrad.render.rays import SHADOW, RayBatch, intensity as largest
 from pyrad.render.source_samples import SourceTable, sample_sources
 from pyrad.render.source_shapes import FLAT, PROX, SKIP, SPOT
+from pyrad.scene.chains import find_material
+from pyrad.scene.types import TYPES
 
-LIGHT_TYPES = ("light", "illum", "spotlight", "glow")
 LIGHT_REALS = {"light": 3, "illum": 3, "spotlight": 7, "glow": 4}
 FTINY = 1e-6
 MIN_SHADOW_TESTS = 2           # Radiance's MINSHADCNT
@@ -136,11 +138,11 @@ class SourceSet:
         mods = self.ctx.scene.modifiers
         result = np.full(max(len(mods), 1), -1, np.int64)
         for index in range(len(mods)):
-            material = self._first_material(index)
+            material = find_material(mods, index)
             if material < 0:
                 continue
             record = mods[material]
-            if record.type not in LIGHT_TYPES:
+            if not TYPES[record.type].light:
                 continue
             if len(record.reals) != LIGHT_REALS[record.type]:
                 raise SceneError(f"{record.type} '{record.name}': bad # arguments",
@@ -149,12 +151,6 @@ class SourceSet:
                 continue
             result[index] = material
         return result
-
-    def _first_material(self, index: int) -> int:
-        mods = self.ctx.scene.modifiers
-        while index >= 0 and mods[index].kind != "material":
-            index = mods[index].modifier
-        return index
 
     def _polygon_vertex_ranges(self, surfaces: list[int]) -> dict[int, np.ndarray]:
         """Vertex lists of polygon surfaces: compile keeps each polygon's vertices together,
@@ -386,7 +382,6 @@ class SourceSet:
     def _potential(self, batch: RayBatch, src: np.ndarray) -> np.ndarray:
         """Each shadow ray's value if nothing is in the way (Radiance's srcvalue): the ray
         meets its source's surface (and only it), which is shaded by its own modifiers."""
-        from pyrad.materials import Shading
         m = len(batch)
         if m and src.min() == src.max():        # one source: no grouping, no copies
             index = int(src[0])

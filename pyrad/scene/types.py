@@ -1,10 +1,14 @@
 """Every primitive type of Radiance's scene language, with its kind and argument rules.
 
-The registry ``TYPES`` maps a type name (``"plastic"``, ``"polygon"``, ...) to a ``TypeInfo``: its
-kind (surface, material, pattern, texture, mixture, volume or alias, as otypes.h classifies it),
-whether it is a light source material, the rules for its three argument counts, and the positions
-of its string arguments that name files or other modifiers. Later modules (materials, geometry)
-find a type here and may attach their implementation with ``register``/``TypeInfo.impl``.
+The registry ``TYPES`` maps a type name (``"plastic"``, ``"polygon"``, ...) to a ``TypeInfo``:
+everything pyrad knows about the type. Its kind (surface, material, pattern, texture, mixture,
+volume or alias, as otypes.h classifies it), the rules for its three argument counts, the
+positions of its string arguments that name files or other modifiers, Radiance's flags (light
+source, virtual source, function or data, transparent, flips its surface to face the ray), and
+its implementation: the renderer's model factory, attached by the module that implements the
+type (``@implements("plastic", "metal")``; pyrad.render.plugins imports those modules). The
+reader, oconv, xform, the integrator, the sources, the ambient cache and rtrace's output all read
+this one table, as Radiance's code reads otypes.h and initotypes.c.
 
 The counts follow doc/ray.html and, where they differ, what Radiance's code actually does
 (src/rt/*.c, src/common/face.c, cone.c): a count Radiance rejects is a SceneError with the
@@ -88,7 +92,15 @@ class TypeInfo:
     'data', 'picture', 'font', 'text', 'bsdf', 'octree', 'mesh'; a 'cal' argument of '.' means
     no file. ``modifier_args``: string positions naming other modifiers ('void' allowed); the
     value ``"all"`` means every string (antimatter). ``text_arg``: position of a text file that
-    is a file only when it is the last string (colortext 'fontfile textfile')."""
+    is a file only when it is the last string (colortext 'fontfile textfile').
+
+    Flags, as Radiance's otypes.h and otspecial.h set them: ``light`` (T_L: a light source
+    material), ``virtual_light`` (T_LV: mirror and prisms make virtual sources), ``function``
+    (T_F, T_D or T_I: .cal functions, data or a picture, so xform appends its transform to
+    the strings), ``transparent`` (T_TRANSP: istransp(), rays may pass through), and
+    ``flips_surface`` (the material turns the surface to face the ray before shading,
+    flipsurface in normal.c and its kin). ``impl``: the renderer's factory(record, ctx) ->
+    model (pyrad.render.context), None until a module implements the type."""
 
     name: str
     kind: str
@@ -98,6 +110,10 @@ class TypeInfo:
     file_args: tuple[tuple[int, str], ...] = ()
     modifier_args: tuple[int, ...] | str = ()
     text_arg: int | None = None
+    virtual_light: bool = False
+    function: bool = False
+    transparent: bool = False
+    flips_surface: bool = False
     impl: Any = field(default=None, compare=False)
 
     @property
@@ -113,9 +129,25 @@ TYPES: dict[str, TypeInfo] = {}
 
 
 def register(info: TypeInfo) -> TypeInfo:
-    """Add (or replace) a type in the registry; later modules attach their ``impl`` here."""
+    """Add (or replace) a type in the registry."""
     TYPES[info.name] = info
     return info
+
+
+def implements(*type_names: str):
+    """Class or function decorator: the renderer's factory(record, ctx) -> model for these
+    types. A module of pyrad/materials or pyrad/patterns that uses it is all it takes to
+    render a type (pyrad.render.plugins finds the module)."""
+    def attach(factory):
+        for name in type_names:
+            info = TYPES.get(name)
+            if info is None:
+                raise ValueError(f"implements({name!r}): not a type of the scene language")
+            if info.impl is not None and info.impl is not factory:
+                raise ValueError(f"implements({name!r}): already implemented by {info.impl}")
+            info.impl = factory
+        return factory
+    return attach
 
 
 def _surface(name: str, reals: Count) -> None:
@@ -200,6 +232,26 @@ _modifier(MIXTURE, "mixpict", at_least(7), file_args=((3, "picture"), (4, "cal")
 _modifier(MIXTURE, "mixtext", at_least(4), at_least(9), file_args=((2, "font"),),
           text_arg=3, modifier_args=(0, 1))
 
+
+
+def _flag(flag: str, *names: str) -> None:
+    for name in names:
+        setattr(TYPES[name], flag, True)
+
+
+# Radiance's flags: otypes.h's INIT_OTYPE (T_LV; T_F, T_D, T_I: hasfunc), otspecial.h's
+# T_TRANSP as initotypes.c sets it (transfunc and transdata are T_OPAQUE there), and the
+# materials whose shading calls flipsurface (normal.c, aniso.c, ashikhmin.c, glass.c,
+# m_brdf.c, m_bsdf.c).
+_flag("virtual_light", "mirror", "prism1", "prism2")
+_flag("function", "texfunc", "texdata", "plastic2", "metal2", "trans2", "plasfunc", "metfunc",
+      "brightfunc", "brightdata", "colorpict", "transfunc", "BRTDfunc", "BSDF", "aBSDF",
+      "plasdata", "metdata", "transdata", "colorfunc", "colordata", "mixfunc", "mixdata",
+      "mixpict", "prism1", "prism2", "ashik2")
+_flag("transparent", "trans", "trans2", "dielectric", "interface", "mist", "glass", "aBSDF")
+_flag("flips_surface", "plastic", "metal", "trans", "plastic2", "metal2", "trans2", "ashik2",
+      "glass", "BRTDfunc", "plasfunc", "metfunc", "transfunc", "plasdata", "metdata",
+      "transdata", "BSDF", "aBSDF")
 
 def type_info(prim: Primitive) -> TypeInfo:
     """The TypeInfo of a primitive's type; an unknown type is a SceneError naming it."""

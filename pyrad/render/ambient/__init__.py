@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from pyrad.materials import Shading
+from pyrad.render.interaction import Shading
 from pyrad.render.ambient.ambfile import attach_ambient_file, save_records
 from pyrad.render.ambient.cache import AmbientCache
 from pyrad.render.ambient.record_farm import HemisphereRequest, RecordSampler
@@ -285,18 +285,8 @@ class _GatheredRequests:
 
 def concatenate_requests(parts: list[tuple[Shading, np.ndarray, np.ndarray]]):
     """Ambient requests (shading, coef, normal) of several groups as one (copies)."""
-    return (concatenate_shading([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
+    return (Shading.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
             np.concatenate([p[2] for p in parts]))
-
-
-def concatenate_shading(parts: list[Shading]) -> Shading:
-    """The rows of several Shading groups as one (copies)."""
-    from pyrad.render.rays import RayBatch
-    rays = RayBatch.concatenate([p.rays for p in parts])
-    if len(parts) == 1:
-        rays = rays.subset(np.arange(len(rays)))
-    return Shading(rays, *(np.concatenate([getattr(p, name) for p in parts])
-                           for name in ("point", "normal", "t", "surface", "uv", "pcol", "pert")))
 
 
 __all__ = ["AmbientEngine", "AmbientCache", "AmbientRecords"]

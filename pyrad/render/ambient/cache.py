@@ -31,6 +31,8 @@ import threading
 import numpy as np
 
 from pyrad.render.ambient.records import AmbientRecords
+from pyrad.scene.chains import find_material
+from pyrad.scene.types import TYPES
 
 FTINY = 1e-6
 MIN_ANGLE = 10.0 * math.pi / 180.0
@@ -43,8 +45,6 @@ LOOKUP_CHUNK = 1 << 12
 PARALLEL_LOOKUP = 1024   # from this many query points, lookups use the tracer's threads
 _RAY_COUNT_LOCK = threading.Lock()
 USE_KERNELS = True       # compiled node search (cache_kernels); False: numpy reference
-TRANSPARENT_TYPES = {"glass", "dielectric", "interface", "trans", "trans2", "transfunc",
-                     "transdata", "transpict", "mist"}
 
 
 def scene_cube(scene) -> tuple[np.ndarray, float]:
@@ -91,7 +91,7 @@ class AmbientCache:
         self.records = AmbientRecords.empty()
         self.log_sum = 0.0          # Radiance's avsum: sum of log record brightness
         self.log_count = 0          # navsum
-        self._material_cache: dict[int, str] = {}
+        self._transparent_cache: dict[int, bool] = {}
         # the node index (_build_index): records sorted by node, the tree's node keys
         self._indexed = 0
         self._keys_sorted = np.zeros(0, np.int64)
@@ -509,22 +509,20 @@ class AmbientCache:
         return blocked
 
     def _transparent(self, surfaces):
+        """Whether each surface's material lets light through (Radiance's istransp)."""
         mods = self.scene.arrays["surface_modifier"][surfaces]
         out = np.zeros(len(mods), bool)
         for m in np.unique(mods):
-            out[mods == m] = self._material_type(int(m)) in TRANSPARENT_TYPES
+            out[mods == m] = self._is_transparent(int(m))
         return out
 
-    def _material_type(self, modifier: int) -> str:
-        kind = self._material_cache.get(modifier)
-        if kind is None:
-            index = modifier
-            mods = self.scene.modifiers
-            while index >= 0 and mods[index].kind != "material":
-                index = mods[index].modifier
-            kind = mods[index].type if index >= 0 else "void"
-            self._material_cache[modifier] = kind
-        return kind
+    def _is_transparent(self, modifier: int) -> bool:
+        transparent = self._transparent_cache.get(modifier)
+        if transparent is None:
+            material = find_material(self.scene.modifiers, modifier)
+            transparent = material >= 0 and TYPES[self.scene.modifiers[material].type].transparent
+            self._transparent_cache[modifier] = transparent
+        return transparent
 
 
 def _ancestor_keys(keys, depth, coords) -> np.ndarray:

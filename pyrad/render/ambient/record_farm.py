@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pyrad.materials import Shading
+from pyrad.render.interaction import Shading
 from pyrad.render.ambient.sampling import HemisphereResult, sample_hemispheres
 from pyrad.render.pixel_farm import chunk_bounds
 

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pyrad.materials import Shading
+from pyrad.render.interaction import Shading
 from pyrad.render.ambient.records import AVGREFL
 from pyrad.render.rays import AMBIENT, intensity, spawn
 
@@ -121,9 +121,7 @@ def trace_samples(ctx, shading: Shading, rows: np.ndarray, directions: np.ndarra
     weight and decides -lw/-lr termination). Returns (ok (M,), value (M,3), distance (M,)):
     the ray's value times any Russian-roulette promotion factor (not times weight_coef)."""
     m = len(rows)
-    parent = shading.rays.subset(rows)
-    parent.coef = np.ones((m, 3))
-    parent.slot = np.arange(m, dtype=np.int64)
+    parent = shading.rays.subset(rows).apart()
     p = ctx.params
     child = spawn(parent, shading.t[rows], AMBIENT, shading.point[rows], directions,
                   weight_coef, p.max_depth, p.min_weight, ctx.rng)
