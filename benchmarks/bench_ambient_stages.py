@@ -90,7 +90,8 @@ def main() -> int:
         [sys.executable, "-m", "pyrad", "oconv", "scene.rad"], check=True,
         capture_output=True).stdout)
     from pyrad.render import ambient
-    from pyrad.render.ambient import cache, deferred, sampling
+    from pyrad.render.ambient import cache, sampling
+    from pyrad.render.parallel import deferred
     times, counts = collections.Counter(), collections.Counter()
     timed(ambient._GatheredRequests, "flush", times, counts)
     timed(deferred.DeferredAmbientSampler, "_add_ambient", times, counts)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
+from pyrad.version import __version__
 
 
 def read_picture(path):

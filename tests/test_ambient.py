@@ -111,7 +111,7 @@ silver polygon tilted 0 0 12  -2 11 49  2 11 49  2 9 51  -2 9 51
 ])
 def test_rpict_adds_the_deferred_ambient_light_to_its_pixels(tmp_path, view, expected):
     """rpict with a cache at -ab 1 traces its pixels without their ambient light and adds
-    it afterwards (pyrad.render.ambient.deferred): the light reaches the right pixels, times
+    it afterwards (pyrad.render.parallel.deferred): the light reaches the right pixels, times
     the coefficient of the path that found the diffuse hit."""
     (tmp_path / "scene.rad").write_text(SKY_PLANE + MIRROR_ABOVE)
     octree = run_pyrad("oconv", "scene.rad", cwd=tmp_path, check=True).stdout

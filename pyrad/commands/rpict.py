@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pyrad import __version__
+from pyrad.version import __version__
 from pyrad.diagnostics import set_warnings_enabled, warn
 from pyrad.errors import PyradError
 from pyrad.image import Header, open_picture
@@ -35,8 +35,9 @@ from pyrad.image.rgbe import encode_scanlines, float_to_rgbe
 from pyrad.render.options_help import (RENDER_NOT_SUPPORTED, RENDER_OPTIONS_HELP,
                                       VIEW_OPTIONS_HELP)
 from pyrad.render.picture_sampler import PixelTracer, render_rows
-from pyrad.render.ambient.deferred import DeferredAmbientSampler, defers_ambient
-from pyrad.render.pixel_farm import ChunkTracer, LocalFarm, start_farm
+from pyrad.render.parallel.deferred import DeferredAmbientSampler, defers_ambient
+from pyrad.render.parallel.farm import LocalFarm, start_farm
+from pyrad.render.parallel.tasks import ChunkTracer, for_worker_process
 from pyrad.render.rpict_options import MAXDIV, RpictOptions, parse_rpict_args
 from pyrad.render.srcdraw import source_drawer
 from pyrad.render.view import View, fit_resolution
@@ -191,14 +192,14 @@ class Rpict:
 
         The integrator is made first (its quadric tree, sources and compiled kernels are
         then shared with the workers, not rebuilt in each), the workers forked from it
-        before this process builds Embree or starts a thread (pyrad.render.pixel_farm says
+        before this process builds Embree or starts a thread (pyrad.render.parallel.farm says
         when a picture gets workers); each worker builds its own Embree scene."""
         from pyrad.render.integrator import RenderContext
         ctx = RenderContext(scene, self.opts.params.copy())
-        farm = start_farm(lambda: self.chunk_tracer(ctx.for_worker_process(), view, hres, vres),
+        farm = start_farm(lambda: self.chunk_tracer(for_worker_process(ctx), view, hres, vres),
                           ctx.params, hres * vres, prepare=ctx.tracer.load_kernels)
         if farm is not None and defers_ambient(ctx.params):
-            ctx.record_farm = farm      # the ambient records' hemispheres too
+            ctx.ambient.run_record_chunks_with(farm)    # the records' hemispheres too
         try:
             yield ctx, farm
         finally:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pyrad import __version__
+from pyrad.version import __version__
 from pyrad.diagnostics import set_warnings_enabled, warn
 from pyrad.errors import PyradError, UsageError
 from pyrad.options import check_bool, expand_option_files, parse_int, unknown_option

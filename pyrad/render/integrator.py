@@ -106,17 +106,6 @@ class RenderContext:
         self._pending: list[RayBatch] = []
         self._collectors: dict = {}       # gather(): per work list, flushed at its end
         self.ray_count = 0
-        # rpict's worker processes, when they sample new ambient records' hemispheres
-        # (pyrad.render.ambient.record_farm)
-        self.record_farm = None
-
-    def for_worker_process(self) -> "RenderContext":
-        """This context in a worker process forked from it (pyrad.render.pixel_farm): its
-        tracer uses one thread, the other workers have the other cores; the -af file is the
-        parent's alone (a worker's hemisphere samples make no records)."""
-        self.tracer.threads = 1
-        self.params.ambient_file = None
-        return self
 
     # ----- the public entry ---------------------------------------------------------------
 

@@ -79,7 +79,7 @@ class PixelTracer:
     def trace(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(rgb (N,3), distance (N,)) of the samples, non-finite values not yet replaced.
         The primary rays' slots are the samples' rows (terms deferred to later, such as the
-        ambient light of pyrad.render.ambient.deferred, are added to the right pixel)."""
+        ambient light of pyrad.render.parallel.deferred, are added to the right pixel)."""
         n = len(x)
         self.samples += n
         distance = np.zeros(n)
@@ -145,7 +145,7 @@ def render_rows(sample: SampleFunction, hres: int, vres: int, pixel_sample: int,
 
 def _every_pixel(sample: SampleFunction, hres: int, vres: int, first_row: int):
     """-ps 1: every pixel, a band of scanlines at a time. A sampler that can take requests
-    ahead (``submit``/``collect``, pyrad.render.pixel_farm) gets the next band before the
+    ahead (``submit``/``collect``, pyrad.render.parallel) gets the next band before the
     current one is collected, so its workers never wait for this process."""
     rows_per_band = max(1, BAND_PIXELS // max(hres, 1))
     starts = list(range(first_row, vres, rows_per_band))

@@ -417,7 +417,7 @@ class SourceSet:
     def reset_statistics(self) -> None:
         """Forget the shadow tests' hit counts (Radiance keeps them over a whole picture; rpict
         restarts them for each chunk of pixels, which is what keeps a picture the same however
-        many processes trace its chunks, pyrad.render.pixel_farm). Radiance starts every
+        many processes trace its chunks, pyrad.render.parallel). Radiance starts every
         source at a 50% hit probability (newsource)."""
         self.tests = np.full(len(self.sources), 2.0)
         self.hits = np.full(len(self.sources), 1.0)

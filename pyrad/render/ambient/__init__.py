@@ -20,23 +20,28 @@ leaving a batch of diffuse hits for material coefficients ``coef`` and (perturbe
 
 Rows that need the calculation are gathered per work list (RenderContext.gather): the materials
 get zeros back, and when the work list has no rays left all its rows (of every material group
-and step) are computed as one batch and their light added to the rays' sums. Hemispheres are
-sampled in chunks of at most MAX_SAMPLE_RAYS first samples; their sample rays are traced once
-and shaded, hits and misses together, by RenderContext.evaluate_traced.
+and step) are computed as one batch and their light added to the rays' sums; inside
+``deferring()`` they are kept for the caller to compute later instead. Hemispheres are
+sampled in pieces of at most MAX_SAMPLE_RAYS first samples; their sample rays are traced once
+and shaded, hits and misses together, by RenderContext.evaluate_traced. New records'
+hemispheres that leave the cache alone are sampled in numbered chunks (new_records.py), which
+an executor given with ``run_record_chunks_with`` may do elsewhere.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import numpy as np
 
-from pyrad.render.interaction import Shading
 from pyrad.render.ambient.ambfile import attach_ambient_file, save_records
 from pyrad.render.ambient.cache import AmbientCache
-from pyrad.render.ambient.record_farm import HemisphereRequest, RecordSampler
+from pyrad.render.ambient.new_records import (ChunkedRecords, HemisphereRequest,
+                                              hemispheres_leave_cache_alone)
 from pyrad.render.ambient.records import AVGREFL, AmbientRecords
 from pyrad.render.ambient.sampling import MINADIV, pbright, sample_hemispheres
+from pyrad.render.interaction import Shading
 
 FTINY = 1e-6
 MAX_ROUNDS = 40
@@ -57,12 +62,46 @@ class AmbientEngine:
         self.ambient_file = attach_ambient_file(ctx, self.cache)
         self.level = 0                  # Radiance's static rdepth in multambient
         self.gathered = True            # requests of a work list computed together
-        # a list while pixels are traced without their ambient light: the gathered requests
-        # are kept there, to be computed elsewhere (pyrad.render.ambient.deferred)
-        self.deferred: list | None = None
+        self._deferred: list | None = None      # see deferring()
         self._listed = None
-        # new records' hemispheres: by rpict's workers when it has them (ctx.record_farm)
-        self.sample_records = RecordSampler(ctx, ctx.record_farm)
+        self._chunked_records = (ChunkedRecords(ctx) if hemispheres_leave_cache_alone(ctx.params)
+                                 else None)
+        self.sample_records = self._chunked_records or self.sample_new_records
+
+    def run_record_chunks_with(self, executor) -> None:
+        """New records' hemispheres, when they are sampled in chunks, are done by
+        ``executor`` (a pyrad.render.chunks.Executor) from now on."""
+        if self._chunked_records is not None:
+            self._chunked_records.run_with(executor)
+
+    @contextlib.contextmanager
+    def deferring(self):
+        """Within: the gathered requests are not computed but appended to the list this
+        yields, as (shading, coef, normal), for the caller to compute with ``compute``."""
+        self._deferred = []
+        try:
+            yield self._deferred
+        finally:
+            self._deferred = None
+
+    def answer_gathered(self, shading: Shading, coef: np.ndarray, normal: np.ndarray) -> None:
+        """A work list's gathered requests: their light added to the rays' sums now, or
+        kept while ``deferring()``."""
+        if self._deferred is not None:
+            self._deferred.append((shading, coef, normal))
+            return
+        self.ctx.add(shading, self.compute(shading, coef, normal))
+
+    def sample_new_records(self, request: HemisphereRequest):
+        """sample_hemispheres for new records, inside the ambient level of their samples."""
+        level = self.level
+        self.level = request.level + 1
+        try:
+            return sample_hemispheres(self.ctx, request.shading, request.normal, request.rcol,
+                                      request.weight, cached=True, minarad=request.minarad,
+                                      maxarad=request.maxarad, scene_size=request.scene_size)
+        finally:
+            self.level = level
 
     # ----- the entry --------------------------------------------------------------------------
 
@@ -277,10 +316,7 @@ class _GatheredRequests:
     def flush(self) -> None:
         shading, coef, normal = concatenate_requests(self.parts)
         self.parts = []
-        if self.engine.deferred is not None:
-            self.engine.deferred.append((shading, coef, normal))
-            return
-        self.engine.ctx.add(shading, self.engine.compute(shading, coef, normal))
+        self.engine.answer_gathered(shading, coef, normal)
 
 
 def concatenate_requests(parts: list[tuple[Shading, np.ndarray, np.ndarray]]):

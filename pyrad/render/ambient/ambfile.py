@@ -302,7 +302,7 @@ def ambient_list_words(params) -> str:
 def make_header(params, fingerprint: str, program: str = "pyrad",
                 octname: str | None = None) -> bytes:
     """The header and magic number Radiance's initambfile(1) writes, plus pyrad's lines."""
-    from pyrad import __version__
+    from pyrad.version import __version__
     command = [program] + _option_words(params) + ["-cw", "380", "780", "-cs", "3"]
     if octname:
         command.append(octname)

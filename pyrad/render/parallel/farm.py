@@ -1,5 +1,4 @@
-"""rpict's pixel samples traced in chunks, in worker processes when there are cores to use;
-with -ab 1 and a cache, the new ambient records' hemispheres instead.
+"""rpict's chunks of work done here (LocalFarm) or by forked worker processes (ProcessFarm).
 
 Why processes: the tracer's Embree and numba kernels release the GIL and scale over threads,
 but shading is numpy on arrays of a few thousand rays, run from Python one step at a time,
@@ -8,18 +7,18 @@ however many threads it has. Two processes, each tracing and shading its own chu
 two.
 
 The picture never depends on how many workers render it. The sampler's requests are cut into
-chunks by their size alone (``chunk_bounds``), numbered in the order the sampler makes them,
-and chunk k is traced with random streams seeded from (seed, k): the pixel jitter and the
-integrator's generator (specular and source sampling, ambient jitter); the light sources'
-shadow-test statistics (-dc) start afresh with each chunk. A chunk traced here and the same
-chunk traced by a worker give the same numbers.
+chunks by their size alone (pyrad.render.chunks.chunk_bounds), numbered in the order the
+sampler makes them, and chunk k is traced with random streams seeded from (seed, k): the pixel
+jitter and the integrator's generator (specular and source sampling, ambient jitter); the
+light sources' shadow-test statistics (-dc) start afresh with each chunk (tasks.py). A chunk
+traced here and the same chunk traced by a worker give the same numbers.
 
 With a shared ambient cache (-ab with -aa > 0) every value depends on the records made
 before it, in one cache, which a worker's cache would not be: the cache stays in this process.
 When the records' hemisphere rays cannot reach the cache themselves (-ab 1, no -aw; most of
 such a render's time), the workers sample those hemispheres, and trace the pixels without
-their ambient light, which this process adds (pyrad.render.ambient.record_farm and
-pyrad.render.ambient.deferred say how that too stays independent of the workers).
+their ambient light, which this process adds (pyrad.render.ambient.new_records and
+deferred.py say how that too stays independent of the workers).
 
 When everything stays in this process (``start_farm``):
   * a shared ambient cache whose records' hemispheres use it too (-ab 2 and more, or -aw);
@@ -47,13 +46,10 @@ from typing import Callable
 import numpy as np
 
 from pyrad.errors import PyradError, UsageError
-
-CHUNK_PIXELS = 1 << 16        # the most pixel samples traced as one chunk
-# Below twice this a request is one chunk. The adaptive sampler's later subdivision levels
-# ask for a few hundred pixels at a time, and the main process waits for each: in two chunks
-# both workers take part (1 << 10 before: 800x800 IBL, one worker busy 3.8 s of 31.9, 2.7 s
-# after this and MIN_RECORDS_PER_CHUNK 8).
-MIN_CHUNK_PIXELS = 1 << 8
+from pyrad.render.ambient.new_records import hemispheres_leave_cache_alone
+from pyrad.render.chunks import chunk_bounds
+from pyrad.render.parallel.deferred import shares_ambient_cache
+from pyrad.render.parallel.tasks import PIXELS, ChunkTracer
 # Chunks sent to a worker at a time. One: a second one sent while the worker is sending its
 # answer would fill both directions of the pipe and block both processes.
 IN_FLIGHT = 1
@@ -64,15 +60,6 @@ MIN_PARALLEL_PIXELS = 1 << 15
 MIN_PARALLEL_AMBIENT_PIXELS = 1 << 12
 WORKERS_VARIABLE = "PYRAD_PROCESSES"
 WORKER_DIED = "a pyrad worker process died (out of memory, or killed)"
-
-
-def chunk_bounds(n: int, largest: int = CHUNK_PIXELS, smallest: int = MIN_CHUNK_PIXELS
-                 ) -> list[int]:
-    """Where a request of n samples is cut: into ceil(n / largest) chunks, and into two when
-    it is big enough to share (2 x smallest). Fixed by n alone, never by the number of
-    workers."""
-    pieces = max(-(-n // largest), min(2, n // smallest), 1)
-    return [n * i // pieces for i in range(pieces + 1)]
 
 
 def worker_count() -> int:
@@ -91,41 +78,6 @@ def worker_count() -> int:
     except AttributeError:          # not Linux
         cpus = os.cpu_count() or 1
     return max(1, min(cpus, MAX_WORKERS))
-
-
-class ChunkTracer:
-    """Does the farm's tasks: ``run("pixels", k, (x, y))`` traces chunk k of the pixel samples
-    with random streams seeded by (seed, k); ``run("hemispheres", k, request)`` samples chunk k
-    of new ambient records' hemispheres (pyrad.render.ambient.record_farm)."""
-
-    def __init__(self, ctx, pixels, seed: int, defer_ambient: bool = False):
-        self.ctx = ctx
-        self.pixels = pixels            # a PixelTracer: (x, y) -> (rgb, distance)
-        self.seed = int(seed)
-        # pixels answered as (rgb, distance, ambient requests) without their ambient light
-        # (pyrad.render.ambient.deferred)
-        self.defer_ambient = defer_ambient
-
-    def run(self, kind: str, index: int, args) -> tuple[tuple, int]:
-        """(the task's answer, the rays it traced)."""
-        before = self.ctx.ray_count
-        if kind == "pixels":
-            answer = self._pixels(index, *args)
-        elif kind == "hemispheres":
-            from pyrad.render.ambient.record_farm import sample_chunk
-            answer = (sample_chunk(self.ctx, self.seed, index, args),)
-        else:
-            raise PyradError(f"internal error: unknown worker task {kind!r}")
-        return answer, self.ctx.ray_count - before
-
-    def _pixels(self, index: int, x: np.ndarray, y: np.ndarray):
-        self.ctx.rng = np.random.default_rng([self.seed, index, 1])
-        self.pixels.rng = np.random.default_rng([self.seed, index, 2])
-        self.ctx.sources.reset_statistics()
-        if self.defer_ambient:
-            from pyrad.render.ambient.deferred import trace_deferred
-            return trace_deferred(self.ctx, self.pixels, x, y)
-        return self.pixels(x, y)
 
 
 class _Ticket:
@@ -154,7 +106,7 @@ class LocalFarm:
         tasks = [(self.next_chunk + k, (x[a:b], y[a:b]))
                  for k, (a, b) in enumerate(zip(bounds[:-1], bounds[1:]))]
         self.next_chunk += len(tasks)
-        return self.submit_tasks("pixels", tasks)
+        return self.submit_tasks(PIXELS, tasks)
 
     def submit_tasks(self, kind: str, tasks: list[tuple[int, object]]) -> _Ticket:
         """Tasks (index, arguments) of one kind, numbered by the caller."""
@@ -333,16 +285,11 @@ def fork_is_safe() -> bool:
     return threading.active_count() == 1 and not trace.embree_started()
 
 
-def shares_ambient_cache(params) -> bool:
-    return params.ambient_bounces != 0 and params.ambient_accuracy > 0
-
-
 def start_farm(make_chunk_tracer: Callable[[], ChunkTracer], params, pixels: int,
                prepare: Callable[[], None] = lambda: None) -> LocalFarm | None:
     """Worker processes for a picture of ``pixels`` pixels, or None when it is rendered in
     this process (see the module text for when). ``prepare()`` runs before the fork when
     there will be workers (loading what they would each load otherwise)."""
-    from pyrad.render.ambient.record_farm import hemispheres_leave_cache_alone
     workers = worker_count()
     shared = shares_ambient_cache(params)
     smallest = (MIN_PARALLEL_AMBIENT_PIXELS if params.ambient_bounces > 0

@@ -1,28 +1,32 @@
 """rpict's pixels traced without their ambient light, which this process then adds.
 
 With -ab 1 and the irradiance cache (the tutorial's image-based lighting) the records'
-hemispheres go to worker processes (pyrad.render.ambient.record_farm), but the cache and every
+hemispheres go to worker processes (pyrad.render.ambient.new_records), but the cache and every
 lookup in it stay in this process: each value depends on the records made before it. The
 pixels' own rays (eye rays, the glass and mirror paths they start, their light source tests)
 need no cache until the very end of their work list, where the diffuse hits they reached ask
-for their ambient light all together (pyrad.render.ambient._GatheredRequests). So the workers
-trace the pixels and keep those requests instead of computing them (AmbientEngine.deferred);
-this process computes the requests of all the chunks of a sampler's request at once and adds
-their light to the pixels. Before, the pixels were traced here while the workers waited.
+for their ambient light all together. So the workers trace the pixels and keep those requests
+instead of computing them (AmbientEngine.deferring); this process computes the requests of
+all the chunks of a sampler's request at once and adds their light to the pixels. Before, the
+pixels were traced here while the workers waited.
 
 The same is done without workers (a LocalFarm), so the picture does not depend on their
-number: each pixel chunk has its random streams (pyrad.render.pixel_farm), and the ambient
-calculation of a request runs with the stream (seed, its first chunk, STREAM).
+number: each pixel chunk has its random streams, and the ambient calculation of a request runs
+with the stream (seed, its first chunk, DEFERRED_AMBIENT).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from pyrad.render.ambient.record_farm import hemispheres_leave_cache_alone
-from pyrad.render.pixel_farm import shares_ambient_cache
+from pyrad.render.ambient import concatenate_requests
+from pyrad.render.ambient.new_records import hemispheres_leave_cache_alone
+from pyrad.render.chunks import DEFERRED_AMBIENT, drawing_from, stream
+from pyrad.render.integrator import add_to_slots
 
-STREAM = 4          # random streams (seed, k, 4): apart from pixels' 1, 2 and records' 3
+
+def shares_ambient_cache(params) -> bool:
+    return params.ambient_bounces != 0 and params.ambient_accuracy > 0
 
 
 def defers_ambient(params) -> bool:
@@ -35,14 +39,8 @@ def trace_deferred(ctx, pixels, x: np.ndarray, y: np.ndarray):
     """A chunk of pixel samples traced by ``pixels`` (a PixelTracer) with the ambient
     requests kept: (rgb without their light, distance, requests), requests None or
     (shading, coef, normal) whose rays' slots are the samples' rows."""
-    from pyrad.render.ambient import concatenate_requests
-    engine = ctx.ambient
-    engine.deferred = []
-    try:
+    with ctx.ambient.deferring() as parts:
         rgb, distance = pixels.trace(x, y)
-        parts = engine.deferred
-    finally:
-        engine.deferred = None
     return rgb, distance, concatenate_requests(parts) if parts else None
 
 
@@ -76,14 +74,8 @@ class DeferredAmbientSampler:
 
     def _add_ambient(self, rgb: np.ndarray, requests, rows: np.ndarray,
                      first_chunk: int) -> None:
-        from pyrad.render.ambient import concatenate_requests
-        from pyrad.render.integrator import add_to_slots
         shading, coef, normal = concatenate_requests(requests)
         ctx = self.ctx
-        saved = ctx.rng
-        ctx.rng = np.random.default_rng([int(ctx.params.seed), first_chunk, STREAM])
-        try:
+        with drawing_from(ctx, stream(ctx.params.seed, first_chunk, DEFERRED_AMBIENT)):
             value = ctx.ambient.compute(shading, coef, normal)
-        finally:
-            ctx.rng = saved
         add_to_slots(rgb, rows, shading.rays.coef * value)

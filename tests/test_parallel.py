@@ -1,4 +1,4 @@
-"""rpict's worker processes (pyrad.render.pixel_farm): the picture never depends on how many
+"""rpict's worker processes (pyrad.render.parallel): the picture never depends on how many
 processes render it, failures in a worker reach the user as one message, nothing hangs.
 
 Workers are forked only by a process that has not built an Embree scene yet, so every render
@@ -17,8 +17,10 @@ from hypothesis import given, strategies as st
 
 from conftest import SCENES, run_pyrad
 from pyrad.image import read_picture
-from pyrad.render import pixel_farm
-from pyrad.render.pixel_farm import CHUNK_PIXELS, MIN_PARALLEL_PIXELS, chunk_bounds
+from pyrad.render import chunks
+from pyrad.render.chunks import CHUNK_PIXELS, chunk_bounds
+from pyrad.render.parallel import deferred, farm as pixel_farm
+from pyrad.render.parallel.farm import MIN_PARALLEL_PIXELS
 
 SIZE = ["-x", "240", "-y", "240"]      # 240x160 with the 60x40 tutorial view: above the
                                        # pixel count from which workers are used
@@ -30,7 +32,7 @@ def test_chunks_cover_a_request_once_each_no_bigger_than_a_chunk(n):
     assert bounds[0] == 0 and bounds[-1] == n
     sizes = np.diff(bounds)
     assert (sizes >= 0).all() and (sizes <= CHUNK_PIXELS).all()
-    if n >= 2 * pixel_farm.MIN_CHUNK_PIXELS:
+    if n >= 2 * chunks.MIN_CHUNK_PIXELS:
         assert len(sizes) >= 2          # a request worth sharing is shared
 
 
@@ -47,13 +49,13 @@ def test_a_shared_ambient_cache_keeps_the_picture_in_one_process():
     from pyrad.render.params import RenderParams
     params = RenderParams.for_rpict()
     params.ambient_bounces, params.ambient_accuracy = 1, 0.1
-    assert pixel_farm.shares_ambient_cache(params)
+    assert deferred.shares_ambient_cache(params)
     params.ambient_accuracy = 0.0
-    assert not pixel_farm.shares_ambient_cache(params)
+    assert not deferred.shares_ambient_cache(params)
 
 
 def test_only_hemispheres_at_the_last_bounce_leave_the_cache_alone():
-    from pyrad.render.ambient.record_farm import hemispheres_leave_cache_alone
+    from pyrad.render.ambient.new_records import hemispheres_leave_cache_alone
     from pyrad.render.params import RenderParams
     params = RenderParams.for_rpict()
     params.ambient_bounces, params.ambient_accuracy = 1, 0.1
@@ -68,7 +70,7 @@ def test_only_hemispheres_at_the_last_bounce_leave_the_cache_alone():
 # A fresh interpreter that records whether workers were started, then runs pyrad rpict.
 RUN_COUNTING_WORKERS = textwrap.dedent("""
     import sys
-    from pyrad.render import pixel_farm
+    from pyrad.render.parallel import farm as pixel_farm
     started = pixel_farm.ProcessFarm.__init__
     def counting(self, make, workers):
         sys.stderr.write(f"workers: {workers}\\n")
@@ -105,7 +107,7 @@ def tutorial_octree(tmp_path_factory):
     ["-ps", "4", "-pt", "0.05"],
     ["-ps", "1", "-ab", "1", "-aa", "0", "-ad", "16", "-as", "0"],
     # a cache: it stays in one process; the records' hemispheres go to the workers, and the
-    # pixels, whose ambient light the cache's process adds (pyrad.render.ambient.deferred)
+    # pixels, whose ambient light the cache's process adds (pyrad.render.parallel.deferred)
     ["-ps", "2", "-ab", "1", "-aa", "0.15", "-ad", "32", "-as", "8", "-ar", "16"],
 ])
 def test_same_seed_same_picture_whatever_the_number_of_processes(tutorial_octree, tmp_path,
@@ -148,7 +150,7 @@ def test_progress_reports_count_the_workers_rays(tutorial_octree, tmp_path, opti
 WORKER_FAILS = textwrap.dedent("""
     import sys
     from pyrad.errors import PyradError
-    from pyrad.render import pixel_farm
+    from pyrad.render.parallel import farm as pixel_farm
     import numpy as np
     def broken_scene():
         raise PyradError("scene.cal, line 3: made-up failure")

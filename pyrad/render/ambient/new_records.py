@@ -1,19 +1,17 @@
-"""New ambient records' hemispheres sampled in chunks, by rpict's worker processes when it has
-them (pyrad.render.pixel_farm).
+"""New ambient records' hemispheres, sampled in numbered chunks when they leave the cache alone.
 
-With a cache the pixels stay in one process (each value depends on the records made before
-it). But with -ab 1, as in the tutorial's image-based lighting, a record's hemisphere rays are
-at the last bounce: what they hit gets the -av value, never the cache, so the hemispheres of a
-batch of new records can be sampled anywhere, and that sampling is most of such a render's
-time. -aw is the exception: its default value averages the records the cache holds.
+With a cache every value depends on the records made before it. But with -ab 1, as in the
+tutorial's image-based lighting, a record's hemisphere rays are at the last bounce: what they
+hit gets the -av value, never the cache, so the hemispheres of a batch of new records can be
+sampled anywhere, and that sampling is most of such a render's time. -aw is the exception: its
+default value averages the records the cache holds.
 
-The picture must not depend on the number of workers, so whenever the hemispheres could go to
-workers they are sampled the same way, workers or not: each batch of records is cut into
-chunks by its size alone (as many as ``pixel_farm.chunk_bounds`` makes; of P chunks, chunk j
-takes records j, j + P, j + 2P, ...), chunk k numbered in the order the engine makes them is
-sampled with the random stream (seed, k, 3) and the light sources' shadow-test statistics
-(-dc) started afresh, and in this process the render's own generator, statistics and ambient
-level are put back afterwards.
+So then each batch of records is cut into chunks by its size alone (as many as
+``chunk_bounds`` makes; of P chunks, chunk j takes records j, j + P, j + 2P, ...); chunk k,
+numbered in the order the engine makes them, is sampled with the random stream (seed, k,
+RECORD_HEMISPHERES) and the light sources' shadow-test statistics (-dc) started afresh. The
+chunks are done by an executor when the engine is given one (rpict's worker processes,
+pyrad.render.parallel), else here, with the same numbers either way.
 """
 
 from __future__ import annotations
@@ -22,13 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pyrad.render.ambient.sampling import HemisphereResult
+from pyrad.render.chunks import RECORD_HEMISPHERES, Executor, chunk_bounds, drawing_from, stream
 from pyrad.render.interaction import Shading
-from pyrad.render.ambient.sampling import HemisphereResult, sample_hemispheres
-from pyrad.render.pixel_farm import chunk_bounds
 
 RECORDS_PER_CHUNK = 2048         # the most hemispheres sampled as one chunk
 MIN_RECORDS_PER_CHUNK = 8        # below twice this a batch is one chunk (see MIN_CHUNK_PIXELS)
-STREAM = 3                       # random streams (seed, k, 3): apart from the pixels' 1 and 2
+HEMISPHERES = "hemispheres"      # the executor's name for these tasks
 FTINY = 1e-6
 
 
@@ -62,41 +60,24 @@ class HemisphereRequest:
 def sample_chunk(ctx, seed: int, index: int, request: HemisphereRequest) -> HemisphereResult:
     """Chunk ``index``'s hemispheres with its own random stream and fresh source statistics
     (in a worker or here; this process's own state is put back)."""
-    saved = ctx.rng
-    ctx.rng = np.random.default_rng([int(seed), index, STREAM])
-    try:
-        with ctx.sources.fresh_statistics():
-            return sample_records(ctx, request)
-    finally:
-        ctx.rng = saved
+    with drawing_from(ctx, stream(seed, index, RECORD_HEMISPHERES)), \
+            ctx.sources.fresh_statistics():
+        return ctx.ambient.sample_new_records(request)
 
 
-def sample_records(ctx, request: HemisphereRequest) -> HemisphereResult:
-    """sample_hemispheres for new records, inside the ambient level of their samples."""
-    engine = ctx.ambient
-    level = engine.level
-    engine.level = request.level + 1
-    try:
-        return sample_hemispheres(ctx, request.shading, request.normal, request.rcol,
-                                  request.weight, cached=True, minarad=request.minarad,
-                                  maxarad=request.maxarad, scene_size=request.scene_size)
-    finally:
-        engine.level = level
+class ChunkedRecords:
+    """The engine's sampler of new records' hemispheres when they leave the cache alone:
+    numbered chunks, done by ``executor`` (see ``run_with``) or here."""
 
-
-class RecordSampler:
-    """The engine's way of sampling new records' hemispheres: in numbered chunks (to the
-    workers of ``farm`` if there is one) when they leave the cache alone, else directly."""
-
-    def __init__(self, ctx, farm=None):
+    def __init__(self, ctx):
         self.ctx = ctx
-        self.farm = farm
-        self.chunked = hemispheres_leave_cache_alone(ctx.params)
+        self.executor: Executor | None = None
         self.next_chunk = 0
 
+    def run_with(self, executor: Executor | None) -> None:
+        self.executor = executor
+
     def __call__(self, request: HemisphereRequest) -> HemisphereResult:
-        if not self.chunked:
-            return sample_records(self.ctx, request)
         n = len(request.normal)
         pieces = len(chunk_bounds(n, RECORDS_PER_CHUNK, MIN_RECORDS_PER_CHUNK)) - 1
         # Chunk k takes every pieces-th record from k, not a run of neighbours: records
@@ -107,9 +88,9 @@ class RecordSampler:
         tasks = [(self.next_chunk + k, request.subset(part) if pieces > 1 else request)
                  for k, part in enumerate(rows)]
         self.next_chunk += len(tasks)
-        if self.farm is not None:
-            parts = [answer[0] for answer in
-                     self.farm.collect_tasks(self.farm.submit_tasks("hemispheres", tasks))]
+        if self.executor is not None:
+            answers = self.executor.collect_tasks(self.executor.submit_tasks(HEMISPHERES, tasks))
+            parts = [answer[0] for answer in answers]
         else:
             seed = self.ctx.params.seed
             parts = [sample_chunk(self.ctx, seed, index, part) for index, part in tasks]

@@ -1,0 +1,59 @@
+"""What a worker does with a task, and what this process does with the same task itself.
+
+A task is (kind, chunk number, arguments): "pixels", (x, y) traces a chunk of pixel samples
+with the chunk's random streams (pyrad.render.chunks) and the light sources' shadow-test
+statistics (-dc) started afresh; "hemispheres", a request samples a chunk of new ambient
+records' hemispheres (pyrad.render.ambient.new_records). A worker's answer and this process's
+answer to the same task are the same numbers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pyrad.errors import PyradError
+from pyrad.render.ambient.new_records import HEMISPHERES, sample_chunk
+from pyrad.render.chunks import PIXEL_JITTER, PIXEL_SHADING, drawing_from, stream
+from pyrad.render.parallel.deferred import trace_deferred
+
+PIXELS = "pixels"
+
+
+def for_worker_process(ctx):
+    """The integrator ``ctx`` as a worker process forked from it uses it: its tracer uses one
+    thread, the other workers have the other cores; the -af file is the parent's alone (a
+    worker's hemisphere samples make no records)."""
+    ctx.tracer.threads = 1
+    ctx.params.ambient_file = None
+    return ctx
+
+
+class ChunkTracer:
+    """Does the tasks of a picture: ``run(kind, index, args)`` -> (answer, rays traced)."""
+
+    def __init__(self, ctx, pixels, seed: int, defer_ambient: bool = False):
+        self.ctx = ctx
+        self.pixels = pixels            # a PixelTracer: (x, y) -> (rgb, distance)
+        self.seed = int(seed)
+        # pixels answered as (rgb, distance, ambient requests) without their ambient light
+        # (deferred.py)
+        self.defer_ambient = defer_ambient
+
+    def run(self, kind: str, index: int, args) -> tuple[tuple, int]:
+        """(the task's answer, the rays it traced)."""
+        before = self.ctx.ray_count
+        if kind == PIXELS:
+            answer = self._pixels(index, *args)
+        elif kind == HEMISPHERES:
+            answer = (sample_chunk(self.ctx, self.seed, index, args),)
+        else:
+            raise PyradError(f"internal error: unknown worker task {kind!r}")
+        return answer, self.ctx.ray_count - before
+
+    def _pixels(self, index: int, x: np.ndarray, y: np.ndarray):
+        self.pixels.rng = stream(self.seed, index, PIXEL_JITTER)
+        self.ctx.sources.reset_statistics()
+        with drawing_from(self.ctx, stream(self.seed, index, PIXEL_SHADING)):
+            if self.defer_ambient:
+                return trace_deferred(self.ctx, self.pixels, x, y)
+            return self.pixels(x, y)
