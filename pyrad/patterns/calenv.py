@@ -107,6 +107,19 @@ def distant_rows(t: np.ndarray) -> np.ndarray:
     return ~(t < FHUGE * 0.99)
 
 
+def environment_ray(shading, frame: FunctionFrame) -> tuple[np.ndarray, np.ndarray]:
+    """(origin (N,3), direction (N,3)) of each row's ray in the function's coordinates: the
+    lookup of a pattern on a distant source (the environment), which sees no surface point
+    (P is 0 there, as in Radiance) but may depend on where the ray left from, the point being
+    lit (a probe sequence chooses its probes by it)."""
+    origin, direction = shading.origin, shading.direction
+    if frame.is_identity:
+        return origin, direction
+    m = frame.inverse
+    return (times_matrix(origin, m[:3, :3]) + m[3, :3],
+            times_matrix(direction, m[:3, :3]) / frame.scale)
+
+
 def ray_variables(shading, frame: FunctionFrame) -> dict:
     """The ray variables of every row of ``shading`` in the function's coordinates.
 

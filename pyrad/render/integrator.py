@@ -348,10 +348,10 @@ class RenderContext:
         families: dict = {}
         for start, stop in zip(starts, stops):
             modifier = int(modifiers[start])
-            chain = self._chain(modifier)
+            chain = self.chain(modifier)
             if chain.outer or chain.inner or chain.material < 0:
                 continue
-            model = self._model(chain.material)
+            model = self.model(chain.material)
             key = getattr(model, "merge_key", None)
             if key is not None:
                 families.setdefault(key, []).append((modifier, model, start, stop))
@@ -370,16 +370,16 @@ class RenderContext:
                                  [stop - start for _, start, stop in members])
 
     def _shade_chain(self, shading: Shading, modifier: int) -> None:
-        chain = self._chain(modifier)
+        chain = self.chain(modifier)
         if self.params.irradiance and chain.material >= 0:
             if self._irradiance_hack(shading, chain):
                 return
         for index in chain.patterns:
-            self._model(index).apply(self, shading)
+            self.model(index).apply(self, shading)
         if chain.material < 0:
             self.spawn(shading, TRANS, shading.rays.direction, np.ones((len(shading), 3)))
             return
-        self._model(chain.material).shade(self, shading)
+        self.model(chain.material).shade(self, shading)
 
     def _irradiance_hack(self, shading: Shading, chain: ModifierChain) -> bool:
         """-i: primary (and transmitted-primary) rays see every opaque, non-emitting surface
@@ -389,7 +389,7 @@ class RenderContext:
         if not eligible.any():
             return False
         info = TYPES[self.scene.modifiers[chain.material].type]
-        model = self._model(chain.material)
+        model = self.model(chain.material)
         if info.light:
             return False
         if info.transparent:
@@ -401,7 +401,7 @@ class RenderContext:
         if rest.any():
             sub = shading.subset(rest)
             for index in chain.patterns:
-                self._model(index).apply(self, sub)
+                self.model(index).apply(self, sub)
             model.shade(self, sub)
         return True
 
@@ -416,13 +416,15 @@ class RenderContext:
 
     # ----- modifier records -> models and chains ---------------------------------------------
 
-    def _model(self, index: int):
+    def model(self, index: int):
+        """The model of modifier ``index`` (made once, on first use)."""
         model = self._models.get(index)
         if model is None:
             model = self._models[index] = make_model(self.scene.modifiers[index], self)
         return model
 
-    def _chain(self, modifier: int) -> ModifierChain:
+    def chain(self, modifier: int) -> ModifierChain:
+        """What shading a surface with this modifier means (made once, on first use)."""
         chain = self._chains.get(modifier)
         if chain is None:
             chain = self._chains[modifier] = modifier_chain(self.scene.modifiers, modifier)

@@ -32,9 +32,8 @@ import numpy as np
 
 from pyrad.errors import PyradError, UsageError
 from pyrad.render.interaction import Shading, raynormal
-from pyrad.render.plugins import make_model
 from pyrad.render.rays import RayBatch
-from pyrad.scene.chains import find_material, modifier_chain
+from pyrad.scene.chains import find_material
 from pyrad.scene.types import TEXTURE, TYPES
 
 FHUGE = 1e10
@@ -190,13 +189,13 @@ def perturbed_normals(ctx, hit: FirstHit, origin, direction) -> np.ndarray:
     result = geometric + 0.0
     for modifier in np.unique(modifiers).tolist():
         sel = np.flatnonzero(modifiers == modifier)
-        chain = modifier_chain(scene.modifiers, modifier).patterns
+        chain = ctx.chain(modifier).patterns
         if any(scene.modifiers[i].kind == TEXTURE for i in chain):
             shading = Shading(RayBatch.primary(origin[rows[sel]], direction[rows[sel]]),
                               hit.point[rows[sel]], geometric[sel], hit.t[rows[sel]],
                               hit.surface[rows[sel]], np.zeros((len(sel), 2)))
             for index in chain:
-                make_model(scene.modifiers[index], ctx).apply(ctx, shading)
+                ctx.model(index).apply(ctx, shading)
             result[sel] = raynormal(geometric[sel], shading.pert, direction[rows[sel]],
                                     rod[sel])[0]
         if _flips_back_side(ctx, modifier):
