@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Iterator
+from typing import Callable, Iterator, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -42,6 +42,20 @@ FHUGE = 1e10                  # Radiance's distance for rays that hit nothing
 BAND_PIXELS = 1 << 16         # pixels of the picture held per band (bounds memory)
 
 SampleFunction = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+@runtime_checkable
+class AheadSampler(Protocol):
+    """A pixel sampler that takes requests ahead: ``submit(x, y)`` starts a request and
+    returns a ticket, ``collect(ticket)`` its (rgb (N,3), distance (N,)); calling it is both
+    at once. pyrad.render.parallel's farms and deferred-ambient sampler are such samplers;
+    a plain SampleFunction (PixelTracer) is answered at once."""
+
+    def submit(self, x: np.ndarray, y: np.ndarray): ...
+
+    def collect(self, ticket) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def __call__(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
 
 
 def sample_steps(pixel_sample: int) -> tuple[int, int]:
@@ -149,9 +163,9 @@ def _every_pixel(sample: SampleFunction, hres: int, vres: int, first_row: int):
     current one is collected, so its workers never wait for this process."""
     rows_per_band = max(1, BAND_PIXELS // max(hres, 1))
     starts = list(range(first_row, vres, rows_per_band))
-    submit = getattr(sample, "submit", None)
-    collect = getattr(sample, "collect", None)
-    if submit is None or collect is None:
+    if isinstance(sample, AheadSampler):
+        submit, collect = sample.submit, sample.collect
+    else:
         submit, collect = (lambda x, y: (x, y)), (lambda request: sample(*request))
 
     def finish(row, count, request) -> RowBlock:
