@@ -129,6 +129,9 @@ class ColorPict(FunctionModifier):
     def __init__(self, record, ctx: ShadingContext):
         super().__init__(record, ctx)
         self.channel_functions = [self._channel_function(record.strings[k]) for k in range(3)]
+        self._load_picture(record, ctx)
+
+    def _load_picture(self, record, ctx: ShadingContext) -> None:
         name = record.strings[3]
         path = record.paths.get(3)
         if path is None or not Path(path).is_file():
@@ -138,6 +141,10 @@ class ColorPict(FunctionModifier):
         if path is None:
             raise self.error(f"cannot find picture file \"{name}\"")
         self.picture = load_picture_data(ctx, path, name, record)
+
+    def raw_values(self, shading: Shading, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The picture's interpolated values (N,3) at (u, v), before the channel functions."""
+        return self.picture.lookup(u, v)
 
     def _channel_function(self, name: str):
         """(compiled function, whether it takes all three channels): p_data.c calls a function
@@ -159,7 +166,7 @@ class ColorPict(FunctionModifier):
         ok = self.usable(u, v)
         u = np.where(ok, u, 0.0)
         v = np.where(ok, v, 0.0)
-        raw = self.picture.lookup(u, v)
+        raw = self.raw_values(shading, u, v)
         channels = [raw[:, k] for k in range(3)]
         values = []
         try:

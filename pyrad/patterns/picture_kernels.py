@@ -19,7 +19,7 @@ JIT = dict(cache=True, nogil=True)
 
 
 @njit(**JIT)
-def _cell(coordinate, extent, count):
+def cell(coordinate, extent, count):
     """_grid_position for one value: cell index (C truncation, clamped) and pixel position."""
     x = coordinate / extent * (count - 1)
     i = np.trunc(x)
@@ -31,7 +31,7 @@ def _cell(coordinate, extent, count):
 
 
 @njit(**JIT)
-def _step(y0, y1, i, x):
+def step(y0, y1, i, x):
     """datavalue()'s step between neighbours y0 (at i) and y1 (at i + 1), one value."""
     fi = float(i)
     if x > fi + 2:
@@ -47,10 +47,10 @@ def lookup(pixels, height, width, u, v):
     rows, columns = pixels.shape[0], pixels.shape[1]
     out = np.empty((u.shape[0], 3))
     for k in range(u.shape[0]):
-        iy, y = _cell(v[k], height, rows)
-        ix, x = _cell(u[k], width, columns)
+        iy, y = cell(v[k], height, rows)
+        ix, x = cell(u[k], width, columns)
         for c in range(3):
-            below = _step(pixels[iy, ix, c], pixels[iy, ix + 1, c], ix, x)
-            above = _step(pixels[iy + 1, ix, c], pixels[iy + 1, ix + 1, c], ix, x)
-            out[k, c] = _step(below, above, iy, y)
+            below = step(pixels[iy, ix, c], pixels[iy, ix + 1, c], ix, x)
+            above = step(pixels[iy + 1, ix, c], pixels[iy + 1, ix + 1, c], ix, x)
+            out[k, c] = step(below, above, iy, y)
     return out

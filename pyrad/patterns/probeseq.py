@@ -1,0 +1,115 @@
+"""probeseq: light from a sequence of light probes captured along a path (spatially varying
+image-based lighting; Khoury 2009, Unger et al. 2013). pyrad's own type, no Radiance
+counterpart; written and used like colorpict, on a glow of a 360-degree source:
+
+    void probeseq yard_light
+    7 red green blue yard.seq angmap.cal u v
+    0
+    1 1
+
+    yard_light glow yard_glow
+    0
+    0
+    4 1 1 1 0
+
+    yard_glow source yard
+    0
+    0
+    4 0 1 0 360
+
+Strings: the channel functions (as colorpict's: of one channel, or of three like rayinit.cal's
+red(r,g,b)), the sequence file (pyrad.probes.sequence), the mapping .cal file and its u and v
+expressions (angmap.cal's u v for angular maps), then an optional transform. The one real
+argument chooses how the probes are picked for a ray (pyrad.probes.path): 0 nearest (the path
+point nearest the ray's origin), 1 projection (the path point nearest the ray's line), 2
+reprojection (projection corrected for probes captured as mirror-sphere pictures: the sequence
+file must give ``radius`` and ``camera``). Between the two probes around the chosen point the
+value is interpolated linearly; each probe is interpolated as colorpict interpolates a picture.
+
+The point used is the ray's origin (the point being lit), not its hit on the distant source.
+Probe positions are in the pattern's coordinates: without a transform, the scene's; with one,
+the frame the transform takes into the scene, like the directions the mapping sees.
+"""
+
+from __future__ import annotations
+
+import weakref
+from pathlib import Path
+
+import numpy as np
+
+from pyrad.image import read_picture
+from pyrad.patterns.calenv import environment_ray
+from pyrad.patterns.picture import ColorPict
+from pyrad.probes.path import METHODS, NEAREST, PROJECTION, REPROJECTION, ProbePath
+from pyrad.probes.sequence import ProbeStack, read_sequence
+from pyrad.render.context import ShadingContext
+from pyrad.render.interaction import Shading
+from pyrad.scene.types import implements
+from pyrad.searchpath import find_file
+
+_STACKS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()   # ctx -> {path: stack}
+
+
+@implements("probeseq")
+class ProbeSequencePattern(ColorPict):
+    file_position = 4
+    expression_positions = (5, 6)
+
+    def _load_picture(self, record, ctx: ShadingContext) -> None:
+        self.method = self._method(record)
+        path = self._sequence_path(record)
+        self.sequence = read_sequence(path)
+        if self.method == REPROJECTION and (self.sequence.radius is None
+                                            or self.sequence.camera is None):
+            raise self.error(f"reprojection (2) needs the capture's 'radius' and 'camera' "
+                             f"in {self.sequence.file}")
+        self.path = ProbePath.through(self.sequence.positions)
+        cache = _STACKS.setdefault(ctx, {}) if ctx is not None else {}
+        if path not in cache:
+            cache[path] = ProbeStack.load(self.sequence, read_picture)
+        self.stack = cache[path]
+
+    def _method(self, record) -> int:
+        value = record.reals[0]
+        if value not in METHODS:
+            choices = ", ".join(f"{k} {name}" for k, name in METHODS.items())
+            raise self.error(f"the method must be one of {choices}; got {value:g}")
+        return int(value)
+
+    def _sequence_path(self, record) -> str:
+        name = record.strings[3]
+        path = record.paths.get(3)
+        if path is None or not Path(path).is_file():
+            found = find_file(name, record.file if record.file and
+                              not record.file.startswith("!") else None)
+            path = None if found is None else str(found)
+        if path is None:
+            raise self.error(f"cannot find probe sequence \"{name}\"")
+        return path
+
+    def raw_values(self, shading: Shading, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The probes' interpolated values (N,3) for each row's ray at (u, v)."""
+        origin, direction = environment_ray(shading, self.frame)
+        if self.method == NEAREST:
+            segment, t = self.path.nearest(origin)
+        elif self.method == PROJECTION:
+            segment, t = self.path.projection(origin, _unit(direction))
+        else:
+            segment, t = self.path.reprojection(origin, _unit(direction), self.sequence.radius,
+                                                self.sequence.camera)
+        first, second, weight = self.path.weights(segment, t)
+        from pyrad.patterns import probeseq_kernels
+        pixels = self.stack.pixels
+        if pixels.dtype == np.float16:
+            pixels = pixels.view(np.uint16)
+        return probeseq_kernels.lookup_pair(pixels, float(self.stack.height),
+                                            float(self.stack.width), first, second,
+                                            np.ascontiguousarray(weight, np.float64),
+                                            np.ascontiguousarray(u, np.float64),
+                                            np.ascontiguousarray(v, np.float64))
+
+
+def _unit(direction: np.ndarray) -> np.ndarray:
+    length = np.linalg.norm(direction, axis=1, keepdims=True)
+    return direction / np.where(length > 0, length, 1.0)
