@@ -23,8 +23,8 @@ from pyrad.scene.compile import compile_scene
 from pyrad.scene.reader import read_scene_text
 from pyrad.scene.types import TYPES
 
-NOISE_FREE = ["-dr", "0", "-dj", "0", "-ds", "0", "-ss", "0", "-st", "0", "-lr", "12", "-lw", "1e-9",
-              "-av", ".1", ".2", ".3"]
+NOISE_FREE = ["-dr", "0", "-dj", "0", "-ds", "0", "-ss", "0", "-st", "0", "-lr", "12",
+              "-lw", "1e-9", "-av", ".1", ".2", ".3"]
 REL = 1e-5
 SUN = "void light sun 0 0 3 1e3 1e3 1e3\nsun source s 0 0 4 0.3 0.2 1 0.5\n"
 OTHERS = """void plastic red 0 0 5 .7 .2 .2 0 0
