@@ -199,10 +199,11 @@ def test_flat_mirror_with_relays_is_refused(defaults):
         "mir polygon floor 0 0 12 -10 -10 0 10 -10 0 10 10 0 -10 10 0\n"
     params = defaults()
     assert params.direct_relays > 0
-    ctx = render_context(text, params, "mirrors.rad")
+    # refused when the render starts, as Radiance makes its virtual sources then: whether
+    # or not a ray would meet the mirror
     with pytest.raises(SceneError, match=r"^mirrors\.rad:3: mirror 'mir': virtual light "
                        r"sources from mirrors are not implemented yet .*render with -dr 0"):
-        ctx.trace(RayBatch.primary([[0, 0, 1]], [[0, 0, -1]]), slots=1)
+        render_context(text, params, "mirrors.rad")
 
 
 def test_relays_refused_on_the_command_line(tmp_path, pyrad_cli):

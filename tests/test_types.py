@@ -25,8 +25,11 @@ def prim(type_, strings=(), reals=(), ints=()):
     return Primitive("void", type_, "x", tuple(strings), tuple(ints), tuple(reals), "a.rad", 7)
 
 
+PYRAD_TYPES = {"probeseq"}      # pyrad's own types, beyond Radiance's
+
+
 def test_every_radiance_type_is_registered():
-    assert sorted(RADIANCE_TYPES) == sorted(T.TYPES)
+    assert sorted(RADIANCE_TYPES) == sorted(set(T.TYPES) - PYRAD_TYPES)
     assert len(RADIANCE_TYPES) == 53          # NUMOTYPE in otypes.h
 
 

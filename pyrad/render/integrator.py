@@ -20,7 +20,7 @@ import numpy as np
 
 from pyrad.render.interaction import Shading
 from pyrad.render.params import RenderParams
-from pyrad.render.plugins import make_model, unsupported
+from pyrad.render.plugins import implementation, make_model, unsupported
 from pyrad.render.rays import (PRIMARY, SHADOW, TRANS, RayBatch, extinction, spawn,
                                take_rows)
 from pyrad.render.trace import Tracer
@@ -106,6 +106,7 @@ class RenderContext:
         self._pending: list[RayBatch] = []
         self._collectors: dict = {}       # gather(): per work list, flushed at its end
         self.ray_count = 0
+        self._prepare_virtual_sources()
 
     # ----- the public entry ---------------------------------------------------------------
 
@@ -415,6 +416,16 @@ class RenderContext:
         return self._irradiance_model
 
     # ----- modifier records -> models and chains ---------------------------------------------
+
+    def _prepare_virtual_sources(self) -> None:
+        """Radiance makes virtual sources (mirror, prisms) when it starts, with -dr above 0:
+        the models of those types are made now, so what they refuse is refused before any
+        ray is traced, whether or not a ray would meet them."""
+        if self.params.direct_relays <= 0:
+            return
+        for index, record in enumerate(self.scene.modifiers):
+            if TYPES[record.type].virtual_light and implementation(record.type) is not None:
+                self.model(index)
 
     def model(self, index: int):
         """The model of modifier ``index`` (made once, on first use)."""
