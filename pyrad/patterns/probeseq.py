@@ -65,6 +65,9 @@ class ProbeSequencePattern(ColorPict):
             raise self.error(f"reprojection (2) needs the capture's 'radius' and 'camera' "
                              f"in {self.sequence.file}")
         self.path = ProbePath.through(self.sequence.positions)
+        steps = np.linalg.norm(np.diff(self.sequence.positions, axis=0), axis=1)
+        # the ambient cache keeps its records' reach below this (pyrad.render.context)
+        self.variation_length = float(steps.min()) * self.frame.forward_scale
         cache = _STACKS.setdefault(ctx, {}) if ctx is not None else {}
         if path not in cache:
             cache[path] = ProbeStack.load(self.sequence, read_picture)

@@ -59,6 +59,10 @@ class MaterialModel(Protocol):
 
 
 class PatternModel(Protocol):
-    """A pattern or texture made once per modifier record: changes pcol or pert."""
+    """A pattern or texture made once per modifier record: changes pcol or pert.
+
+    A pattern whose value on a distant source depends on the point being lit (a probe
+    sequence) also has ``variation_length``: the shortest length over which that light may
+    change, which the ambient cache keeps its records' reach below."""
 
     def apply(self, ctx: ShadingContext, shading: Shading) -> None: ...

@@ -417,6 +417,19 @@ class RenderContext:
 
     # ----- modifier records -> models and chains ---------------------------------------------
 
+    def environment_variation(self) -> float | None:
+        """The shortest length over which the light of a distant source may change with the
+        point it lights (a probe sequence's spacing: a pattern's ``variation_length``), or
+        None where the environment is the same everywhere, as Radiance assumes."""
+        lengths = []
+        modifiers = self.scene.arrays["surface_modifier"]
+        for surface in self.sources.distant_source_surfaces:
+            for index in self.chain(int(modifiers[surface])).patterns:
+                length = getattr(self.model(index), "variation_length", None)
+                if length is not None:
+                    lengths.append(float(length))
+        return min(lengths) if lengths else None
+
     def _prepare_virtual_sources(self) -> None:
         """Radiance makes virtual sources (mirror, prisms) when it starts, with -dr above 0:
         the models of those types are made now, so what they refuse is refused before any

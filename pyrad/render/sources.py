@@ -281,6 +281,11 @@ class SourceSet:
     def has_distant(self) -> bool:
         return len(self._distant_index) > 0
 
+    @property
+    def distant_source_surfaces(self) -> list[int]:
+        """The surface rows of the distant sources (the environment)."""
+        return [self.sources[i].surface for i in self._distant_index.tolist()]
+
     def distant_surfaces(self, direction: np.ndarray, source: np.ndarray) -> np.ndarray:
         """distant_hit for rays given by their directions (N,3) and aimed sources (N,)."""
         n = len(source)

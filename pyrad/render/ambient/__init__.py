@@ -58,6 +58,7 @@ class AmbientEngine:
         self.ctx = ctx
         self.params = ctx.params
         self.cache = AmbientCache(ctx.scene, ctx.params)
+        self._limit_reach(ctx.environment_variation())
         # -af: the ambient file's records join the cache (pyrad.render.ambient.ambfile)
         self.ambient_file = attach_ambient_file(ctx, self.cache)
         self.level = 0                  # Radiance's static rdepth in multambient
@@ -67,6 +68,18 @@ class AmbientEngine:
         self._chunked_records = (ChunkedRecords(ctx) if hemispheres_leave_cache_alone(ctx.params)
                                  else None)
         self.sample_records = self._chunked_records or self.sample_new_records
+
+    def _limit_reach(self, variation: float | None) -> None:
+        """Radiance sizes a record by the distances its hemisphere's rays travel: rays that
+        leave the scene see an environment that is the same everywhere, so records on open
+        surfaces get the largest radius. An environment that changes over ``variation`` (a
+        probe sequence's spacing) would be smeared: a record reaches radius x -aa, so the
+        radius is kept below variation / -aa."""
+        accuracy = self.params.ambient_accuracy
+        if variation is None or accuracy <= FTINY:
+            return
+        self.cache.maxarad = max(min(self.cache.maxarad, variation / accuracy),
+                                 self.cache.minarad)
 
     def run_record_chunks_with(self, executor) -> None:
         """New records' hemispheres, when they are sampled in chunks, are done by
