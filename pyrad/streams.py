@@ -61,6 +61,18 @@ def atomic_output(path: str | os.PathLike | None) -> Iterator[BinaryIO]:
         raise
 
 
+def write_bytes(target, data: bytes) -> None:
+    """Write ``data`` to a stream, or atomically to a named file (None/'-': stdout)."""
+    if hasattr(target, "write"):
+        target.write(data)
+        return
+    try:
+        with atomic_output(target) as out:
+            out.write(data)
+    except OSError as exc:
+        raise PyradError(f"cannot write '{target}': {exc.strerror}") from None
+
+
 def _current_umask() -> int:
     mask = os.umask(0)
     os.umask(mask)

@@ -63,7 +63,7 @@ from pyrad.image.header import (
     split_header,
 )
 from pyrad.image.rgbe import ScanlineDecoder, encode_scanlines, float_to_rgbe, rgbe_to_float
-from pyrad.streams import atomic_output, open_input
+from pyrad.streams import open_input, write_bytes
 
 EXR_MAGIC = b"\x76\x2f\x31\x01"
 
@@ -236,18 +236,6 @@ def colrs_bytes(colrs: np.ndarray, header: Header, resolution: Resolution) -> by
     """A picture file from raw pixels already in file order (pflip, getinfo -a)."""
     return (header.to_bytes() + resolution.line().encode()
             + encode_scanlines(np.asarray(colrs, dtype=np.uint8)))
-
-
-def write_bytes(target, data: bytes) -> None:
-    """Write ``data`` to a stream, or atomically to a named file (None/'-': stdout)."""
-    if hasattr(target, "write"):
-        target.write(data)
-        return
-    try:
-        with atomic_output(target) as out:
-            out.write(data)
-    except OSError as exc:
-        raise PyradError(f"cannot write '{target}': {exc.strerror}") from None
 
 
 def write_picture(target, rgb, header: Header | None = None) -> None:

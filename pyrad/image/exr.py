@@ -15,6 +15,7 @@ import numpy as np
 
 from pyrad.errors import PyradError
 from pyrad.image.header import MAGIC, Header
+from pyrad.streams import write_bytes
 
 HEADER_ATTRIBUTE = "radianceHeader"
 
@@ -117,6 +118,4 @@ def exr_bytes(rgb, header: Header | None = None, half: bool = False) -> bytes:
 
 def write_exr(target, rgb, header: Header | None = None, half: bool = False) -> None:
     """Write an OpenEXR file (atomically for a named file)."""
-    from pyrad.image import write_bytes
-
     write_bytes(target, exr_bytes(rgb, header, half))

@@ -27,7 +27,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from pyrad.image.pfilt import FTINY, Geometry
+from pyrad.image.pfilt_base import FTINY, Geometry
 
 CHECKRAD = 2.0  # pfilt.c: radius (in output pixels) over which the Gaussian is summed
 BAND_BYTES = 24 << 20  # input held per band of output rows

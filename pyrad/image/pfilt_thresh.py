@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from pyrad.image.pfilt import FTINY, Geometry, brightness
+from pyrad.image.pfilt_base import FTINY, Geometry, brightness
 from pyrad.image.pfilt_filters import CHECKRAD, box_filter, box_ranges, gauss_table, lookgauss
 
 THRESHRAD = 5.0  # pfilt.c: maximum sample spread in output pixels (times the radius)
