@@ -25,7 +25,7 @@ CASES = [
 @pytest.mark.oracle
 @pytest.mark.parametrize("args", CASES)
 def test_genbox_matches_radiance(radiance, args):
-    from pyrad.commands.genbox import generate
+    from pyrad.generators.genbox import generate
     from pyrad.scene.writer import write_primitives
     import io
     expected = radiance.run("genbox", *args.split()).stdout
@@ -35,7 +35,7 @@ def test_genbox_matches_radiance(radiance, args):
 
 
 def test_genbox_names_and_normals():
-    from pyrad.commands.genbox import generate
+    from pyrad.generators.genbox import generate
     import numpy as np
     prims = generate("m b 1 2 3".split())
     assert [p.name for p in prims] == ["b.1540", "b.4620", "b.2310", "b.3267", "b.5137",

@@ -16,7 +16,7 @@ import pytest
 
 from pyrad.cli import run_command
 from pyrad.commands import gensky as gensky_command
-from pyrad.generators.gensky import compute_sky, parse_gensky_args
+from pyrad.generators.gensky import compute_sky, generate, parse_gensky_args
 from pyrad.generators import solar
 from pyrad.errors import UsageError
 
@@ -242,14 +242,14 @@ def test_defaults_like_radiance(radiance, capsys):
 def test_generate_gives_the_printed_primitives(capsys):
     args = "7 4 14:30EDT +s -a 42 -o 89".split()
     out, _ = pyrad_gensky(args, capsys)
-    prims = gensky_command.generate(args, None)
+    prims = generate(args, None)
     printed = parse_rad(out)
     assert [(p.modifier, p.type, p.name) for p in prims] == \
         [(r.modifier, r.type, r.name) for r in printed]
     for p, r in zip(prims, printed):
         assert p.reals == pytest.approx(r.reals, rel=1e-11)
     # The scene reader may hand over the program name too.
-    assert gensky_command.generate(["gensky", *args]) == prims
+    assert generate(["gensky", *args]) == prims
 
 
 @pytest.mark.oracle

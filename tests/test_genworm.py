@@ -9,7 +9,7 @@ from radtext import assert_same_primitives, parse_rad
 
 
 def _pyrad(args):
-    from pyrad.commands.genworm import generate
+    from pyrad.generators.genworm import generate
     from pyrad.scene.writer import write_primitives
     buf = io.StringIO()
     write_primitives(generate(args), buf)
@@ -45,7 +45,7 @@ def test_structure_spheres_and_cones():
 
 def test_errors():
     from pyrad.errors import PyradError
-    from pyrad.commands.genworm import generate
+    from pyrad.generators.genworm import generate
     with pytest.raises(PyradError, match="negative radius"):
         generate(["m", "w", "t", "0", "0", "0.1-t", "4"])
     with pytest.raises(PyradError, match="segments"):

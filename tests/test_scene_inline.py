@@ -5,12 +5,11 @@ from __future__ import annotations
 
 import shutil
 import subprocess
-import sys
-import types
 
 import pytest
 
 from pyrad.errors import PyradError, SceneError
+from pyrad.generators.registry import INLINE_GENERATORS
 from pyrad.scene import Primitive, read_scene_text
 from pyrad.scene.inline import split_command
 
@@ -61,26 +60,24 @@ def test_malformed_lines(line):
 
 @pytest.fixture
 def fake_generators(monkeypatch):
-    """Register two tiny generator modules as pyrad.commands.fakebox and .fakemove."""
+    """Register two tiny generators, fakebox and fakemove, beside pyrad's own."""
     calls = []
 
-    def fakebox(argv, input):
+    def fakebox(argv, input, reader):
         calls.append(("fakebox", list(argv), input))
         if argv and argv[0] == "fail":
             raise PyradError("fakebox: bad size 'x'")
         return [Primitive(argv[0], "polygon", f"{argv[1]}.{i}", (), (), (float(i),) * 9)
                 for i in range(int(argv[2]))]
 
-    def fakemove(argv, input):
+    def fakemove(argv, input, reader):
         calls.append(("fakemove", list(argv), input))
         dx = float(argv[0])
         return [Primitive(p.modifier, p.type, p.name, p.strings, p.ints,
                           tuple(v + dx for v in p.reals)) for p in input or []]
 
     for name, func in (("fakebox", fakebox), ("fakemove", fakemove)):
-        module = types.ModuleType(f"pyrad.commands.{name}")
-        module.generate = func
-        monkeypatch.setitem(sys.modules, f"pyrad.commands.{name}", module)
+        monkeypatch.setitem(INLINE_GENERATORS, name, lambda func=func: func)
     return calls
 
 

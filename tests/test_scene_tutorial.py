@@ -8,12 +8,9 @@ number with what pyrad.scene.read_scene_file gives.
 
 from __future__ import annotations
 
-import importlib
-import sys
-import types
-
 import pytest
 
+from pyrad.generators.registry import INLINE_GENERATORS, inline_generator
 from pyrad.scene import Primitive, read_scene_file
 from tests.conftest import SCENES
 from tests.radtext import RadRecord, assert_same_primitives, parse_rad
@@ -31,11 +28,11 @@ def require_generators() -> None:
     missing = []
     for name in GENERATORS:
         try:
-            module = importlib.import_module(f"pyrad.commands.{name}")
+            generate = inline_generator(name)
         except ImportError as exc:
             missing.append(f"{name} ({exc})")
             continue
-        if not callable(getattr(module, "generate", None)):
+        if not callable(generate):
             missing.append(f"{name} (no generate function)")
     if missing:
         pytest.fail("scene.rad needs pyrad generators that are not there yet: "
@@ -75,12 +72,10 @@ def recording_generators(monkeypatch):
     """Stand-ins for genbox/genworm/xform that record their arguments."""
     calls = []
     for name in GENERATORS:
-        def generate(argv, input, name=name):
+        def generate(argv, input, reader, name=name):
             calls.append((name, list(argv), None if input is None else len(input)))
             return list(input or []) + [Primitive("void", "plastic", f"{name}{len(calls)}")]
-        module = types.ModuleType(f"pyrad.commands.{name}")
-        module.generate = generate
-        monkeypatch.setitem(sys.modules, f"pyrad.commands.{name}", module)
+        monkeypatch.setitem(INLINE_GENERATORS, name, lambda generate=generate: generate)
     return calls
 
 

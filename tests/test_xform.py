@@ -75,10 +75,10 @@ def test_tutorial_pipelines(radiance, gen, xf):
     this checks xform alone (the generators are checked in their own tests)."""
     stage1 = radiance.shell(gen)
     expected = radiance.shell(f"xform {xf}", input=stage1)
-    from pyrad.commands.xform import generate
-    from pyrad.scene.reader import read_scene_text
+    from pyrad.generators.xform import generate
+    from pyrad.scene.reader import READER, read_scene_text
     from pyrad.scene.writer import format_primitive
-    prims = generate(xf.split(), read_scene_text(stage1.decode(), "<stage1>"))
+    prims = generate(xf.split(), read_scene_text(stage1.decode(), "<stage1>"), READER)
     assert_same_primitives("".join(map(format_primitive, prims)), expected)
 
 
@@ -117,9 +117,10 @@ def test_errors_name_the_problem(tmp_path):
 
 
 def test_array_names_and_positions():
-    from pyrad.commands.xform import generate
+    from pyrad.generators.xform import generate
     from pyrad.scene.primitive import Primitive
+    from pyrad.scene.reader import READER
     ball = [Primitive("m", "sphere", "s", (), (), (0.0, 0.0, 0.0, 1.0))]
-    out = generate("-a 3 -t 2 0 0 -a 2 -t 0 5 0".split(), ball)
+    out = generate("-a 3 -t 2 0 0 -a 2 -t 0 5 0".split(), ball, READER)
     assert [p.name for p in out] == ["a0.0.s", "a0.1.s", "a1.0.s", "a1.1.s", "a2.0.s", "a2.1.s"]
     assert [p.reals[:2] for p in out] == [(0, 0), (0, 5), (2, 0), (2, 5), (4, 0), (4, 5)]

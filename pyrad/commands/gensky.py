@@ -5,9 +5,13 @@ from __future__ import annotations
 import sys
 
 from pyrad.diagnostics import warn
-from pyrad.generators.gensky import compute_sky, defaults_text, parse_gensky_args
+from pyrad.generators.gensky import (
+    compute_sky,
+    defaults_text,
+    parse_gensky_args,
+    strip_program_name,
+)
 from pyrad.options import expand_option_files
-from pyrad.scene.primitive import Primitive
 from pyrad.scene.writer import write_primitives
 
 HELP = """\
@@ -44,12 +48,6 @@ Not supported (rejected with a message): none (every gensky option is accepted).
 """
 
 
-def _strip_program_name(argv: list[str]) -> list[str]:
-    # The scene reader may pass the whole '!gensky ...' command line; no gensky argument can
-    # be the word 'gensky', so dropping it is unambiguous.
-    return argv[1:] if argv and argv[0] == "gensky" else argv
-
-
 def _command_line(argv: list[str]) -> str:
     """The command line as gensky echoes it: words with spaces are quoted."""
     words = ["gensky", *argv]
@@ -57,7 +55,7 @@ def _command_line(argv: list[str]) -> str:
 
 
 def main(argv: list[str]) -> int:
-    argv = _strip_program_name(list(argv))
+    argv = strip_program_name(list(argv))
     if expand_option_files(argv) == ["-defaults"]:
         sys.stdout.write(defaults_text())
         return 0
@@ -71,12 +69,3 @@ def main(argv: list[str]) -> int:
     write_primitives(sky.primitives, out)
     out.flush()
     return 0
-
-
-def generate(argv: list[str], input: list[Primitive] | None = None) -> list[Primitive]:
-    """The primitives of ``!gensky ARGS`` in a scene. gensky reads no input: primitives piped
-    into it are dropped, as Radiance's gensky never reads its standard input."""
-    sky = compute_sky(parse_gensky_args(_strip_program_name(list(argv))))
-    for message in sky.warnings:
-        warn(f"gensky: {message}")
-    return sky.primitives

@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from pyrad.errors import UsageError
-from pyrad.generators.genworm import genworm
-from pyrad.scene.primitive import Primitive
+from pyrad.generators.genworm import generate
 from pyrad.scene.writer import write_primitives
 
 HELP = """\
@@ -20,25 +18,6 @@ The functions are .cal expressions of t; nseg is an expression too.
 
 Not supported (rejected with a message): none (every genworm option is accepted).
 """
-
-_USAGE = "usage: genworm material name x(t) y(t) z(t) r(t) nseg [-e expr] [-f file]"
-
-
-def generate(argv: list[str], input: list[Primitive] | None = None) -> list[Primitive]:
-    if len(argv) < 7:
-        raise UsageError(_USAGE)
-    definitions = []
-    rest = argv[7:]
-    i = 0
-    while i < len(rest):
-        if rest[i] not in ("-e", "-f"):
-            raise UsageError(f"genworm: unexpected argument '{rest[i]}'\n{_USAGE}")
-        if i + 1 >= len(rest):
-            raise UsageError(f"option {rest[i]} needs a value")
-        definitions.append((rest[i], rest[i + 1]))
-        i += 2
-    return genworm(*argv[:7], exprs=definitions)
-
 
 def main(argv: list[str]) -> int:
     prims = generate(argv)

@@ -3,11 +3,19 @@
 from __future__ import annotations
 
 import sys
-from typing import Sequence
 
-from pyrad.errors import PyradError
-from pyrad.generators.xform import ArgFileComment, Job, copy_headers, plan, transform_primitives
+from pyrad.generators.xform import (
+    ArgFileComment,
+    Job,
+    SceneInputs,
+    copy_headers,
+    locate_scene_file,
+    plan,
+    split_allow_commands,
+    transform_primitives,
+)
 from pyrad.scene.primitive import Primitive
+from pyrad.scene.reader import READER, CommandLine, iter_scene_items
 from pyrad.scene.writer import format_primitive
 
 HELP = """\
@@ -30,68 +38,9 @@ Not supported (rejected with a message): none (every xform option is accepted).
 """
 
 
-def _split_allow(argv: Sequence[str]) -> tuple[list[str], bool]:
-    words = [w for w in argv if w != "--allow-commands"]
-    return words, len(words) != len(argv)
-
-
-class _Inputs:
-    """Reads each input once (xform reads a file again for every copy; we reuse it)."""
-
-    def __init__(self, allow_commands: bool, given: list[Primitive] | None):
-        self.allow = allow_commands
-        self.given = given
-        self.cache: dict[str, list[Primitive]] = {}
-        self.stdin_cache: str | None = None
-
-    def stdin_text(self) -> str:
-        if self.stdin_cache is None:
-            self.stdin_cache = sys.stdin.read()
-        return self.stdin_cache
-
-    def primitives(self, job: Job) -> list[Primitive]:
-        from pyrad.scene.reader import read_scene_file, read_scene_text
-        if not job.files:
-            if self.given is not None:
-                return self.given
-            if "<stdin>" not in self.cache:
-                self.cache["<stdin>"] = read_scene_text(self.stdin_text(), "<stdin>",
-                                                        allow_commands=self.allow)
-            return self.cache["<stdin>"]
-        prims: list[Primitive] = []
-        for name in job.files:
-            if name not in self.cache:
-                self.cache[name] = read_scene_file(_locate(name), allow_commands=self.allow)
-            prims.extend(self.cache[name])
-        return prims
-
-
-def _locate(name: str) -> str:
-    from pyrad.searchpath import find_file
-    path = find_file(name)
-    if path is None:
-        raise PyradError(f"xform: cannot find file \"{name}\"")
-    return str(path)
-
-
-def generate(argv: list[str], input: list[Primitive] | None = None, *,
-             allow_commands: bool = False) -> list[Primitive]:
-    """The primitives of ``xform ARGV``; ``input`` stands for standard input (a pipeline's
-    previous stage).  -c has no effect here: commands are always expanded by the reader."""
-    words, allow = _split_allow(argv)
-    inputs = _Inputs(allow or allow_commands, input)
-    out: list[Primitive] = []
-    for job in plan(words, "xform", inputs.stdin_text):
-        if isinstance(job, ArgFileComment):
-            continue
-        for copy in transform_primitives(job, inputs.primitives(job)):
-            out.extend(copy)
-    return out
-
-
 def main(argv: list[str]) -> int:
-    words, allow = _split_allow(argv)
-    inputs = _Inputs(allow, None)
+    words, allow = split_allow_commands(argv)
+    inputs = SceneInputs(allow, None, READER)
     jobs = plan(words, "xform", inputs.stdin_text)
     write = sys.stdout.write
     for job in jobs:
@@ -108,14 +57,14 @@ def main(argv: list[str]) -> int:
     return 0
 
 
-def _write_unexpanded(job: Job, inputs: _Inputs) -> None:
+def _write_unexpanded(job: Job, inputs: SceneInputs) -> None:
     """-c: !command lines pass through, piped into xform -e with this copy's transform."""
     if not job.files:
         chunks = _read_keeping_commands(inputs.stdin_text(), "<stdin>")
     else:
         chunks = []
         for name in job.files:
-            path = _locate(name)
+            path = locate_scene_file(name)
             with open(path, encoding="utf-8", errors="replace") as handle:
                 chunks.extend(_read_keeping_commands(handle.read(), path))
     for k, header in enumerate(copy_headers(job)):
@@ -143,7 +92,6 @@ def _single_copy(job: Job, k: int) -> Job:
 
 def _read_keeping_commands(text: str, filename: str) -> list:
     """Primitive runs and '!command' lines, in order (commands kept as text)."""
-    from pyrad.scene.reader import CommandLine, iter_scene_items
     chunks: list = []
     run: list[Primitive] = []
     for item in iter_scene_items(text, filename):

@@ -25,10 +25,12 @@ import re
 from dataclasses import dataclass, field
 from enum import IntEnum
 
+from pyrad.diagnostics import warn
 from pyrad.errors import PyradError, UsageError
 from pyrad.generators import solar
 from pyrad.options import expand_option_files, parse_float, parse_int, unknown_option
 from pyrad.scene.primitive import Primitive
+from pyrad.scene.reading import SceneReader
 
 SKY_EFFICACY = 203.0   # lm/W, Radiance's D65 efficacy used for skylight
 SUN_EFFICACY = 208.0   # lm/W, illuminant B, for direct sun
@@ -403,3 +405,19 @@ def defaults_text(request: SkyRequest | None = None) -> str:
               f"-o {request.longitude:f}\t\t\t# Site longitude (degrees)",
               f"-m {request.meridian:f}\t\t\t# Standard meridian (degrees)"]
     return "\n".join(lines) + "\n"
+
+
+def strip_program_name(argv: list[str]) -> list[str]:
+    # The scene reader may pass the whole '!gensky ...' command line; no gensky argument can
+    # be the word 'gensky', so dropping it is unambiguous.
+    return argv[1:] if argv and argv[0] == "gensky" else argv
+
+
+def generate(argv: list[str], input: list[Primitive] | None = None,
+             reader: SceneReader | None = None) -> list[Primitive]:
+    """The primitives of ``!gensky ARGS`` in a scene. gensky reads no input: primitives piped
+    into it are dropped, as Radiance's gensky never reads its standard input."""
+    sky = compute_sky(parse_gensky_args(strip_program_name(list(argv))))
+    for message in sky.warnings:
+        warn(f"gensky: {message}")
+    return sky.primitives

@@ -15,6 +15,7 @@ import numpy as np
 
 from pyrad.errors import PyradError, UsageError
 from pyrad.scene.primitive import Primitive
+from pyrad.scene.reading import SceneReader
 
 _FTINY = 1e-6
 # Names the curve functions get; the backquote keeps them out of the user's name space,
@@ -117,3 +118,25 @@ def worm_primitives(material: str, name: str, points: np.ndarray,
                                    tuple(cone_args[i - 1])))
         prims.append(Primitive(material, "sphere", f"{name}.s{i}", (), (), (*pts[i], rads[i])))
     return prims
+
+
+_USAGE = "usage: genworm material name x(t) y(t) z(t) r(t) nseg [-e expr] [-f file]"
+
+
+def generate(argv: list[str], input: list[Primitive] | None = None,
+             reader: SceneReader | None = None) -> list[Primitive]:
+    """The primitives of ``genworm ARGV`` (``argv`` without the program name); the -f files
+    are .cal files, found on the RAYPATH, so no scene reader is needed."""
+    if len(argv) < 7:
+        raise UsageError(_USAGE)
+    definitions = []
+    rest = argv[7:]
+    i = 0
+    while i < len(rest):
+        if rest[i] not in ("-e", "-f"):
+            raise UsageError(f"genworm: unexpected argument '{rest[i]}'\n{_USAGE}")
+        if i + 1 >= len(rest):
+            raise UsageError(f"option {rest[i]} needs a value")
+        definitions.append((rest[i], rest[i + 1]))
+        i += 2
+    return genworm(*argv[:7], exprs=definitions)

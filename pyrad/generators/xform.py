@@ -25,6 +25,7 @@ import gc
 import itertools
 import re
 import shlex
+import sys
 from dataclasses import dataclass, field
 from typing import Callable, Sequence, Union
 
@@ -33,6 +34,8 @@ import numpy as np
 from pyrad.errors import PyradError, UsageError
 from pyrad.generators.transform import ArrayIndex, compose_segments, parse_segments
 from pyrad.scene.primitive import Primitive
+from pyrad.scene.reading import SceneReader
+from pyrad.searchpath import find_file
 
 
 # ---------------------------------------------------------------- argument planning
@@ -481,3 +484,71 @@ def _column(prim: Primitive, strings, reals, job: Job, c: Copies, n: int) -> lis
 def copy_headers(job: Job) -> list[str]:
     """The '# xform ...' comment Radiance prints before each copy."""
     return [" ".join(words) for words in job.resolved(job.header_words)]
+
+
+# ---------------------------------------------------------------- inputs and generate()
+
+
+def split_allow_commands(argv: Sequence[str]) -> tuple[list[str], bool]:
+    """xform's words without pyrad's --allow-commands, and whether it was there."""
+    words = [w for w in argv if w != "--allow-commands"]
+    return words, len(words) != len(argv)
+
+
+class SceneInputs:
+    """Reads each input once (xform reads a file again for every copy; we reuse it).
+
+    ``given`` stands for standard input (a pipeline's previous stage); ``reader`` reads the
+    files (pyrad.scene.reader's READER, handed down: see pyrad/scene/reading.py)."""
+
+    def __init__(self, allow_commands: bool, given: list[Primitive] | None, reader: SceneReader):
+        self.allow = allow_commands
+        self.given = given
+        self.reader = reader
+        self.cache: dict[str, list[Primitive]] = {}
+        self.stdin_cache: str | None = None
+
+    def stdin_text(self) -> str:
+        if self.stdin_cache is None:
+            self.stdin_cache = sys.stdin.read()
+        return self.stdin_cache
+
+    def primitives(self, job: Job) -> list[Primitive]:
+        if not job.files:
+            if self.given is not None:
+                return self.given
+            if "<stdin>" not in self.cache:
+                self.cache["<stdin>"] = self.reader.read_text(self.stdin_text(), "<stdin>",
+                                                              allow_commands=self.allow)
+            return self.cache["<stdin>"]
+        prims: list[Primitive] = []
+        for name in job.files:
+            if name not in self.cache:
+                self.cache[name] = self.reader.read_file(locate_scene_file(name),
+                                                         allow_commands=self.allow)
+            prims.extend(self.cache[name])
+        return prims
+
+
+def locate_scene_file(name: str) -> str:
+    """The path of an input file xform names, searched for as pyrad finds files (searchpath.py)."""
+    path = find_file(name)
+    if path is None:
+        raise PyradError(f"xform: cannot find file \"{name}\"")
+    return str(path)
+
+
+def generate(argv: list[str], input: list[Primitive] | None, reader: SceneReader, *,
+             allow_commands: bool = False) -> list[Primitive]:
+    """The primitives of ``xform ARGV``; ``input`` stands for standard input (a pipeline's
+    previous stage), ``reader`` reads the files.  -c has no effect here: commands are always
+    expanded by the reader."""
+    words, allow = split_allow_commands(argv)
+    inputs = SceneInputs(allow or allow_commands, input, reader)
+    out: list[Primitive] = []
+    for job in plan(words, "xform", inputs.stdin_text):
+        if isinstance(job, ArgFileComment):
+            continue
+        for copy in transform_primitives(job, inputs.primitives(job)):
+            out.extend(copy)
+    return out

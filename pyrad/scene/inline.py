@@ -3,32 +3,29 @@
 Radiance hands the line to /bin/sh and reads its output. pyrad splits the line into words the way
 sh would (quotes, backslashes, ``\\``-newline continuations, ``|`` between stages) and runs each
 stage that names a pyrad generator in-process: the word ``genbox`` (or ``pyrad genbox``) means the
-module pyrad.commands.genbox, whose ``generate(argv, input)`` returns primitives; ``input`` is the
-previous stage's output (None for the first stage). Nothing else is executed, unless the caller
-passes ``allow_commands=True`` (the ``--allow-commands`` flag): then other programs run as real
-subprocesses, fed and read as .rad text, with a warning. Primitives a command produces carry the
-file and line of its ``!`` line.
+generator pyrad.generators.registry finds by that name, whose ``generate(argv, input, reader)``
+returns primitives; ``input`` is the previous stage's output (None for the first stage), and
+``reader`` the scene reader running this line (xform reads its files with it). Nothing else is
+executed, unless the caller passes ``allow_commands=True`` (the ``--allow-commands`` flag): then
+other programs run as real subprocesses, fed and read as .rad text, with a warning. Primitives a
+command produces carry the file and line of its ``!`` line.
 """
 
 from __future__ import annotations
 
 import glob
-import importlib
 import io
 import os
-import re
 import subprocess
 from dataclasses import dataclass, field
-from typing import Callable
 
 from pyrad.diagnostics import warn
 from pyrad.errors import PyradError, SceneError, format_location
+from pyrad.generators.registry import Generator, inline_generator
 from pyrad.scene.primitive import Primitive
+from pyrad.scene.reading import SceneReader
 from pyrad.scene.writer import write_primitives
 
-Generator = Callable[[list[str], "list[Primitive] | None"], list[Primitive]]
-
-_COMMAND_NAME = re.compile(r"[a-z][a-z0-9_]*\Z")
 _BLANKS = " \t\n"
 # Unquoted, these make sh do something a word list cannot express (redirection, lists,
 # substitution, subshells). pyrad refuses them rather than guess.
@@ -153,27 +150,19 @@ def _expand(words: list[_Word]) -> list[str]:
 
 
 def find_generator(words: list[str]) -> tuple[str, Generator | None]:
-    """The pyrad command a stage names (dropping a leading 'pyrad') and its generate()."""
+    """The pyrad generator a stage names (dropping a leading 'pyrad') and its generate()."""
     name = words[1] if words[0] == "pyrad" and len(words) > 1 else words[0]
-    if not _COMMAND_NAME.match(name):
-        return name, None
-    try:
-        module = importlib.import_module(f"pyrad.commands.{name}")
-    except ModuleNotFoundError as exc:
-        if exc.name is not None and exc.name.startswith(f"pyrad.commands.{name}"):
-            return name, None
-        raise
-    generate = getattr(module, "generate", None)
-    return name, generate if callable(generate) else None
+    return name, inline_generator(name)
 
 
 def _stage_argv(words: list[str]) -> list[str]:
     return words[2:] if words[0] == "pyrad" and len(words) > 1 else words[1:]
 
 
-def run_inline_command(command: str, file: str | None, line: int | None, *,
+def run_inline_command(command: str, file: str | None, line: int | None, reader: SceneReader, *,
                        allow_commands: bool = False) -> list[Primitive]:
-    """Run the command of one ``!`` line (without the '!') and return the primitives it makes."""
+    """Run the command of one ``!`` line (without the '!') and return the primitives it makes;
+    ``reader`` reads the scenes the command reads or prints."""
     shown = " ".join(command.replace("\\\n", " ").split())
     where = format_location(file, line)
     try:
@@ -188,7 +177,7 @@ def run_inline_command(command: str, file: str | None, line: int | None, *,
                              f"'{parsed.shell_syntax}'; pyrad runs commands without a shell "
                              "(use --allow-commands to run it with /bin/sh)", file, line)
         warn(f"{where}running inline command '!{shown}' with /bin/sh (--allow-commands)")
-        primitives = _run_external(["/bin/sh", "-c", command], None, shown, file, line)
+        primitives = _run_external(["/bin/sh", "-c", command], None, shown, file, line, reader)
         return _relocate(primitives, file, line)
 
     stages = [(words, *find_generator(words)) for words in parsed.stages]
@@ -204,10 +193,10 @@ def run_inline_command(command: str, file: str | None, line: int | None, *,
     data: list[Primitive] | None = None
     for words, name, generate in stages:
         if generate is None:
-            data = _run_external(words, data, shown, file, line)
+            data = _run_external(words, data, shown, file, line, reader)
             continue
         try:
-            data = list(generate(_stage_argv(words), data))
+            data = list(generate(_stage_argv(words), data, reader))
         except SceneError:
             raise
         except PyradError as exc:
@@ -216,9 +205,7 @@ def run_inline_command(command: str, file: str | None, line: int | None, *,
 
 
 def _run_external(argv: list[str], data: list[Primitive] | None, shown: str,
-                  file: str | None, line: int | None) -> list[Primitive]:
-    from pyrad.scene.reader import read_scene_text  # the reader runs us; import lazily
-
+                  file: str | None, line: int | None, reader: SceneReader) -> list[Primitive]:
     stdin = None
     if data is not None:
         buffer = io.StringIO()
@@ -236,7 +223,7 @@ def _run_external(argv: list[str], data: list[Primitive] | None, shown: str,
         raise SceneError(f"inline command '!{shown}': '{argv[0]}' failed with status "
                          f"{result.returncode}{reason}", file, line)
     origin = f"{format_location(file, line)}output of '!{shown}'"
-    return read_scene_text(result.stdout, origin, allow_commands=True)
+    return reader.read_text(result.stdout, origin, allow_commands=True)
 
 
 def _relocate(primitives: list[Primitive], file: str | None, line: int | None) -> list[Primitive]:

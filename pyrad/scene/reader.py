@@ -33,6 +33,7 @@ from lark import Lark
 
 from pyrad.errors import SceneError
 from pyrad.scene.primitive import Primitive
+from pyrad.scene.reading import SceneReader
 from pyrad.scene.typography import normalize_typography
 
 _GRAMMAR_PATH = Path(__file__).with_name("rad.lark")
@@ -249,12 +250,15 @@ def iter_scene_items(text: str, filename: str = "<stdin>") -> Iterator[Primitive
 def read_scene_text(text: str, filename: str = "<stdin>", *,
                     allow_commands: bool = False) -> list[Primitive]:
     """Parse .rad text into primitives, expanding inline ``!`` commands (see iter_scene_items)."""
-    from pyrad.scene.inline import run_inline_command  # inline.py reads command output with us
+    # Imported here, not at the top: pyrad/scene/__init__.py imports this module, and inline.py
+    # imports the generators, which import pyrad.scene.primitive; imported at the top, a first
+    # import of a generator would find the pyrad.scene package half made.
+    from pyrad.scene.inline import run_inline_command
 
     primitives: list[Primitive] = []
     for item in iter_scene_items(text, filename):
         if isinstance(item, CommandLine):
-            primitives.extend(run_inline_command(item.text, filename, item.line,
+            primitives.extend(run_inline_command(item.text, filename, item.line, READER,
                                                  allow_commands=allow_commands))
         else:
             primitives.append(item)
@@ -290,3 +294,7 @@ def read_scene_files(paths: Iterable[str | Path], *,
         else:
             primitives.extend(read_scene_file(path, allow_commands=allow_commands))
     return primitives
+
+
+# What the inline commands this reader runs read scenes with (see reading.py).
+READER = SceneReader(read_text=read_scene_text, read_file=read_scene_file)
