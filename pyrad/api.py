@@ -170,10 +170,10 @@ def filter_picture(picture: np.ndarray | PathLike, header: Header | None = None,
     ``e`` (a multiplier, or "+N"/"-N" f-stops), ``er eg eb``, ``r`` (Gaussian radius), ``m``,
     ``p``, ``h``, ``n``, ``s``, and the switches ``a=True``, ``c=True``, ``b=True``.
     """
-    from pyrad.commands.pfilt import _view_wraps, parse_args
+    from pyrad.commands.pfilt import parse_args
     from pyrad.image import read_picture
     from pyrad.image.header import XYZE_FORMAT
-    from pyrad.image.pfilt import PictureInfo, pfilt
+    from pyrad.image.pfilt import PictureInfo, pfilt, view_wraps
 
     if passes not in (1, 2):
         raise UsageError(f"passes={passes!r}: pfilt makes 1 or 2 passes")
@@ -189,7 +189,7 @@ def filter_picture(picture: np.ndarray | PathLike, header: Header | None = None,
     settings, command, _ = parse_args([f"-{passes}", *switches, *words])
     info = PictureInfo(xres=pixels.shape[1], yres=pixels.shape[0], ymajor=True,
                        pixaspect=header.pixaspect, exposure=header.exposure,
-                       xyz=header.format == XYZE_FORMAT, wrap=_view_wraps(header.view, True))
+                       xyz=header.format == XYZE_FORMAT, wrap=view_wraps(header.view, True))
     result = pfilt(pixels, settings, info)
     if not np.all(np.isfinite(result.pixels)):
         raise PyradError("filtering produced non-finite values (picture values overflow)")

@@ -16,7 +16,7 @@ from pyrad.image import (
     open_picture,
     write_picture,
 )
-from pyrad.image.pfilt import PfiltSettings, PictureInfo, pfilt_colrs
+from pyrad.image.pfilt import PfiltSettings, PictureInfo, pfilt_colrs, view_wraps
 from pyrad.options import expand_option_files, parse_float, parse_int
 
 HELP = """\
@@ -139,23 +139,6 @@ def parse_args(argv: list[str]) -> tuple[PfiltSettings, list[str], str | None]:
     return s, command, (files[0] if files else None)
 
 
-def _view_wraps(view: str | None, ymajor: bool) -> bool:
-    """A 360-degree cylindrical view (-vtc -vh 360) filters around the horizontal seam."""
-    if not view or not ymajor:
-        return False
-    words = view.split()
-    vtype, horiz = "v", 45.0
-    for k, word in enumerate(words):
-        if word.startswith("-vt") and len(word) == 4:
-            vtype = word[3]
-        elif word == "-vh" and k + 1 < len(words):
-            try:
-                horiz = float(words[k + 1])
-            except ValueError:
-                pass
-    return vtype == "c" and horiz >= 360.0 - 1e-6
-
-
 def main(argv: list[str]) -> int:
     settings, command, source = parse_args(argv)
     pic = open_picture(source)
@@ -165,7 +148,7 @@ def main(argv: list[str]) -> int:
     info = PictureInfo(
         xres=pic.scanlen, yres=pic.nscans, ymajor=ymajor, pixaspect=header.pixaspect,
         exposure=header.exposure, xyz=header.format == XYZE_FORMAT,
-        wrap=_view_wraps(header.view, ymajor))
+        wrap=view_wraps(header.view, ymajor))
     result = pfilt_colrs(pic.read_colrs(), settings, info)
     if not np.all(np.isfinite(result.pixels)):
         raise PyradError("filtering produced non-finite values (picture values overflow)")

@@ -74,6 +74,23 @@ class PictureInfo:
     wrap: bool = False  # 360 degree cylindrical view: filter wraps around horizontally
 
 
+def view_wraps(view: str | None, ymajor: bool) -> bool:
+    """A 360-degree cylindrical view (-vtc -vh 360) filters around the horizontal seam."""
+    if not view or not ymajor:
+        return False
+    words = view.split()
+    vtype, horiz = "v", 45.0
+    for k, word in enumerate(words):
+        if word.startswith("-vt") and len(word) == 4:
+            vtype = word[3]
+        elif word == "-vh" and k + 1 < len(words):
+            try:
+                horiz = float(words[k + 1])
+            except ValueError:
+                pass
+    return vtype == "c" and horiz >= 360.0 - 1e-6
+
+
 @dataclass
 class PfiltResult:
     """The filtered picture (file order) and the header values pfilt writes."""
