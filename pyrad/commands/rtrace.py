@@ -23,8 +23,8 @@ from pyrad.errors import PyradError, UsageError
 from pyrad.options import check_bool, expand_option_files, parse_int, unknown_option
 from pyrad.render import rtrace_output as out
 from pyrad.render.options_help import (RENDER_NOT_SUPPORTED, RENDER_OPTIONS_HELP)
+from pyrad.render.option_loop import option_value, read_options
 from pyrad.render.params import RenderParams, apply_render_option
-from pyrad.render.rpict_options import reject_environment_options
 
 HELP = f"""\
 usage: pyrad rtrace [options] [@file] scene.oct < rays
@@ -94,26 +94,10 @@ class Options:
 def parse_options(argv: list[str]) -> Options:
     words = expand_option_files(list(argv))
     opts = Options()
-    i = 0
-    while i < len(words):
-        word = words[i]
-        reject_environment_options(word)
-        if not word.startswith("-") or word == "-":
-            break
-        if word == "-features":
-            raise UsageError("-features (listing the renderer's features) is not supported")
-        if word == "-version":
-            opts.version = True
-            return opts
-        if word == "-defaults":
-            opts.defaults = True
-            i += 1
-            continue
-        used = apply_render_option(opts.params, words, i)
-        if used:
-            i += used
-            continue
-        i += _rtrace_option(opts, words, i)
+    i = read_options(words, lambda words, i: _apply_option(opts, words, i),
+                     done=lambda: opts.version)
+    if opts.version:
+        return opts
     rest = words[i:]
     opts.header_args = ["rtrace", *words[:i]]
     if opts.defaults:
@@ -128,10 +112,16 @@ def parse_options(argv: list[str]) -> Options:
     return opts
 
 
-def _value(words: list[str], i: int) -> str:
-    if i + 1 >= len(words):
-        raise UsageError(f"option {words[i]} needs a value")
-    return words[i + 1]
+def _apply_option(opts: Options, words: list[str], i: int) -> int:
+    """Apply the option at ``words[i]``, in rtmain.c's order; returns the words it took."""
+    word = words[i]
+    if word == "-version":
+        opts.version = True
+        return 1
+    if word == "-defaults":
+        opts.defaults = True
+        return 1
+    return apply_render_option(opts.params, words, i) or _rtrace_option(opts, words, i)
 
 
 def _rtrace_option(opts: Options, words: list[str], i: int) -> int:
@@ -139,7 +129,7 @@ def _rtrace_option(opts: Options, words: list[str], i: int) -> int:
     word = words[i]
     letter = word[1:2]
     if word in ("-n", "-x", "-y"):
-        value = parse_int(_value(words, i), word)
+        value = parse_int(option_value(words, i), word)
         if word == "-n":
             if value <= 0:
                 raise UsageError("bad number of processes (-n)")
@@ -150,7 +140,7 @@ def _rtrace_option(opts: Options, words: list[str], i: int) -> int:
             opts.yres = value
         return 2
     if word == "-e":
-        opts.error_file = _value(words, i)
+        opts.error_file = option_value(words, i)
         return 2
     if letter == "w":
         opts.warnings = check_bool(word, 2, opts.warnings)

@@ -20,7 +20,8 @@ from pyrad.errors import UsageError
 from pyrad.options import expand_option_files, parse_int
 from pyrad.render.options_help import (RENDER_NOT_SUPPORTED, RENDER_OPTIONS_HELP,
                                       VIEW_OPTIONS_HELP)
-from pyrad.render.rpict_options import reject_environment_options
+from pyrad.render.option_loop import option_value, read_options
+from pyrad.render.rpict_options import RpictOptions, apply_rpict_option, parse_rpict_args
 
 HELP = f"""\
 usage: pyrad rview [view, picture and render options] [-pe stops] [-N passes]
@@ -71,38 +72,16 @@ def _parse(argv: list[str]) -> tuple[dict, list[str], str]:
     opts = {"exposure": None, "passes": None, "png": "rview.png", "window": None,
             "xres": 512, "yres": 512}
     render_words: list[str] = []
-    i = 0
-    while i < len(words):
-        word = words[i]
-        reject_environment_options(word)
-        if not word.startswith("-") or word == "-":
-            break
-        if word in _REJECTED:
-            raise UsageError(f"{_REJECTED[word]} is not supported by pyrad rview")
-        if word in ("-pe", "-N", "--png", "-x", "-y"):
-            if i + 1 >= len(words):
-                raise UsageError(f"option {word} needs a value")
-            value = words[i + 1]
-            if word == "-pe":
-                opts["exposure"] = parse_stops(value, word)
-            elif word == "-N":
-                opts["passes"] = parse_int(value, word)
-                if opts["passes"] < 1:
-                    raise UsageError("option -N expects at least 1 pass")
-            elif word == "--png":
-                opts["png"] = value
-            else:
-                opts["xres" if word == "-x" else "yres"] = parse_int(value, word)
-            i += 2
-            continue
-        if word in ("--window", "--no-window"):
-            opts["window"] = word == "--window"
-            i += 1
-            continue
-        # everything else is rpict's: let rpict's parser take the option and its values
-        used = _rpict_option_length(words, i)
-        render_words += words[i:i + used]
-        i += used
+
+    def apply(words: list[str], i: int) -> int:
+        used = _apply_rview_option(opts, words, i)
+        if not used:
+            # everything else is rpict's: let rpict's parser take the option and its values
+            used = _rpict_option_length(words, i)
+            render_words.extend(words[i:i + used])
+        return used
+
+    i = read_options(words, apply)
     _refuse_unsupported_settings(render_words)
     rest = words[i:]
     if len(rest) != 1:
@@ -110,17 +89,37 @@ def _parse(argv: list[str]) -> tuple[dict, list[str], str]:
     return opts, render_words, rest[0]
 
 
+def _apply_rview_option(opts: dict, words: list[str], i: int) -> int:
+    """Apply one of rview's own options (0: not one of them)."""
+    word = words[i]
+    if word in _REJECTED:
+        raise UsageError(f"{_REJECTED[word]} is not supported by pyrad rview")
+    if word in ("-pe", "-N", "--png", "-x", "-y"):
+        value = option_value(words, i)
+        if word == "-pe":
+            opts["exposure"] = parse_stops(value, word)
+        elif word == "-N":
+            opts["passes"] = parse_int(value, word)
+            if opts["passes"] < 1:
+                raise UsageError("option -N expects at least 1 pass")
+        elif word == "--png":
+            opts["png"] = value
+        else:
+            opts["xres" if word == "-x" else "yres"] = parse_int(value, word)
+        return 2
+    if word in ("--window", "--no-window"):
+        opts["window"] = word == "--window"
+        return 1
+    return 0
+
+
 def _refuse_unsupported_settings(render_words: list[str]) -> None:
     """rpict's checks (-pm/-pd non-zero, a participating medium, ...) before any work."""
-    from pyrad.render.rpict_options import parse_rpict_args
-
     parse_rpict_args(render_words).check()
 
 
 def _rpict_option_length(words: list[str], i: int) -> int:
     """How many words rpict's own parser takes for the option at words[i] (errors as rpict)."""
-    from pyrad.render.rpict_options import RpictOptions, apply_rpict_option
-
     return apply_rpict_option(RpictOptions(), words, i)
 
 
@@ -173,7 +172,6 @@ def main(argv: list[str]) -> int:
 
 
 def _full_size(words: list[str], xres: int, yres: int) -> tuple[int, int]:
-    from pyrad.render.rpict_options import parse_rpict_args
     from pyrad.render.view import fit_resolution
 
     opts = parse_rpict_args([*words, "-x", str(xres), "-y", str(yres)])

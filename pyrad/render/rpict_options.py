@@ -2,8 +2,9 @@
 
 Order of recognition is Radiance's: render options first (getrenderopt, pyrad.render.params),
 then view options (getviewopt, -vf included), then rpict's own (-x -y -p* -o -z -r -ro -t -e -w).
-Options end at the first word that does not start with '-'; that word, if any, is the compiled
-scene and must be the last word (no scene: standard input).
+Options end at the first word that does not start with '-' (the loop rtrace and rview share,
+option_loop.py); that word, if any, is the compiled scene and must be the last word (no scene:
+standard input).
 
 Features pyrad does not have are rejected with a message naming them, never ignored:
 -pm/-pd with non-zero values (motion blur, depth of field), -S/-P/-PP (sequences and persistent
@@ -16,6 +17,7 @@ from dataclasses import dataclass, field
 
 from pyrad.errors import UsageError
 from pyrad.options import check_bool, expand_option_files, parse_float, parse_int, unknown_option
+from pyrad.render.option_loop import option_value, read_options
 from pyrad.render.params import RenderParams, apply_render_option
 from pyrad.render.view import View, VIEW_TYPES
 
@@ -107,16 +109,10 @@ def parse_rpict_args(argv: list[str]) -> RpictOptions:
     """Read rpict's arguments (after @file expansion) into RpictOptions."""
     words = expand_option_files(list(argv))
     opts = RpictOptions()
-    i = 0
-    while i < len(words):
-        word = words[i]
-        reject_environment_options(word)
-        if not word.startswith("-") or word == "-":
-            break
-        used = apply_rpict_option(opts, words, i)
-        if opts.print_defaults or opts.print_version:
-            return opts
-        i += used
+    i = read_options(words, lambda words, i: apply_rpict_option(opts, words, i),
+                     done=lambda: opts.print_defaults or opts.print_version)
+    if opts.print_defaults or opts.print_version:
+        return opts
     opts.options = words[:i]
     rest = words[i:]
     if len(rest) > 1:
@@ -129,18 +125,9 @@ def parse_rpict_args(argv: list[str]) -> RpictOptions:
     return opts
 
 
-def reject_environment_options(word: str) -> None:
-    """Radiance's renderers expand a '$EVAR' argument into the words of that environment
-    variable; pyrad does not, and must not take the word for the scene file instead."""
-    if word.startswith("$") and len(word) > 1:
-        raise UsageError(f"{word}: options from an environment variable ($EVAR) are not "
-                         "supported; let the shell expand it (write it unquoted)")
-
-
 def apply_rpict_option(opts: RpictOptions, words: list[str], i: int) -> int:
+    """Apply the option at ``words[i]``, in rpmain.c's order; returns the words it took."""
     word = words[i]
-    if word == "-features":
-        raise UsageError("-features (listing the renderer's features) is not supported")
     if word == "-defaults":
         opts.print_defaults = True
         return 1
@@ -156,12 +143,6 @@ def apply_rpict_option(opts: RpictOptions, words: list[str], i: int) -> int:
     return _apply_rpict_option(opts, words, i)
 
 
-def _value(words: list[str], i: int) -> str:
-    if i + 1 >= len(words):
-        raise UsageError(f"option {words[i]} needs a value")
-    return words[i + 1]
-
-
 def _apply_rpict_option(opts: RpictOptions, words: list[str], i: int) -> int:
     word = words[i]
     pixel_options = {"-ps": ("pixel_sample", parse_int), "-pt": ("pixel_threshold", parse_float),
@@ -171,14 +152,14 @@ def _apply_rpict_option(opts: RpictOptions, words: list[str], i: int) -> int:
                      "-t": ("report_interval", parse_int)}
     if word in pixel_options:
         attr, parse = pixel_options[word]
-        setattr(opts, attr, parse(_value(words, i), word))
+        setattr(opts, attr, parse(option_value(words, i), word))
         return 2
     file_options = {"-o": "output", "-z": "zfile", "-e": "error_file", "-r": "recover"}
     if word in file_options:
-        setattr(opts, file_options[word], _value(words, i))
+        setattr(opts, file_options[word], option_value(words, i))
         return 2
     if word == "-ro":
-        opts.recover = opts.output = _value(words, i)
+        opts.recover = opts.output = option_value(words, i)
         return 2
     if word == "-pRGB":
         return 1          # standard RGB output: what pyrad writes
