@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from pyrad.image import read_picture
+from pyrad.render.ambient import cache_reference
 from pyrad.render.ambient.cache import AmbientCache, radius_limits
 from pyrad.render.ambient.records import AmbientRecords
 from pyrad.render.ambient.sampling import division_differences, square_to_disk
@@ -304,9 +305,9 @@ def _hemisphere_grid(rng, g, ns):
 def test_hessian_kernel_matches_numpy_reference(ns):
     """The compiled ambHessian (sampling_kernels) against the array version it repeats."""
     from pyrad.render.ambient import sampling_kernels
-    from pyrad.render.ambient.sampling import hessian_and_gradient_numpy
+    from pyrad.render.ambient import sampling_reference
     args = _hemisphere_grid(np.random.default_rng(ns), 20, ns)
-    h0, g0 = hessian_and_gradient_numpy(*args)
+    h0, g0 = sampling_reference.hessian_and_gradient(*args)
     h1, g1 = sampling_kernels.hessian_and_gradient(*args)
     assert np.all(np.isfinite(h1)) and np.all(np.isfinite(g1))
     assert np.allclose(h1, h0, rtol=1e-9, atol=1e-12 * np.abs(h0).max())
@@ -398,7 +399,7 @@ def test_combine_kernel_matches_numpy_reference():
     own_w, own_c = cache._own_sums(ctx, pairs, points, normals, normals, np.ones(3500), 0)
     assert len(pairs) > 4 and sum(int((w > 0).sum()) for w in own_w) > 1000
     compiled = cache._combine(pairs, own_w, own_c, len(points))
-    reference = cache._combine_numpy(pairs, own_w, own_c, len(points))
+    reference = cache_reference.combine(cache, pairs, own_w, own_c, len(points))
     assert (reference[1] > 0).sum() > 1000
     np.testing.assert_array_equal(compiled[0], reference[0])
     np.testing.assert_array_equal(compiled[1], reference[1])
@@ -420,7 +421,7 @@ def test_node_search_kernel_matches_numpy_reference():
         cache.add_records(random_records(cache, rng, batch, 3.0))
         cache._build_index()
         points = np.vstack([rng.uniform(-3.5, 3.5, (4000, 3)), cache.records.position[:50]])
-        reference = cache._visited_nodes_numpy(points)
+        reference = cache_reference.visited_nodes(cache, points)
         compiled = cache._visited_nodes(points)
         table_sizes.add(len(cache._key_table))
         assert len(reference) == len(compiled) == cache._max_depth + 1 > 3
@@ -482,7 +483,7 @@ def test_own_sums_kernel_matches_numpy_reference():
     pairs = cache._visited_nodes(point)
     args = (ctx, pairs, point, ron, rn, ray_weight, 0)
     before = ctx.ray_count
-    w0, c0 = cache._own_sums_numpy(*args)
+    w0, c0 = cache_reference.own_sums(cache, *args)
     numpy_rays = ctx.ray_count - before
     w1, c1 = cache._own_sums(*args)
     assert ctx.ray_count - before == 2 * numpy_rays > 0      # the same leak tests

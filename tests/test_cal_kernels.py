@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from pyrad.cal import library, noise
+from pyrad.cal import library, noise, noise_numpy
 
 
 @pytest.fixture
@@ -23,7 +23,7 @@ def points():
 def test_compiled_fnoise3_equals_numpy_reference(points):
     assert points[0].size >= noise.COMPILED_MIN_SIZE
     compiled = noise.fnoise3(*points)
-    reference = noise.fnoise3_numpy(*points)
+    reference = noise_numpy.fnoise3_numpy(*points)
     assert np.array_equal(compiled, reference)
     assert np.all(np.abs(compiled) < 2.0) and compiled.std() > 0.1
 
@@ -34,7 +34,7 @@ def test_compiled_fnoise3_keeps_shape_and_non_finite_points(points):
     points[1, 7] = np.inf
     compiled = noise.fnoise3(*(p.reshape(100, 200) for p in points))
     assert compiled.shape == (100, 200)
-    reference = noise.fnoise3_numpy(*points)
+    reference = noise_numpy.fnoise3_numpy(*points)
     np.testing.assert_array_equal(compiled.ravel(), reference)
 
 

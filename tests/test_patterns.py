@@ -18,7 +18,7 @@ from pyrad.errors import SceneError
 from pyrad.image import Header, write_picture
 from pyrad.materials import PATTERNS, Shading, load_plugins
 from pyrad.patterns.calenv import FHUGE, FunctionFrame, ray_variables
-from pyrad.patterns.picture import PictureData
+from pyrad.patterns.picture import PictureData, _blend
 from pyrad.render.integrator import RenderContext
 from pyrad.render.params import RenderParams
 from pyrad.render.rays import RayBatch
@@ -399,7 +399,27 @@ def test_ray_variables_on_a_distant_source():
     assert v["T"][0] == FHUGE and v["Nx"][0] == -1.0
 
 
-@pytest.mark.parametrize("lookup", ["lookup", "lookup_numpy"])
+def lookup_numpy(data: PictureData, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """PictureData.lookup in numpy: the reference picture_kernels.lookup is tested against
+    (four neighbours gathered per value, all three branches of datavalue()'s step)."""
+    rows, columns = data.pixels.shape[:2]
+    iy, y = _grid_position(v, data.height, rows)
+    ix, x = _grid_position(u, data.width, columns)
+    p = data.pixels
+    below = _blend(p[iy, ix], p[iy, ix + 1], ix, x)
+    above = _blend(p[iy + 1, ix], p[iy + 1, ix + 1], ix, x)
+    return _blend(below, above, iy, y)
+
+
+def _grid_position(coordinate: np.ndarray, extent: float, count: int):
+    """Cell index i (0..count-2, C's truncation then clamping) and position x in pixel units."""
+    x = coordinate / extent * (count - 1)
+    i = np.clip(np.trunc(x), 0, count - 2).astype(np.intp)
+    return i, x
+
+
+@pytest.mark.parametrize("lookup", [PictureData.lookup, lookup_numpy],
+                         ids=["lookup", "lookup_numpy"])
 def test_picture_interpolation_rules(lookup):
     """data.c: pixel k of n at k/(n-1); linear inside and one spacing beyond; harmonic
     taper (2*y1 - y0)/(x - (i-1)) farther out."""
@@ -409,12 +429,12 @@ def test_picture_interpolation_rules(lookup):
     data = PictureData.from_picture(rgb, 1.0)
     assert (data.width, data.height) == (1.5, 1.0)
     u = np.array([0.0, 0.75, 1.5, 0.375, 2.25, 3.75, -0.75, -1.5])
-    got = getattr(data, lookup)(u, np.zeros_like(u))[:, 0]
+    got = lookup(data, u, np.zeros_like(u))[:, 0]
     # x (pixel units) = u / 1.5 * 2: 0, 1, 2, 0.5, 3 (one spacing out: linear), 5 (taper)
     expected = [1.0, 2.0, 4.0, 1.5, 6.0, (2 * 4 - 2) / (5 - 0), 0.0, (2 * 1 - 2) / (0 + 2)]
     assert np.allclose(got, expected)
-    top = getattr(data, lookup)(np.array([0.75]), np.array([1.0]))[0, 0]
-    middle = getattr(data, lookup)(np.array([0.75]), np.array([0.5]))[0, 0]
+    top = lookup(data, np.array([0.75]), np.array([1.0]))[0, 0]
+    middle = lookup(data, np.array([0.75]), np.array([0.5]))[0, 0]
     assert top == pytest.approx(3.0) and middle == pytest.approx(2.5)
 
 
@@ -428,7 +448,7 @@ def test_picture_kernel_is_the_numpy_reference(rows, columns, aspect, seed):
     u = rng.uniform(-3.0, 3.0, 500) * data.width
     v = rng.uniform(-3.0, 3.0, 500) * data.height
     u[:4], v[:4] = [0.0, data.width, -1e30, 1e30], [data.height, 0.0, 1e30, -1e30]
-    np.testing.assert_array_equal(data.lookup(u, v), data.lookup_numpy(u, v))
+    np.testing.assert_array_equal(data.lookup(u, v), lookup_numpy(data, u, v))
 
 
 # ----- bad input ---------------------------------------------------------------------------------

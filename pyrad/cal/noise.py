@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pyrad.cal.noise_numpy import fnoise3_numpy
+
 EPSILON = 0.0005
 
 # Perlin's reference permutation (the published table of the improved-noise paper).
@@ -116,31 +118,12 @@ def noise3_partial(axis: int, x, y, z):
     return (perlin_noise(x, y, z) - perlin_noise(*shifted)) / EPSILON
 
 
-def _frand(seed):
-    """Radiance's integer hash to [-1, 1): arithmetic on C longs (64-bit, wrapping)."""
-    s = (seed << 13) ^ seed
-    mixed = (s * (s * s * 15731 + 789221) + 1376312589) & 0x7FFFFFFF
-    return 1.0 - mixed / 1073741824.0
-
-
-def _frand3(vx, vy, vz):
-    return _frand(17 * vx + 23 * vy + 29 * vz)
-
-
 COMPILED_MIN_SIZE = 4096  # batches at least this large use noise_jit's kernel
-_use_compiled = True
-
-
-def use_compiled(enabled: bool) -> bool:
-    """Select noise_jit's kernels for large batches (default) or numpy only; old setting."""
-    global _use_compiled
-    previous, _use_compiled = _use_compiled, bool(enabled)
-    return previous
 
 
 def compiled_kernels(size: int):
     """noise_jit (importing numba) when a batch of ``size`` is worth compiling, else None."""
-    if not _use_compiled or size < COMPILED_MIN_SIZE:
+    if size < COMPILED_MIN_SIZE:
         return None
     from pyrad.cal import noise_jit
 
@@ -148,7 +131,8 @@ def compiled_kernels(size: int):
 
 
 def fnoise3(x, y, z):
-    """Fractal noise by cube subdivision: compiled for large batches, else :func:`fnoise3_numpy`.
+    """Fractal noise by cube subdivision: compiled for large batches, else in numpy
+    (noise_numpy.py, numba's import would cost more than the batch).
 
     Both give identical values; non-finite coordinates always take the numpy path.
     """
@@ -170,59 +154,3 @@ def fnoise3(x, y, z):
         bad = np.flatnonzero(~finite)
         out[bad] = fnoise3_numpy(flat[0][bad], flat[1][bad], flat[2][bad])
     return out.reshape(shape)
-
-
-def fnoise3_numpy(x, y, z):
-    """Fractal noise by cube subdivision, every element following its own branch; each level
-    is done for all elements at once (the reference of noise_jit.fnoise3)."""
-    coords = np.broadcast_arrays(*(np.asarray(c, dtype=np.float64) for c in (x, y, z)))
-    shape = coords[0].shape
-    coords = [c.ravel() for c in coords]
-    n = coords[0].size
-    step = int(1.0 / EPSILON)
-    with np.errstate(invalid="ignore", over="ignore"):
-        target = [np.trunc(step * c).astype(np.int64) for c in coords]
-        begin = [(step * np.floor(c)).astype(np.int64) for c in coords]
-    rows = np.arange(n)
-    corner_values = np.empty((n, 8))
-    for j in range(8):
-        v = [begin[i] + (step if j & (1 << i) else 0) for i in range(3)]
-        corner_values[:, j] = _frand3(*v)
-    while True:
-        mean = corner_values[:, 0].copy()
-        for j in range(1, 8):            # C's order of additions, for identical rounding
-            mean += corner_values[:, j]
-        mean *= 0.125
-        step >>= 1
-        if step == 0:
-            return mean.reshape(shape)
-        centre = [b + step for b in begin]
-        branch = np.zeros(n, dtype=np.int64)
-        for i in range(3):
-            branch |= np.where(target[i] > centre[i], 1 << i, 0)
-        scale = step * EPSILON
-        # Radiance updates the corner table in place, but every value it reads in one level is
-        # one that level has not yet overwritten, so reading a copy gives the same numbers.
-        new_values = corner_values.copy()
-        new_values[rows, ~branch & 7] = mean + scale * _frand3(*centre)
-        # faces: the centre of each face of the sub-cube shared with the big cube
-        for i in range(3):
-            v = list(centre)
-            v[i] = np.where(branch & (1 << i), centre[i] + step, centre[i] - step)
-            face_sum = np.zeros(n)
-            for j in range(8):
-                include = (~(j ^ branch)) & (1 << i)
-                face_sum += np.where(include != 0, corner_values[:, j], 0.0)
-            new_values[rows, ~(branch ^ (1 << i)) & 7] = 0.25 * face_sum + scale * _frand3(*v)
-        # edges: midpoints of the cube edges that touch the sub-cube
-        for i in range(3):
-            j1, j2 = (i + 1) % 3, (i + 2) % 3
-            v = list(centre)
-            v[j1] = np.where(branch & (1 << j1), centre[j1] + step, centre[j1] - step)
-            v[j2] = np.where(branch & (1 << j2), centre[j2] + step, centre[j2] - step)
-            edge = (corner_values[rows, branch & ~(1 << i)] +
-                    corner_values[rows, branch | (1 << i)])
-            new_values[rows, branch ^ (1 << i)] = 0.5 * edge + scale * _frand3(*v)
-        corner_values = new_values
-        for i in range(3):
-            begin[i] = begin[i] + np.where(branch & (1 << i), step, 0)

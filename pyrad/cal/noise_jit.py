@@ -1,8 +1,8 @@
 """Compiled (numba) kernels of the .cal library's slowest functions: fnoise3, erf, erfc.
 
 fnoise3 subdivides a cube eleven times for every point, each point on its own branch; numpy
-does it a level at a time over all points (noise.py, the reference these kernels are tested
-against) but spends its time gathering and scattering corner tables. The kernel follows one
+does it a level at a time over all points (noise_numpy.py, the reference these kernels are
+tested against) but spends its time gathering and scattering corner tables. The kernel follows one
 point through all levels with the same arithmetic in the same order, so the values are
 identical. erf/erfc are the C library's, as in Radiance, evaluated per element without Python.
 

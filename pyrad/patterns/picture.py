@@ -65,28 +65,12 @@ class PictureData:
         return cls(pixels, height, width)
 
     def lookup(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Interpolated (N,3) values at picture coordinates (u, v) (finite inputs)."""
+        """Interpolated (N,3) values at picture coordinates (u, v) (finite inputs), compiled
+        (picture_kernels; its numpy reference is lookup_numpy in tests/test_patterns.py)."""
         from pyrad.patterns import picture_kernels
         return picture_kernels.lookup(self.pixels, float(self.height), float(self.width),
                                       np.ascontiguousarray(u, np.float64),
                                       np.ascontiguousarray(v, np.float64))
-
-    def lookup_numpy(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """lookup() in numpy: the reference the compiled kernel is tested against."""
-        rows, columns = self.pixels.shape[:2]
-        iy, y = _grid_position(v, self.height, rows)
-        ix, x = _grid_position(u, self.width, columns)
-        p = self.pixels
-        below = _blend(p[iy, ix], p[iy, ix + 1], ix, x)
-        above = _blend(p[iy + 1, ix], p[iy + 1, ix + 1], ix, x)
-        return _blend(below, above, iy, y)
-
-
-def _grid_position(coordinate: np.ndarray, extent: float, count: int):
-    """Cell index i (0..count-2, C's truncation then clamping) and position x in pixel units."""
-    x = coordinate / extent * (count - 1)
-    i = np.clip(np.trunc(x), 0, count - 2).astype(np.intp)
-    return i, x
 
 
 def _blend(y0: np.ndarray, y1: np.ndarray, i: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -2,10 +2,9 @@
 
 Profiled on the tutorial's image-based lighting (-ab 1), looking up the probe for every
 ambient sample that leaves the scene was the largest single stage of shading: the numpy
-version (PictureData.lookup_numpy, the reference) gathers four neighbours per row and
-evaluates all three branches of datavalue()'s step for each. This kernel takes one branch per
-value with the same arithmetic, so both give identical numbers; tests/test_patterns.py
-checks it.
+version (lookup_numpy in tests/test_patterns.py, the reference) gathers four neighbours per
+row and evaluates all three branches of datavalue()'s step for each. This kernel takes one
+branch per value with the same arithmetic, so both give identical numbers; the test checks it.
 
 Imported on first use; the kernel compiles on first call (cached on disk).
 """
@@ -20,7 +19,8 @@ JIT = dict(cache=True, nogil=True)
 
 @njit(**JIT)
 def _cell(coordinate, extent, count):
-    """_grid_position for one value: cell index (C truncation, clamped) and pixel position."""
+    """One value's cell index (C truncation, clamped) and pixel position (the reference's
+    _grid_position)."""
     x = coordinate / extent * (count - 1)
     i = np.trunc(x)
     if i < 0.0:

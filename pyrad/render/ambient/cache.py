@@ -6,7 +6,8 @@ s/2 <= radius[1] x -aa (avinsert), and a query visits every node whose cube, wid
 size on each side (by 2 sizes above it, OCTSCALE 1), holds the query point (sumambient).
 Nodes are keys (depth, ix, iy, iz) in a sorted array (and a hash set); each (query, node)
 pair a query visits takes the node's records through Radiance's rules (cache_kernels; the
-numpy reference expands them to (query, record) pairs and tests those all at once):
+numpy reference, cache_reference.py, expands them to (query, record) pairs and tests those all
+at once):
 
 * level: a record made at a deeper ambient level, or at the same level by a much lighter
   ray (weight < 0.9 x the ray's), is not used;
@@ -42,7 +43,6 @@ COS70_SQ = 0.1169778
 LOOKUP_CHUNK = 1 << 12
 PARALLEL_LOOKUP = 1024   # from this many query points, lookups use the tracer's threads
 _RAY_COUNT_LOCK = threading.Lock()
-USE_KERNELS = True       # compiled node search (cache_kernels); False: numpy reference
 TRANSPARENT_TYPES = {"glass", "dielectric", "interface", "trans", "trans2", "transfunc",
                      "transdata", "transpict", "mist"}
 
@@ -74,7 +74,8 @@ def radius_limits(cube_size: float, resolution: int) -> tuple[float, float]:
     return minarad, maxarad
 
 
-def _node_key(depth, ix, iy, iz):
+def node_key(depth, ix, iy, iz):
+    """A node (depth, ix, iy, iz) as one int64: the depth above bit 57, 19 bits a coordinate."""
     return ((depth.astype(np.int64) << 57) | (ix.astype(np.int64) << 38)
             | (iy.astype(np.int64) << 19) | iz.astype(np.int64))
 
@@ -154,7 +155,7 @@ class AmbientCache:
         new = rec.subset(slice(done, None))
         depth = self._record_depth(new.radius[:, 1])
         coords = self._coords(new.position, depth)
-        keys = _node_key(depth, coords[:, 0], coords[:, 1], coords[:, 2])
+        keys = node_key(depth, coords[:, 0], coords[:, 1], coords[:, 2])
         # records sorted by node key, equal keys in the order they were added (stable):
         # the new ones go after the old ones of their node
         order = np.argsort(keys, kind="stable")
@@ -199,8 +200,7 @@ class AmbientCache:
         if n == 0 or not len(self.records):
             return acol, wsum
         self._build_index()
-        if USE_KERNELS:
-            self._hash_keys()           # here, before the pieces' threads start
+        self._hash_keys()               # here, before the pieces' threads start
         threads = ctx.tracer.threads if n >= PARALLEL_LOOKUP else 1
         if n > LOOKUP_CHUNK or threads > 1:
             # in pieces: bounded memory ((n,64,3) candidates), and on the tracer's threads
@@ -227,9 +227,7 @@ class AmbientCache:
 
     def _visited_nodes(self, point):
         """For every depth 0..max: (query index, node key) of the tree nodes visited (the
-        compiled kernel, or with USE_KERNELS off the numpy reference)."""
-        if not USE_KERNELS:
-            return self._visited_nodes_numpy(point)
+        compiled kernel; cache_reference.visited_nodes is its numpy reference)."""
         from pyrad.render.ambient import cache_kernels
         n = len(point)
         point = np.ascontiguousarray(point, np.float64)
@@ -242,43 +240,11 @@ class AmbientCache:
                                                     depth, self._key_table, self._key_bits))
         return out
 
-    def _visited_nodes_numpy(self, point):
-        """For every depth 0..max: (query index, node key) of the tree nodes visited."""
-        out = []
-        n = len(point)
-        offsets = np.array(np.meshgrid([-2, -1, 0, 1], [-2, -1, 0, 1], [-2, -1, 0, 1],
-                                       indexing="ij")).reshape(3, -1).T     # (64,3)
-        for depth in range(self._max_depth + 1):
-            cells = 1 << depth
-            s = self.size / cells
-            if depth == 0:
-                q = np.arange(n)
-                keys = np.zeros(n, np.int64)
-            else:
-                x = (point - self.origin) / s
-                base = np.floor(x).astype(np.int64)
-                cand = base[:, None, :] + offsets[None]                    # (n,64,3)
-                low = self.origin + cand * s
-                inside = ((cand >= 0) & (cand < cells)
-                          & (point[:, None, :] >= low - s)
-                          & (point[:, None, :] <= low + 2.0 * s)).all(axis=2)
-                q, k = np.nonzero(inside)
-                c = cand[q, k]
-                keys = _node_key(np.full(len(q), depth), c[:, 0], c[:, 1], c[:, 2])
-                pos = np.searchsorted(self._tree_keys, keys)
-                exists = (pos < len(self._tree_keys)) & \
-                    (self._tree_keys[np.minimum(pos, len(self._tree_keys) - 1)] == keys)
-                q, keys = q[exists], keys[exists]
-            out.append((q, keys))
-        return out
-
     def _own_sums(self, ctx, pairs, point, ron, rn, ray_weight, level):
         """The weight and weighted colour each visited node's own records give (per pair):
-        the compiled kernel (cache_kernels.own_sums), with USE_KERNELS off the numpy
-        reference. The kernel reports the records the light-leak test must look at; when it
+        the compiled kernel (cache_kernels.own_sums; cache_reference.own_sums is its numpy
+        reference). The kernel reports the records the light-leak test must look at; when it
         plugs some, the pairs that hold them are summed again without them."""
-        if not USE_KERNELS:
-            return self._own_sums_numpy(ctx, pairs, point, ron, rn, ray_weight, level)
         from pyrad.render.ambient import cache_kernels
         rec = self.records
         point, ron, rn, ray_weight = (np.ascontiguousarray(a, np.float64)
@@ -306,99 +272,10 @@ class AmbientCache:
             own_c.append(c)
         return own_w, own_c
 
-    def _own_sums_numpy(self, ctx, pairs, point, ron, rn, ray_weight, level):
-        """_own_sums over numpy arrays: every (query, record) pair of a depth expanded and
-        tested at once."""
-        acc = self.accuracy
-        own_w, own_c = [], []
-        for q, keys in pairs:
-            w = np.zeros(len(q))
-            c = np.zeros((len(q), 3))
-            pos = np.searchsorted(self._node_keys, keys)
-            has = (pos < len(self._node_keys)) & \
-                (self._node_keys[np.minimum(pos, len(self._node_keys) - 1)] == keys)
-            pair_idx = np.flatnonzero(has)
-            if not len(pair_idx):
-                own_w.append(w)
-                own_c.append(c)
-                continue
-            node = pos[pair_idx]
-            start, end = self._node_start[node], self._node_end[node]
-            count = end - start
-            pair_of = np.repeat(pair_idx, count)
-            first = np.repeat(start - np.cumsum(count) + count, count)
-            ridx = self._order[np.arange(len(pair_of)) + first]
-            qi = q[pair_of]
-            # the node's maximum angle (narrowed for light rays if its first record is usable)
-            maxangle = np.full(len(pair_idx), MIN_ANGLE + acc)
-            narrow = (self._node_minlevel[node] <= level) & (ray_weight[q[pair_idx]] < 0.6)
-            maxangle = np.where(narrow, (maxangle - math.pi / 2)
-                                * np.power(ray_weight[q[pair_idx]], 0.13) + math.pi / 2,
-                                maxangle)
-            maxangle = np.repeat(maxangle, count)
-            weight, value = self._pair_weights_numpy(ctx, ridx, qi, point, ron, rn,
-                                                     ray_weight, level, maxangle)
-            # per-pair sums in pair order (what np.add.at gives, several times faster)
-            w += np.bincount(pair_of, weights=weight, minlength=len(w))
-            for channel in range(3):
-                c[:, channel] += np.bincount(pair_of, weights=value[:, channel],
-                                             minlength=len(w))
-            own_w.append(w)
-            own_c.append(c)
-        return own_w, own_c
-
-    def _pair_weights_numpy(self, ctx, ridx, qi, point, ron, rn, ray_weight, level,
-                            maxangle):
-        acc = self.accuracy
-        rec = self.records
-        m = len(ridx)
-        weight = np.zeros(m)
-        value = np.zeros((m, 3))
-        lvl = rec.level[ridx]
-        ok = ~((lvl > level) | ((lvl == level) & (rec.weight[ridx] < 0.9 * ray_weight[qi])))
-        sgn = np.where(np.einsum("ij,ij->i", ron, rn) < 0, -1.0, 1.0)[qi]
-        nrec = rec.normal[ridx]
-        d = sgn * np.einsum("ij,ij->i", nrec, ron[qi])
-        ok &= d > 0.0
-        delta_r2 = 2.0 - 2.0 * d
-        ok &= delta_r2 < maxangle * maxangle
-        ck0 = point[qi] - rec.position[ridx]
-        rad = rec.radius[ridx].astype(np.float64)
-        dn = np.einsum("ij,ij->i", ck0, nrec)
-        ok &= dn >= -self.minarad * acc
-        dt2 = (dn / rad[:, 0]) ** 2
-        ok &= dt2 < acc * acc
-        udir = rec.udir[ridx]
-        vdir = np.cross(nrec, udir)
-        u = np.einsum("ij,ij->i", ck0, udir)
-        v = np.einsum("ij,ij->i", ck0, vdir)
-        dt2 = dt2 + (u / rad[:, 0]) ** 2 + (v / rad[:, 1]) ** 2
-        ok &= dt2 < acc * acc
-        leaky = ok & (rec.corral[ridx] != 0)
-        if leaky.any():
-            li = np.flatnonzero(leaky)
-            plug = self._plug_leaks(ctx, rec.position[ridx[li]], nrec[li], point[qi[li]],
-                                    ron[qi[li]], rec.corral[ridx[li]], np.arctan2(v[li], u[li]))
-            ok[li[plug]] = False
-        # extrapolation with the gradients (extambient)
-        gpos = rec.gpos[ridx].astype(np.float64)
-        gdir = rec.gdir[ridx].astype(np.float64)
-        ext = 1.0 + np.einsum("ij,ij->i", ck0, gpos[:, :1] * udir + gpos[:, 1:] * vdir)
-        v1 = np.cross(nrec, rn[qi])
-        ext += np.einsum("ij,ij->i", v1, gdir[:, :1] * udir + gdir[:, 1:] * vdir)
-        ext = np.clip(ext, 0.05, 20.0)
-        ok &= ext > 0.05
-        hat = (1.0 - np.sqrt(np.maximum(delta_r2, 0.0)) / maxangle) * \
-            (1.0 - np.sqrt(np.maximum(dt2, 0.0)) / acc)
-        weight = np.where(ok, hat, 0.0)
-        value = rec.value[ridx] * (ext * weight)[:, None]
-        return weight, value
-
     def _combine(self, pairs, own_w, own_c, n):
         """Bottom-up sums over each query's visited nodes with Radiance's early return: the
-        compiled kernel (cache_kernels.combine), with USE_KERNELS off the numpy reference."""
-        if not USE_KERNELS:
-            return self._combine_numpy(pairs, own_w, own_c, n)
+        compiled kernel (cache_kernels.combine; cache_reference.combine is its numpy
+        reference)."""
         from pyrad.render.ambient import cache_kernels
         depth_start = np.cumsum([0] + [len(q) for q, _ in pairs]).astype(np.int64)
         return cache_kernels.combine(
@@ -406,53 +283,6 @@ class AmbientCache:
             np.concatenate([keys for _, keys in pairs]).astype(np.int64),
             np.concatenate(own_w), np.concatenate(own_c), depth_start, float(self.size),
             float(self.accuracy), float(self.minarad), n)
-
-    def _combine_numpy(self, pairs, own_w, own_c, n):
-        """_combine over numpy arrays, one depth at a time."""
-        kid_w = [np.zeros(len(q)) for q, _ in pairs]
-        kid_c = [np.zeros((len(q), 3)) for q, _ in pairs]
-        total_w = total_c = None
-        for depth in range(len(pairs) - 1, -1, -1):
-            q, keys = pairs[depth]
-            child_size = self.size / (1 << (depth + 1))
-            enough = (kid_w[depth] >= 0.05) & (child_size * self.accuracy > self.minarad)
-            total_w = kid_w[depth] + np.where(enough, 0.0, own_w[depth])
-            total_c = kid_c[depth] + np.where(enough[:, None], 0.0, own_c[depth])
-            if depth == 0:
-                break
-            # hand the totals to the parent pairs (query, parent node)
-            pq, pkeys = pairs[depth - 1]
-            d = depth - 1
-            ix = (keys >> 38) & ((1 << 19) - 1)
-            iy = (keys >> 19) & ((1 << 19) - 1)
-            iz = keys & ((1 << 19) - 1)
-            parent = _node_key(np.full(len(q), d), ix >> 1, iy >> 1, iz >> 1)
-            if d == 0:
-                parent = np.zeros(len(q), np.int64)
-            target = self._pair_positions(pq, pkeys, q, parent)
-            m = len(pq)
-            kid_w[d] += np.bincount(target, weights=total_w, minlength=m)
-            for channel in range(3):
-                kid_c[d][:, channel] += np.bincount(target, weights=total_c[:, channel],
-                                                    minlength=m)
-        wsum = np.zeros(n)
-        acol = np.zeros((n, 3))
-        q0 = pairs[0][0]
-        wsum[q0] = total_w
-        acol[q0] = total_c
-        return acol, wsum
-
-    def _pair_positions(self, pq, pkeys, q, keys):
-        """Positions in the pair list (pq, pkeys) of the pairs (q, keys), all present: each
-        pair as one number, query x tree size + the node's rank among the tree's keys, and
-        one search (the lists come in query, then key order; sorted here if not)."""
-        size = len(self._tree_keys)
-        pair_id = pq * size + np.searchsorted(self._tree_keys, pkeys)
-        wanted = q * size + np.searchsorted(self._tree_keys, keys)
-        if len(pair_id) > 1 and (pair_id[1:] < pair_id[:-1]).any():
-            order = np.argsort(pair_id, kind="stable")
-            return order[np.searchsorted(pair_id[order], wanted)]
-        return np.searchsorted(pair_id, wanted)
 
     # ----- light leaks ---------------------------------------------------------------------------
 
@@ -534,7 +364,7 @@ def _ancestor_keys(keys, depth, coords) -> np.ndarray:
     while (d > 0).any():
         up = d > 0
         d, c = d[up] - 1, c[up] >> 1
-        found.append(_node_key(d, c[:, 0], c[:, 1], c[:, 2]))
+        found.append(node_key(d, c[:, 0], c[:, 1], c[:, 2]))
     return np.concatenate(found)
 
 

@@ -3,7 +3,7 @@
 (AmbientCache._own_sums: the (record, query) pair tests) and the bottom-up sums over the
 visited nodes (AmbientCache._combine).
 
-The numpy node search (AmbientCache._visited_nodes_numpy) builds a (queries, 64, 3) array of
+The numpy node search (cache_reference.visited_nodes) builds a (queries, 64, 3) array of
 candidate cells per tree depth, which at deep -ab levels (hundreds of thousands of queries per
 round) was the largest stage of the lookup. This kernel visits the same candidates in the
 same order (query, then offsets dx, dy, dz from -2 to 1) with the same arithmetic, so both
@@ -112,7 +112,7 @@ def own_sums(pairs, q, keys, node_keys, node_start, node_end, node_minlevel, ord
              ron, rn, ray_weight, level, min_angle, min_behind, acc, plugged_pair,
              plugged_rec, r_level, r_weight, r_normal, r_position, r_radius, r_udir,
              r_corral, r_gpos, r_gdir, r_value):
-    """AmbientCache._own_sums_numpy for the visited pairs ``pairs`` (positions into q, keys)
+    """cache_reference.own_sums for the visited pairs ``pairs`` (positions into q, keys)
     of one depth: each pair's node found, its records taken through Radiance's sumambient
     tests one at a time (stopping at the first that fails), the hat weights and extrapolated
     values summed in the node's record order, as the reference's bincount sums them.
@@ -233,7 +233,7 @@ def _parent_key(key, depth):
 
 @njit(**JIT)
 def combine(q, keys, own_w, own_c, depth_start, size, accuracy, minarad, n):
-    """AmbientCache._combine_numpy over the visited pairs of every depth concatenated
+    """cache_reference.combine over the visited pairs of every depth concatenated
     (depth d's pairs at depth_start[d]:depth_start[d+1], each depth's in query, then key,
     order): bottom-up, a pair's total (its children's sum, plus its node's own records unless
     the children already weigh 0.05 and are not too small) is added to its parent pair, in

@@ -1,6 +1,6 @@
 """Compiled (numba) kernel of the ambient Hessian: Radiance 6's ambHessian over the sample grid.
 
-pyrad.render.ambient.sampling.hessian_and_gradient_numpy is the reference; this repeats its
+pyrad.render.ambient.sampling_reference.hessian_and_gradient is the reference; this repeats its
 arithmetic per hemisphere and triangle (comp_fftri, comp_hessian, comp_gradient, back_ambval)
 without the (g, ns, ns, 3, 3) temporaries the array version builds, which made it one of the
 largest stages of a cached ambient calculation. tests/test_ambient.py checks both agree.
