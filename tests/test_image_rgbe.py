@@ -199,44 +199,32 @@ def _run_heavy_colrs(rng, h, w):
     return colrs
 
 
-@pytest.fixture
-def reference_coder():
-    from pyrad.image import rgbe
-
-    def select(compiled: bool):
-        rgbe.use_jit(compiled)
-
-    yield select
-    rgbe.use_jit(True)
-
-
 @pytest.mark.parametrize("seed", range(6))
-def test_compiled_coder_matches_numpy_reference(reference_coder, seed):
+def test_compiled_coder_matches_numpy_reference(seed):
+    from pyrad.image import rgbe_reference
     from pyrad.image.rgbe import ScanlineDecoder
 
     rng = np.random.default_rng(seed)
     h, w = int(rng.integers(1, 12)), int(rng.choice([8, 9, 127, 128, 300, 1000]))
     colrs = _run_heavy_colrs(rng, h, w)
-    reference_coder(False)
-    expected = encode_scanlines(colrs)
-    assert np.array_equal(ScanlineDecoder(expected, 0, w, h, "r").read(h), colrs)
-    reference_coder(True)
+    expected = rgbe_reference.encode_scanlines(colrs)
+    assert np.array_equal(rgbe_reference.NumpyScanlineDecoder(expected, 0, w, h, "r").read(h),
+                          colrs)
     data = encode_scanlines(colrs)
     assert data == expected
     assert np.array_equal(ScanlineDecoder(data, 0, w, h, "c").read(h), colrs)
 
 
-def test_compiled_decoder_reads_old_style_like_reference(reference_coder):
+def test_compiled_decoder_reads_old_style_like_reference():
     from pyrad.image.rgbe import ScanlineDecoder
+    from pyrad.image.rgbe_reference import NumpyScanlineDecoder
 
     # flat scanlines of 10 with "1 1 1 n" repeats, two markers in a row (n << 8)
     pix = [[10, 20, 30, 130], [1, 1, 1, 3], [5, 6, 7, 128], [1, 1, 1, 5],
            [9, 9, 9, 140], [1, 1, 1, 9], [1, 1, 1, 0]]
     data = bytes(sum(pix, []))
-    results = []
-    for compiled in (False, True):
-        reference_coder(compiled)
-        results.append(ScanlineDecoder(data, 0, 10, 2, "o").read(2))
+    results = [decoder(data, 0, 10, 2, "o").read(2)
+               for decoder in (NumpyScanlineDecoder, ScanlineDecoder)]
     assert np.array_equal(results[0], results[1])
     assert results[1][0, 9].tolist() == [5, 6, 7, 128] and results[1][1, 0].tolist() == [9] * 3 + [140]
 
@@ -246,23 +234,22 @@ def test_compiled_decoder_reads_old_style_like_reference(reference_coder):
     (lambda d: d[:2] + b"\x00\x09" + d[4:], "length mismatch"),
     (lambda d: d[:4] + b"\xff\x01" + d[6:], "overruns"),
 ])
-def test_compiled_decoder_rejects_damage_like_reference(reference_coder, damage, message):
+def test_compiled_decoder_rejects_damage_like_reference(damage, message):
     from pyrad.image.rgbe import ScanlineDecoder
+    from pyrad.image.rgbe_reference import NumpyScanlineDecoder
 
     colrs = _run_heavy_colrs(np.random.default_rng(3), 3, 40)
     data = damage(encode_scanlines(colrs))
-    for compiled in (False, True):
-        reference_coder(compiled)
+    for decoder in (NumpyScanlineDecoder, ScanlineDecoder):
         with pytest.raises(PyradError, match=message):
-            ScanlineDecoder(data, 0, 40, 3, "bad").read(3)
+            decoder(data, 0, 40, 3, "bad").read(3)
 
 
-def test_compiled_decode_to_float_matches_numpy(reference_coder):
+def test_compiled_decode_to_float_matches_numpy():
     rng = np.random.default_rng(9)
     colrs = rng.integers(0, 256, (300, 300, 4)).astype(np.uint8)
     colrs[::7, :, 3] = 0
     colrs[1, :, 3] = 1  # denormal scale
-    reference_coder(True)
-    fast = rgbe_to_float(colrs)
-    reference_coder(False)
-    assert np.array_equal(fast, rgbe_to_float(colrs))
+    fast = rgbe_to_float(colrs)           # a large picture: compiled
+    # row by row, rgbe_to_float takes its numpy path (small arrays never load numba)
+    assert np.array_equal(fast, np.stack([rgbe_to_float(row) for row in colrs]))

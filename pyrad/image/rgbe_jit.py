@@ -6,7 +6,8 @@ the bytes directly, as Radiance's freadcolrs/fwritecolrs do, and release the GIL
 
 This module imports numba, which takes about half a second, so rgbe.py imports it only when a
 picture is first read or written; ``cache=True`` keeps the compiled code between runs. The
-pure-numpy functions in rgbe.py stay as the reference: tests check both give identical bytes.
+pure-numpy functions of rgbe_reference.py are the reference: tests check both give identical
+bytes.
 
 ``decode_scanlines`` returns one of the error codes below; rgbe.py turns them into messages.
 """
