@@ -10,11 +10,14 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent.parent / "pyrad"
 
-# A layer may import only the layers after it in this list (and itself). The API is the
-# commands' facade for Python (render() is rpict's rendering; rview previews through it).
-LAYERS = [("pyrad.cli", "pyrad.commands", "pyrad.api"), "pyrad.render.parallel",
-          ("pyrad.materials", "pyrad.patterns"), "pyrad.render", "pyrad.generators",
-          "pyrad.scene", "pyrad.cal", "pyrad.image"]
+# A layer may import only the layers after it in this list (and itself); a module belongs to
+# the layer naming its longest prefix. The API is the commands' facade for Python (render()
+# is rpict's rendering; rview previews through it). The generators make primitives (the
+# scene's core) and the scene reader runs them for `!` lines.
+LAYERS = [("pyrad.cli", "pyrad.commands", "pyrad.api"), ("pyrad.render.parallel",),
+          ("pyrad.materials", "pyrad.patterns"), ("pyrad.render",), ("pyrad.scene",),
+          ("pyrad.generators",), ("pyrad.scene.primitive", "pyrad.scene.reading",
+                                  "pyrad.scene.types"), ("pyrad.cal",), ("pyrad.image",)]
 
 
 def module_names() -> dict[str, Path]:
@@ -128,11 +131,9 @@ def test_the_cycle_finder_finds_cycles():
 
 
 def _layer(module: str) -> int | None:
-    for position, layer in enumerate(LAYERS):
-        names = layer if isinstance(layer, tuple) else (layer,)
-        if any(module == name or module.startswith(name + ".") for name in names):
-            return position
-    return None
+    matches = [(len(name), position) for position, layer in enumerate(LAYERS) for name in layer
+               if module == name or module.startswith(name + ".")]
+    return max(matches)[1] if matches else None
 
 
 def test_layers_import_downward_only():

@@ -185,6 +185,15 @@ class CalContext:
             return definition.is_function
         return name in library.BUILTINS
 
+    def arity(self, name: str) -> int:
+        """The number of parameters of function ``name`` (Radiance's fundefined()): a
+        library function's least number, 0 for a name not defined."""
+        definition = self._definitions.get(name)
+        if definition is not None:
+            return len(definition.params)
+        builtin = library.BUILTINS.get(name)
+        return builtin.min_args if builtin is not None else 0
+
     @property
     def files(self) -> list[str]:
         return list(self._files_loaded)

@@ -34,7 +34,7 @@ from pyrad.render.context import ShadingContext
 from pyrad.render.interaction import Shading
 from pyrad.scene.types import implements
 from pyrad.patterns.func import FunctionModifier
-from pyrad.patterns.picture import _arity, _blend
+from pyrad.patterns.picture import datavalue_step
 from pyrad.searchpath import find_file
 
 MAX_DIMENSIONS = 5           # Radiance's MAXDDIM
@@ -90,7 +90,7 @@ class DataArray:
         i, x = cells[level]
         low = self._corner(cells, level + 1, index + (i,))
         high = self._corner(cells, level + 1, index + (i + 1,))
-        return _blend(low, high, i, x)
+        return datavalue_step(low, high, i, x)
 
 
 def parse_data_file(text: str, name: str) -> DataArray:
@@ -187,7 +187,7 @@ class DataPattern(FunctionModifier):
                 raise self.error(f"undefined function {name}")
             try:
                 self.functions.append((self.cal.compile_function(name),
-                                       _arity(self.cal, name) >= 3))
+                                       self.cal.arity(name) >= 3))
             except SceneError as err:
                 raise self.error(str(err)) from None
 

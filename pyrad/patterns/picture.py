@@ -30,7 +30,6 @@ from pathlib import Path
 
 import numpy as np
 
-from pyrad.cal import library
 from pyrad.errors import PyradError, SceneError
 from pyrad.image import read_picture
 from pyrad.render.context import ShadingContext
@@ -67,31 +66,15 @@ class PictureData:
         return cls(pixels, height, width)
 
     def lookup(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Interpolated (N,3) values at picture coordinates (u, v) (finite inputs)."""
+        """Interpolated (N,3) values at picture coordinates (u, v) (finite inputs), compiled
+        (picture_kernels; its numpy reference is lookup_numpy in tests/test_patterns.py)."""
         from pyrad.patterns import picture_kernels
         return picture_kernels.lookup(self.pixels, float(self.height), float(self.width),
                                       np.ascontiguousarray(u, np.float64),
                                       np.ascontiguousarray(v, np.float64))
 
-    def lookup_numpy(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """lookup() in numpy: the reference the compiled kernel is tested against."""
-        rows, columns = self.pixels.shape[:2]
-        iy, y = _grid_position(v, self.height, rows)
-        ix, x = _grid_position(u, self.width, columns)
-        p = self.pixels
-        below = _blend(p[iy, ix], p[iy, ix + 1], ix, x)
-        above = _blend(p[iy + 1, ix], p[iy + 1, ix + 1], ix, x)
-        return _blend(below, above, iy, y)
 
-
-def _grid_position(coordinate: np.ndarray, extent: float, count: int):
-    """Cell index i (0..count-2, C's truncation then clamping) and position x in pixel units."""
-    x = coordinate / extent * (count - 1)
-    i = np.clip(np.trunc(x), 0, count - 2).astype(np.intp)
-    return i, x
-
-
-def _blend(y0: np.ndarray, y1: np.ndarray, i: np.ndarray, x: np.ndarray) -> np.ndarray:
+def datavalue_step(y0: np.ndarray, y1: np.ndarray, i: np.ndarray, x: np.ndarray) -> np.ndarray:
     """datavalue()'s step between neighbours y0 (at i) and y1 (at i+1), rows (N,3)."""
     i = i[:, None].astype(np.float64)
     x = x[:, None]
@@ -157,7 +140,7 @@ class ColorPict(FunctionModifier):
             compiled = self.cal.compile_function(name)
         except SceneError as err:
             raise self.error(str(err)) from None
-        return compiled, _arity(self.cal, name) >= 3
+        return compiled, self.cal.arity(name) >= 3
 
     def apply(self, ctx: ShadingContext, shading: Shading) -> None:
         if not len(shading):
@@ -177,13 +160,3 @@ class ColorPict(FunctionModifier):
         ok &= self.usable(*values)
         factor = np.where(ok[:, None], np.stack(values, axis=1), 1.0)
         shading.pcol = shading.pcol * factor
-
-
-def _arity(cal, name: str) -> int:
-    """The number of parameters of function ``name`` (Radiance's fundefined()). CalContext has
-    no public accessor for it, so this reads its definition table."""
-    definition = getattr(cal, "_definitions", {}).get(name)
-    if definition is not None:
-        return len(definition.params)
-    builtin = library.BUILTINS.get(name)
-    return builtin.min_args if builtin is not None else 0
