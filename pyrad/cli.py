@@ -32,6 +32,7 @@ COMMANDS: dict[str, str] = {
     "xform": "transform, rename and array scene primitives",
     "gensky": "generate a CIE sky description",
     "rview": "progressive preview of a scene (a PNG refreshed pass by pass; a window if any)",
+    "probemap": "redraw a light probe: mirror ball, angular map, latitude-longitude",
     "ximage": "show a picture (a window where there is a display, else a PNG)",
     "demo": "first run: a sunset light probe and the tutorial's IBL scene (README)",
     "shims": "write 'rpict', 'oconv', ... scripts into a directory (opt-in, for PATH)",

@@ -96,6 +96,9 @@ SUPPORTED = {
     "ximage": [("-e", ["-e", "+1", MISSING]), ("-e", ["-e", "auto", MISSING]),
                ("-g", ["-g", "2.2", MISSING]), ("--png", ["--png", "p.png", MISSING]),
                ("--window", ["--no-window", MISSING])],
+    "probemap": [("-i", ["-i", "ball", "-o", "latlong", MISSING]),
+                 ("-x", ["-x", "64", "-y", "32", MISSING]), ("-s", ["-s", "2", MISSING]),
+                 ("-vd", ["-vd", "1", "0", "0", "-vu", "0", "1", "0", MISSING])],
     # demo's values out of range stop it before it renders anything
     "demo": [("--size", ["--size", "0"]), ("--ab", ["--ab", "-1"]),
              ("--probe-size", ["--probe-size", "0"]), ("--dir", ["--dir", "d", "--size", "0"])],
