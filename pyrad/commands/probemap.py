@@ -37,9 +37,11 @@ ending in .exr reads or writes OpenEXR).
             pixel from how many input pixels the output pixel covers, so shrinking averages
   -vd dx dy dz, -vu ux uy uz
             how the input probe was captured: the camera's view direction and up (rpict's
-            -vd and -vu; default -vd 0 0 -1 -vu 0 1 0). A ball photographed looking along
-            -vd shows -vd at its centre; a latlong input has -vd at its centre. The output
-            is in the world of angmap.cal and latlong.cal (+z the probe's centre, +y up)
+            -vd and -vu; default -vd 0 0 -1 -vu 0 1 0). A ball or angular input shows the
+            direction opposite -vd (behind the camera) at its centre, a latlong input -vd
+            itself. The output is in the world of angmap.cal and latlong.cal (+z the
+            probe's centre, +y up): -vd 1 0 0 -vu 0 0 1 turns a ball shot looking along +x
+            with z up into it
 Pixels outside a ball's or angular map's circle are 0.
 
 Not supported (rejected with a message): none (a pyrad command, not a Radiance program).

@@ -9,10 +9,11 @@ ball      an orthographic picture of a mirror sphere filling the picture's inscr
           taken from +z (camera looking along -z, up +y). A point of the picture at (s, t) =
           (2u-1, 2v-1) is the sphere's normal n = (s, t, sqrt(1-s^2-t^2)); it reflects the view
           ray (0, 0, -1) into d = (2 n_z s, 2 n_z t, 2 n_z^2 - 1), so the angle from +z is
-          theta = 2 asin(r), r = |(s, t)|: +z at the centre, the horizon (theta 90 degrees) at
-          r = 0.707, -z all around the rim. Khoury 2009, appendix A (A.5, A.6, whose printed
-          form is garbled: A.6 is r = sin(theta/2) in these (s, t) units, or 0.5 sin(theta/2) in
-          u, v units; A.3's "cot" is atan2(y, x)).
+          theta = 2 asin(r), r = |(s, t)|: +z at the centre, the horizon (theta 90 degrees)
+          at r = 0.707 (+x at (u, v) = (0.854, 0.5), +y at (0.5, 0.854)), -z all around the
+          rim. Khoury 2009, appendix A (A.5, A.6, whose printed form is garbled: A.6 is
+          r = sin(theta/2) in these (s, t) units, or 0.5 sin(theta/2) in u, v units; A.3's
+          "cot" is atan2(y, x)).
 angular   Debevec's angular map, what angmap.cal reads: the same layout, but the distance from
           the centre is proportional to the angle, r = theta/pi (u = 0.5 + Dx*acos(Dz)/(2 pi d),
           d = |(Dx, Dy)|: angmap.cal's formula). +z at the centre (0.5, 0.5), +x at

@@ -3,9 +3,10 @@
 Pixels are areas: pixel (column i, row j from the top) of a picture H rows high covers
 u in [i/H, (i+1)/H] and v in [1-(j+1)/H, 1-j/H], its centre at ((i+0.5)/H, 1-(j+0.5)/H), as
 rpict's pixels do (a -vta or -vtl picture's pixel centres sit at (k+0.5)/n of the view).
-Each output pixel is the mean of k x k stratified samples over its area (k chosen from how
-many input pixels an output pixel spans, so shrinking a probe averages instead of aliasing),
-each sample interpolated bilinearly between the four input pixels around it. Samples outside
+Each output pixel is the mean of k x k stratified samples over its area, each interpolated
+bilinearly between the four input pixels around it; k is chosen pixel by pixel from how many
+input pixels the output pixel spans, so shrinking a probe averages instead of aliasing and
+only the pixels that need many samples pay for them. Samples outside
 the output mapping's picture area (the corners of a ball or angular map) are left out of the
 mean; a pixel with none inside is 0.
 """
@@ -18,7 +19,6 @@ from pyrad.probes.mappings import Mapping
 
 MAX_SUPERSAMPLING = 16          # samples per pixel side; 256 a pixel at most
 SAMPLES_PER_BLOCK = 1 << 19     # bounds the temporary arrays (about 100 MB) whatever the size
-FOOTPRINT_PERCENTILE = 99       # near a pole of the input a few pixels span many; ignore them
 
 
 def pixel_coordinates(columns, rows, height: int) -> tuple[np.ndarray, np.ndarray]:
@@ -80,8 +80,8 @@ def source_positions(target: Mapping, source: Mapping, frame: np.ndarray, u, v,
     return column, row, inside
 
 
-def supersampling_levels(source: Mapping, source_shape, target: Mapping, height: int,
-                         frame: np.ndarray, first: int, last: int, width: int) -> np.ndarray:
+def supersampling_levels(source: Mapping, source_shape, target: Mapping, width: int,
+                         height: int, frame: np.ndarray, first: int, last: int) -> np.ndarray:
     """Samples per pixel side for output rows first..last-1: how many input pixels each
     output pixel spans, measured along its four edges (its corners mapped into the input).
 
@@ -99,9 +99,8 @@ def supersampling_levels(source: Mapping, source_shape, target: Mapping, height:
         step_c = np.diff(column, axis=axis)
         if source.wraps:       # the short way round: columns 0 and W-1 are neighbours
             step_c = (step_c + source_shape[1] / 2) % source_shape[1] - source_shape[1] / 2
-        both_inside = np.diff(inside.astype(np.int8), axis=axis) == 0
-        both_inside &= np.delete(inside, 0, axis=axis)
         # a corner outside the target (a ball's or angular map's corner) maps nowhere real
+        both_inside = np.delete(inside, -1, axis=axis) & np.delete(inside, 0, axis=axis)
         return np.where(both_inside, np.hypot(step_c, np.diff(row, axis=axis)), 0.0)
 
     across = edge_lengths(1)       # (rows+1, width): top and bottom edges of each pixel
@@ -121,7 +120,8 @@ def remap(pixels: np.ndarray, source: Mapping, target: Mapping, width: int, heig
     source probe's (mappings.capture_frame); ``supersampling`` (samples per pixel side,
     the same for every pixel) is chosen pixel by pixel when None."""
     frame = np.eye(3) if frame is None else np.asarray(frame, np.float64)
-    pixels = np.nan_to_num(np.asarray(pixels, np.float64), nan=0.0, posinf=0.0, neginf=0.0)
+    # float32 as read: half the memory of a large probe; the weights are float64
+    pixels = np.nan_to_num(np.asarray(pixels, np.float32), nan=0.0, posinf=0.0, neginf=0.0)
     out = np.zeros((height, width, 3), np.float32)
     rows_per_block = max(1, SAMPLES_PER_BLOCK // (4 * width))
     for first in range(0, height, rows_per_block):
@@ -129,8 +129,8 @@ def remap(pixels: np.ndarray, source: Mapping, target: Mapping, width: int, heig
         if supersampling:
             levels = np.full((last - first, width), supersampling, np.int64)
         else:
-            levels = supersampling_levels(source, pixels.shape, target, height, frame,
-                                          first, last, width)
+            levels = supersampling_levels(source, pixels.shape, target, width, height, frame,
+                                          first, last)
         for k in np.unique(levels):
             block_rows, block_columns = np.nonzero(levels == k)
             pixels_per_chunk = max(1, SAMPLES_PER_BLOCK // (k * k))
