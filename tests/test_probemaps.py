@@ -238,6 +238,9 @@ def test_pixels_are_areas_centred_at_half_integers():
     # +x on a 64-pixel angular map: u = 0.75, v = 0.5, between rows 31 and 32 at column 47.5
     column, row = picture_position(*ANGULAR.from_direction(np.array([[1.0, 0, 0]])), 64)
     assert (float(column[0]), float(row[0])) == pytest.approx((47.5, 31.5))
+    # +x on a 64-pixel ball: r = sin(45 degrees), u = 0.5 + 0.5 r, column 64 u - 0.5 = 54.127
+    column, row = picture_position(*BALL.from_direction(np.array([[1.0, 0, 0]])), 64)
+    assert (float(column[0]), float(row[0])) == pytest.approx((31.5 + 32 * SIN45, 31.5))
     # +x on a 128 x 64 latlong: u = 1.5 at column 95.5; -z at the centre, column 63.5
     column, row = picture_position(*LATLONG.from_direction(np.array([[1.0, 0, 0], [0, 0, -1]])),
                                    64)
@@ -440,19 +443,20 @@ def test_radiance_sees_the_environment_through_angmap_and_latlong(radiance, work
     assert np.median(difference) < 0.005 and (difference > 0.1).mean() < 0.08  # measured 4.5%
 
 
-def test_pyrad_sees_the_environment_through_latlong(work, converted):
-    """pyrad's own rtrace reads latlong.cal and the latitude-longitude probe the same way."""
-    write_picture(work / "converted_latlong.hdr", converted["latlong"])
+@pytest.mark.parametrize("kind, cal", [("angular", "angmap.cal"), ("latlong", "latlong.cal")])
+def test_pyrad_sees_the_environment_through_the_cal_files(work, converted, kind, cal):
+    """pyrad's own oconv and rtrace read the converted probes through colorpict alike."""
+    write_picture(work / f"pyrad_{kind}.hdr", converted[kind])
     directions, colours = glow_test_directions()
 
     def pyrad_rtrace(name, rays):
         octree = run_pyrad("oconv", f"{name}.rad", cwd=work, check=True).stdout
-        (work / f"{name}_pyrad.oct").write_bytes(octree)
-        return run_pyrad("rtrace", "-h", "-ov", "-w", f"{name}_pyrad.oct", input=rays,
+        (work / f"{name}.oct").write_bytes(octree)
+        return run_pyrad("rtrace", "-h", "-ov", "-w", f"{name}.oct", input=rays,
                          cwd=work, check=True).stdout
 
-    values = trace_environment(pyrad_rtrace, work, "converted_latlong.hdr", "latlong.cal",
-                               directions, "lit_latlong_pyrad")
+    values = trace_environment(pyrad_rtrace, work, f"pyrad_{kind}.hdr", cal, directions,
+                               f"pyrad_lit_{kind}")
     assert np.abs(values - colours).max() < 0.02
 
 
