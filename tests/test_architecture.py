@@ -15,7 +15,8 @@ PACKAGE = Path(__file__).resolve().parent.parent / "pyrad"
 # is rpict's rendering; rview previews through it). The generators make primitives (the
 # scene's core) and the scene reader runs them for `!` lines.
 LAYERS = [("pyrad.cli", "pyrad.commands", "pyrad.api"), ("pyrad.render.parallel",),
-          ("pyrad.materials", "pyrad.patterns"), ("pyrad.render",), ("pyrad.scene",),
+          ("pyrad.materials", "pyrad.patterns"), ("pyrad.render",), ("pyrad.probes",),
+          ("pyrad.scene",),
           ("pyrad.generators",), ("pyrad.scene.primitive", "pyrad.scene.reading",
                                   "pyrad.scene.types"), ("pyrad.cal",), ("pyrad.image",)]
 
