@@ -61,12 +61,15 @@ def run_command(command: str, argv: list[str]) -> int:
         print(f"pyrad: unknown command '{command}' (pyrad --help lists them)", file=sys.stderr)
         return 2
     module = importlib.import_module(_module_name(command))
-    if any(word in ("-help", "--help") for word in argv):
-        print(module.HELP.rstrip())
-        return 0
     try:
+        if any(word in ("-help", "--help") for word in argv):
+            print(module.HELP.rstrip())
+            sys.stdout.flush()
+            return 0
         with _quiet_floating_point():
-            return int(module.main(argv) or 0)
+            status = int(module.main(argv) or 0)
+        sys.stdout.flush()      # inside the guard: a closed pipe shows here, not at exit
+        return status
     except PyradError as exc:
         print(f"pyrad {command}: error: {exc}", file=sys.stderr)
         return exc.exit_status
@@ -99,7 +102,11 @@ def _silence_stdout() -> None:
 def main(argv: list[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     if not args or args[0] in ("-h", "-help", "--help"):
-        _print_overview()
+        try:
+            _print_overview()
+            sys.stdout.flush()
+        except BrokenPipeError:
+            _silence_stdout()
         return 0 if args else 2
     status = run_command(args[0], args[1:])
     if argv is None:

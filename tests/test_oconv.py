@@ -192,9 +192,13 @@ def test_load_rejects_foreign_stale_and_truncated(tmp_path):
     save(_sample_scene(), good)
     data = good.read_bytes()
     old = tmp_path / "old.oct"
-    old.write_bytes(data.replace(b"FORMAT_VERSION=1", b"FORMAT_VERSION=0", 1))
+    old.write_bytes(data.replace(b"FORMAT_VERSION=2", b"FORMAT_VERSION=1", 1))
     with pytest.raises(PyradError, match="older pyrad .* run pyrad oconv on it again"):
         load(old)
+    first_format = tmp_path / "first.oct"        # format 1 had no Radiance header
+    first_format.write_bytes(b"#?PYRAD_SCENE\nFORMAT_VERSION=1 META_BYTES=2\n{}")
+    with pytest.raises(PyradError, match="older pyrad .* run pyrad oconv on it again"):
+        load(first_format)
     short = tmp_path / "short.oct"
     short.write_bytes(data[:-40])
     with pytest.raises(PyradError, match="truncated"):

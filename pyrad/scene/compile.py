@@ -85,6 +85,7 @@ class _Builder:
     sources: list = field(default_factory=list)
     volumes: list = field(default_factory=list)
     warnings: _Warnings = field(default_factory=_Warnings)
+    polygon_bounds: tuple | None = None     # float64 (min, max) of the polygon vertices
 
     def __post_init__(self) -> None:
         self.file_index = {name: i for i, name in enumerate(self.files)}
@@ -430,6 +431,10 @@ def _triangles(b: _Builder, first_surface: int) -> dict[str, np.ndarray]:
         raise SceneError("scene has more than 2**31 polygon vertices (embree's index limit)")
     if not vertices:
         return {}
+    # the exact (float64) extent, before the vertices are stored as float32: the scene's cube
+    # is oconv's, computed from the scene file's numbers
+    b.polygon_bounds = (np.min([v.min(axis=0) for v in vertices], axis=0),
+                        np.max([v.max(axis=0) for v in vertices], axis=0))
     return {"vertices": np.concatenate(vertices).astype(np.float32),
             "triangles": np.concatenate(triangles).astype(np.int32),
             "triangle_surface": np.concatenate(tri_surface).astype(np.int32),
@@ -466,15 +471,19 @@ def _assemble(b: _Builder, first_surface: int, info: dict) -> Scene:
     arrays.update(_columns(b.sources, ["source_direction", "source_angle", "source_surface"]))
     scene = Scene(arrays=arrays, modifiers=b.modifiers, volumes=b.volumes, files=b.files,
                   info=info)
-    scene.bounds = scene_bounds(scene)
+    scene.bounds = scene_bounds(scene, b.polygon_bounds)
     return scene
 
 
-def scene_bounds(scene: Scene) -> tuple[list[float], list[float]] | None:
-    """Axis-aligned (min, max) of every surface except distant sources."""
+def scene_bounds(scene: Scene, polygon_bounds=None) -> tuple[list[float], list[float]] | None:
+    """Axis-aligned (min, max) of every surface except distant sources; ``polygon_bounds``
+    is the polygons' exact extent when known (scene.vertices are float32)."""
     lows, highs = [], []
     v = scene.vertices
-    if len(v):
+    if polygon_bounds is not None:
+        lows.append(polygon_bounds[0])
+        highs.append(polygon_bounds[1])
+    elif len(v):
         lows.append(v.min(axis=0))
         highs.append(v.max(axis=0))
     if len(scene.sphere_radius):
@@ -512,7 +521,9 @@ def _append(base: Scene, new: Scene) -> Scene:
         arrays["surface_names"] = names_base.copy()
     scene = Scene(arrays=arrays, modifiers=new.modifiers, volumes=base.volumes + new.volumes,
                   files=new.files, info=new.info)
-    scene.bounds = scene_bounds(scene)
+    known = [bounds for bounds in (base.bounds, new.bounds) if bounds is not None]
+    scene.bounds = None if not known else (np.min([lo for lo, _ in known], axis=0).tolist(),
+                                           np.max([hi for _, hi in known], axis=0).tolist())
     return scene
 
 

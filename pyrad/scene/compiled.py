@@ -34,9 +34,13 @@ modifiers: a list of ModifierRecord (materials, patterns, textures, mixtures), i
     file found on the search path; ``strings`` keeps every string as given.
 volumes: instance and mesh primitives, as dicts (type, name, modifier, path, transform, surface).
 
-File layout (FORMAT_VERSION): line 1 is MAGIC, line 2 ``FORMAT_VERSION=<n> META_BYTES=<m>``,
-then m bytes of JSON metadata (array directory, modifiers, volumes, files, bounds), padding to
-a 64-byte boundary, then the raw little-endian arrays at the offsets the directory gives.
+File layout (FORMAT_VERSION): a Radiance information header, as oconv writes for an octree
+(``#?RADIANCE``, the oconv command line, ``FORMAT=pyrad_scene``, an empty line), so Radiance's
+and pyrad's getinfo print it; then, as after an octree's header, two bytes starting with 1 and
+the bounding cube as four NUL-ended numbers (Radiance's oconv cube, which ``getinfo -d``
+prints); then the line ``PYRAD_SCENE FORMAT_VERSION=<n> META_BYTES=<m>``, m bytes of JSON
+metadata (array directory, modifiers, volumes, files, bounds), padding to a 64-byte boundary,
+then the raw little-endian arrays at the offsets the directory gives.
 ``load`` memory-maps the arrays, so opening even a large scene costs one small read.
 """
 
@@ -52,8 +56,12 @@ import numpy as np
 
 from pyrad.errors import PyradError
 
-MAGIC = b"#?PYRAD_SCENE\n"
-FORMAT_VERSION = 1
+MAGIC = b"#?RADIANCE\n"
+FORMAT_LINE = b"FORMAT=pyrad_scene\n"
+SCENE_LINE = b"PYRAD_SCENE "
+OLD_MAGIC = b"#?PYRAD_SCENE\n"      # format 1, before the Radiance header
+FORMAT_VERSION = 2
+OMARGIN = 1e-5                      # oconv's margin around the scene's cube (10*FTINY)
 _ALIGN = 64
 
 SURFACE_TYPES = ("polygon", "sphere", "bubble", "cone", "cup", "cylinder", "tube", "ring",
@@ -184,7 +192,8 @@ def write_scene(scene: Scene, stream: BinaryIO) -> None:
     """Write ``scene`` to a binary stream (a file or standard output: no seeking needed)."""
     meta, chunks = _metadata(scene)
     meta_bytes = json.dumps(meta, separators=(",", ":")).encode()
-    head = MAGIC + f"FORMAT_VERSION={FORMAT_VERSION} META_BYTES={len(meta_bytes)}\n".encode()
+    head = _information_header(scene) + b"\x01\x00" + _cube_strings(scene.bounds)
+    head += SCENE_LINE + f"FORMAT_VERSION={FORMAT_VERSION} META_BYTES={len(meta_bytes)}\n".encode()
     head += meta_bytes
     data_start = -(-len(head) // _ALIGN) * _ALIGN
     stream.write(head + b"\0" * (data_start - len(head)))
@@ -203,23 +212,51 @@ def save(scene: Scene, path: str | os.PathLike) -> None:
         write_scene(scene, stream)
 
 
-def _reject_foreign(head: bytes, source: str) -> None:
-    if head.startswith(b"#?RADIANCE"):
-        if b"Radiance_octree" in head:
+def _information_header(scene: Scene) -> bytes:
+    """The header Radiance's oconv writes, with pyrad's format name."""
+    command = " ".join(str(scene.info.get("command", "oconv")).splitlines())
+    return MAGIC + command.encode("utf-8", "replace") + b"\n" + FORMAT_LINE + b"\n"
+
+
+def _cube_strings(bounds) -> bytes:
+    """oconv's bounding cube (the bounding box with OMARGIN, its largest side, centred) as
+    writeoct writes it: "%.12g" numbers, each ended by a NUL; zeros for an empty scene."""
+    origin, size = [0.0, 0.0, 0.0], 0.0
+    if bounds is not None:
+        low = [v - OMARGIN for v in bounds[0]]
+        high = [v + OMARGIN for v in bounds[1]]
+        size = max(h - lo for lo, h in zip(low, high))
+        origin = [(h + lo - size) * 0.5 for lo, h in zip(low, high)]
+    return b"".join(b"%.12g\0" % v for v in (*origin, size))
+
+
+def _reject_foreign(head: bytes, header_end: int, source: str) -> None:
+    if head.startswith(OLD_MAGIC):
+        raise PyradError(f"{source}: compiled by an older pyrad (scene format 1, this pyrad "
+                         f"reads {FORMAT_VERSION}); run pyrad oconv on it again")
+    if head.startswith(MAGIC) and header_end >= 0:
+        header = head[:header_end + 1]
+        if b"\n" + FORMAT_LINE in header:
+            return
+        if b"FORMAT=Radiance_octree" in header:
             raise PyradError(f"{source}: this is a Radiance octree; make it with pyrad oconv")
         raise PyradError(f"{source}: this is a Radiance file (a picture?), not a compiled "
                          f"scene; make one with pyrad oconv")
-    if not head.startswith(MAGIC):
-        raise PyradError(f"{source}: not a compiled scene (make one with pyrad oconv)")
+    raise PyradError(f"{source}: not a compiled scene (make one with pyrad oconv)")
 
 
-def _parse_header(head: bytes, source: str) -> tuple[int, int]:
-    """(metadata start, metadata length) from the first bytes of a compiled scene."""
-    _reject_foreign(head, source)
-    line_end = head.find(b"\n", len(MAGIC))
+def _parse_header(buffer, source: str) -> tuple[int, int]:
+    """(metadata start, metadata length) from a compiled scene's bytes."""
+    header_end = buffer.find(b"\n\n")
+    head = bytes(buffer[:header_end + 2] if header_end >= 0 else buffer[:256])
+    _reject_foreign(head, header_end, source)
+    start = buffer.find(SCENE_LINE, header_end + 2)
+    line_end = buffer.find(b"\n", start)
     try:
+        if start < 0 or line_end < 0:
+            raise ValueError
         fields = dict(word.split("=", 1) for word in
-                      head[len(MAGIC):line_end].decode("ascii").split())
+                      bytes(buffer[start + len(SCENE_LINE):line_end]).decode("ascii").split())
         version, meta_len = int(fields["FORMAT_VERSION"]), int(fields["META_BYTES"])
     except (ValueError, KeyError, UnicodeDecodeError):
         raise PyradError(f"{source}: damaged compiled scene header") from None
@@ -234,8 +271,7 @@ def _parse_header(head: bytes, source: str) -> tuple[int, int]:
 
 def scene_from_buffer(buffer, source: str = "scene") -> Scene:
     """A Scene viewing ``buffer`` (bytes or an mmap) without copying its arrays."""
-    head = bytes(buffer[:256])
-    meta_start, meta_len = _parse_header(head, source)
+    meta_start, meta_len = _parse_header(buffer, source)
     try:
         meta = json.loads(bytes(buffer[meta_start:meta_start + meta_len]))
     except (ValueError, UnicodeDecodeError):
@@ -279,9 +315,11 @@ def load(path: str | os.PathLike) -> Scene:
 def is_compiled_scene(path: str | os.PathLike) -> bool:
     try:
         with open(path, "rb") as f:
-            return f.read(len(MAGIC)) == MAGIC
+            head = f.read(1 << 16)
     except OSError:
         return False
+    end = head.find(b"\n\n")
+    return head.startswith(MAGIC) and end >= 0 and b"\n" + FORMAT_LINE in head[:end + 1]
 
 
 __all__ = ["Scene", "ModifierRecord", "MAGIC", "FORMAT_VERSION", "SURFACE_TYPES",
