@@ -43,11 +43,11 @@ render options ([+-] booleans toggle without a sign):
   -ae mod       exclude surfaces with modifier mod from the ambient calculation;
                 -aE file reads the modifiers from file
   -ai mod       include only surfaces with modifier mod; -aI file reads them from file
-  -me/-ma/-mg/-ms  participating medium: only the zero medium (the default) is accepted
+  -ma r g b, -mg gecc, -ms dist  medium albedo, eccentricity, sampling distance: accepted,
+                without a medium (-me 0 0 0, no mist) they change nothing
 """
 
 RENDER_NOT_SUPPORTED = """\
 -f source (.cal file), -e name=expr (.cal definitions), -cs N (spectral sampling),
--cw nmA nmB (wavelength range), -me r g b, -ma r g b, -mg gecc, -ms dist (a participating
-medium), -ap file (photon maps), -am frac, -ac pagesize, -aC cachesize (photon caches),
+-cw nmA nmB (wavelength range), -me r g b (a participating medium, when non-zero), -ap file (photon maps), -am frac, -ac pagesize, -aC cachesize (photon caches),
 -features (list features), $EVAR (options from an environment variable)"""

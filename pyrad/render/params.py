@@ -6,8 +6,9 @@ Radiance's getrenderopt() (src/rt/renderopts.c) reads the options common to its 
 ``rtrace -defaults`` print in Radiance 6).
 
 ``-sj`` is accepted as the old name of ``-ss`` (Radiance 3's tutorial command lines use it).
-Options for features pyrad does not have (participating media -me/-ma/-mg/-ms with non-zero
-values, photon maps -ap/-am/-ac/-aC, spectral sampling -cs/-cw, .cal definitions -f source and
+Options for features pyrad does not have (a participating medium, -me with non-zero
+values; -ma, -mg and -ms change nothing without one and are accepted, as rad writes -ms into
+every rpict command it makes; photon maps -ap/-am/-ac/-aC, spectral sampling -cs/-cw, .cal definitions -f source and
 -e expr) are rejected with a message naming them rather than ignored.
 """
 
@@ -81,9 +82,13 @@ class RenderParams:
 
     def check(self) -> None:
         """Reject settings for features pyrad does not implement (never ignore them)."""
-        if any(self.mist_extinction) or any(self.mist_albedo) or self.mist_eccentricity \
-                or self.mist_sampling:
-            raise UsageError("participating media (-me -ma -mg -ms) are not supported yet")
+        # Only an extinction makes a medium: Radiance's rayparticipate() returns at once
+        # without one, and albedo, eccentricity and sampling distance act only through it
+        # (mist, the other way to one, is refused by oconv).
+        if any(self.mist_extinction):
+            words = " ".join(f"{v:g}" for v in self.mist_extinction)
+            raise UsageError(f"-me {words}: a participating medium is not supported yet (-ma, "
+                             f"-mg and -ms are accepted: without one they change nothing)")
         if self.max_depth <= 0 and self.min_weight <= 0:
             raise UsageError("zero ray weight in Russian roulette (-lr <= 0 needs -lw > 0)")
 
