@@ -20,7 +20,9 @@ usage: pyrad oconv [-i scene.oct | -b xmin ymin zmin size] [-n objlim] [-r maxre
                    [--allow-commands] [-] [files ...] > scene.oct
 
 Read Radiance scene files (and '!command' lines in them) and write a compiled scene to standard
-output. A lone '-' reads the scene from standard input (and, as in oconv, ends the options).
+output. A lone '-' reads the scene from standard input (and, as in oconv, ends the options); an
+argument starting with '!' is a command whose output is read as a scene file
+('!xform -m gold vase.rad'), run as '!' lines are (pyrad generators in-process).
 
   -i scene.oct     start from an existing pyrad compiled scene and add the files to it
   -b x y z size    the scene must fit in this cube (else an error, as in oconv); with -i,

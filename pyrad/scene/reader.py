@@ -279,14 +279,29 @@ def read_scene_file(path: str | Path, *, allow_commands: bool = False) -> list[P
     return read_scene_text(_decode(data), str(path), allow_commands=allow_commands)
 
 
+def read_command_output(argument: str, *, allow_commands: bool = False) -> list[Primitive]:
+    """The primitives of a '!command' file argument (oconv's, Radiance's readobj): run like an
+    inline '!' line, pyrad generators in-process; the primitives' file is the argument, as
+    Radiance names it in messages."""
+    from pyrad.scene.inline import run_inline_command
+
+    primitives = run_inline_command(argument[1:], None, None, allow_commands=allow_commands)
+    for prim in primitives:
+        prim.file = argument
+    return primitives
+
+
 def read_scene_files(paths: Iterable[str | Path], *,
                      allow_commands: bool = False) -> list[Primitive]:
-    """Read several scene files in order; '-' is standard input."""
+    """Read several scene files in order; '-' is standard input, and a name starting with
+    '!' is a command whose output is the scene (as Radiance's readobj opens it)."""
     primitives: list[Primitive] = []
     for path in paths:
         if str(path) == "-":
             text = _decode(sys.stdin.buffer.read())
             primitives.extend(read_scene_text(text, "<stdin>", allow_commands=allow_commands))
+        elif str(path).startswith("!"):
+            primitives.extend(read_command_output(str(path), allow_commands=allow_commands))
         else:
             primitives.extend(read_scene_file(path, allow_commands=allow_commands))
     return primitives
