@@ -123,3 +123,47 @@ def test_array_names_and_positions():
     out = generate("-a 3 -t 2 0 0 -a 2 -t 0 5 0".split(), ball)
     assert [p.name for p in out] == ["a0.0.s", "a0.1.s", "a1.0.s", "a1.1.s", "a2.0.s", "a2.1.s"]
     assert [p.reals[:2] for p in out] == [(0, 0), (0, 5), (2, 0), (2, 5), (4, 0), (4, 5)]
+
+
+QUOTED = """# two cars, as test/renders' porsches.rad names them
+void plastic "red paint" 0 0 5 .7 .1 .1 0 0
+# the body
+"red paint" sphere 'porsche body' 0 0 4 0 0 0 1
+void plastic 'say "hi"' 0 0 5 .5 .5 .5 0 0
+'say "hi"' ring "the ring" 0 0 8 0 0 2 0 0 1 0 1
+void plastic plain 0 0 5 .5 .5 .5 0 0
+inherit alias "plain copy" plain
+# end
+"""
+
+
+def _comments(text: bytes) -> list[str]:
+    """The comment lines, with xform's own '# xform ...' lines (one a copy, naming the program
+    as it was called) reduced to their options."""
+    lines = [line for line in text.decode().splitlines() if line.startswith("#")]
+    return [line.split("xform", 1)[1] if "xform -" in line else line for line in lines]
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("args", ["-t 1 0 0", "-n car -a 2 -t 1 0 0", "-c -s 2"])
+def test_xform_quotes_names_and_keeps_comments_as_radiance(radiance, tmp_path, args):
+    """Names with blanks or quotes are written quoted (Radiance's fputword), so the output
+    reads back, and every comment is copied for every copy, where it was."""
+    (tmp_path / "cars.rad").write_text(QUOTED)
+    expected = radiance.run("xform", *args.split(), "cars.rad", cwd=tmp_path).stdout
+    got = run_pyrad("xform", *args.split(), "cars.rad", cwd=tmp_path, check=True).stdout
+    assert_same_primitives(got, expected)
+    assert _comments(got) == _comments(expected)
+    assert len(_comments(got)) >= 3
+    (tmp_path / "out.rad").write_bytes(got)
+    radiance.run("oconv", "out.rad", cwd=tmp_path)         # Radiance reads it back
+    run_pyrad("oconv", "out.rad", cwd=tmp_path, check=True)
+
+
+def test_xform_quotes_an_alias_target_with_blanks(tmp_path):
+    """Radiance's xform writes an alias's target unquoted ('red paint' reads back as two
+    words); pyrad quotes it like every other word, so its output reads back."""
+    (tmp_path / "a.rad").write_text(QUOTED + 'inherit alias "red copy" "red paint"\n')
+    got = run_pyrad("xform", "-t", "1", "0", "0", "a.rad", cwd=tmp_path, check=True).stdout
+    assert b'inherit alias "red copy" "red paint"' in got
+    run_pyrad("oconv", "-", input=got, cwd=tmp_path, check=True)

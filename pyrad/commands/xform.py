@@ -36,11 +36,14 @@ def _split_allow(argv: Sequence[str]) -> tuple[list[str], bool]:
 
 
 class _Inputs:
-    """Reads each input once (xform reads a file again for every copy; we reuse it)."""
+    """Reads each input once (xform reads a file again for every copy; we reuse it).
+    With ``comments`` the files' comments stay in place among the primitives."""
 
-    def __init__(self, allow_commands: bool, given: list[Primitive] | None):
+    def __init__(self, allow_commands: bool, given: list[Primitive] | None,
+                 comments: bool = False):
         self.allow = allow_commands
         self.given = given
+        self.comments = comments
         self.cache: dict[str, list[Primitive]] = {}
         self.stdin_cache: str | None = None
 
@@ -56,12 +59,14 @@ class _Inputs:
                 return self.given
             if "<stdin>" not in self.cache:
                 self.cache["<stdin>"] = read_scene_text(self.stdin_text(), "<stdin>",
-                                                        allow_commands=self.allow)
+                                                        allow_commands=self.allow,
+                                                        comments=self.comments)
             return self.cache["<stdin>"]
         prims: list[Primitive] = []
         for name in job.files:
             if name not in self.cache:
-                self.cache[name] = read_scene_file(_locate(name), allow_commands=self.allow)
+                self.cache[name] = read_scene_file(_locate(name), allow_commands=self.allow,
+                                                   comments=self.comments)
             prims.extend(self.cache[name])
         return prims
 
@@ -91,7 +96,7 @@ def generate(argv: list[str], input: list[Primitive] | None = None, *,
 
 def main(argv: list[str]) -> int:
     words, allow = _split_allow(argv)
-    inputs = _Inputs(allow, None)
+    inputs = _Inputs(allow, None, comments=True)
     jobs = plan(words, "xform", inputs.stdin_text)
     write = sys.stdout.write
     for job in jobs:
@@ -101,15 +106,40 @@ def main(argv: list[str]) -> int:
         if not job.expand:
             _write_unexpanded(job, inputs)
             continue
-        copies = transform_primitives(job, inputs.primitives(job))
+        primitives, comments = _split_comments(inputs.primitives(job))
+        copies = transform_primitives(job, primitives)
         for header, copy in zip(copy_headers(job), copies):
             write(f"# {header}\n")
-            write("".join(map(format_primitive, copy)))
+            _write_with_comments(copy, comments, write)
     return 0
+
+
+def _split_comments(items: list) -> tuple[list[Primitive], list[tuple[int, str]]]:
+    """The primitives, and each comment with the number of primitives before it."""
+    from pyrad.scene.reader import Comment
+    primitives, comments = [], []
+    for item in items:
+        if isinstance(item, Comment):
+            comments.append((len(primitives), item.text))
+        else:
+            primitives.append(item)
+    return primitives, comments
+
+
+def _write_with_comments(copy: list[Primitive], comments: list[tuple[int, str]], write) -> None:
+    """One copy's primitives with the input's comments where they were: Radiance's xform
+    copies each comment line as it reads it, for every copy."""
+    done = 0
+    for position, text in comments:
+        write("".join(map(format_primitive, copy[done:position])))
+        write(text + "\n")
+        done = position
+    write("".join(map(format_primitive, copy[done:])))
 
 
 def _write_unexpanded(job: Job, inputs: _Inputs) -> None:
     """-c: !command lines pass through, piped into xform -e with this copy's transform."""
+    from pyrad.scene.reader import Comment
     if not job.files:
         chunks = _read_keeping_commands(inputs.stdin_text(), "<stdin>")
     else:
@@ -123,7 +153,9 @@ def _write_unexpanded(job: Job, inputs: _Inputs) -> None:
         words = header.split(" ")
         tail = ["xform", "-e", *(w for w in words[1:] if w != "-c")]
         for chunk in chunks:
-            if isinstance(chunk, str):
+            if isinstance(chunk, Comment):
+                sys.stdout.write(chunk.text + "\n")
+            elif isinstance(chunk, str):
                 piped = f" | {' '.join(tail)}" if len(words) > 1 else ""
                 sys.stdout.write(f"\n{chunk}{piped}\n")
             else:
@@ -142,16 +174,16 @@ def _single_copy(job: Job, k: int) -> Job:
 
 
 def _read_keeping_commands(text: str, filename: str) -> list:
-    """Primitive runs and '!command' lines, in order (commands kept as text)."""
-    from pyrad.scene.reader import CommandLine, iter_scene_items
+    """Primitive runs, '!command' lines and comments, in order (commands kept as text)."""
+    from pyrad.scene.reader import CommandLine, Comment, iter_scene_items
     chunks: list = []
     run: list[Primitive] = []
-    for item in iter_scene_items(text, filename):
-        if isinstance(item, CommandLine):
+    for item in iter_scene_items(text, filename, comments=True):
+        if isinstance(item, (CommandLine, Comment)):
             if run:
                 chunks.append(run)
                 run = []
-            chunks.append("!" + item.text)
+            chunks.append(item if isinstance(item, Comment) else "!" + item.text)
         else:
             run.append(item)
     if run:

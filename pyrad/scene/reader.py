@@ -224,8 +224,18 @@ class CommandLine:
     line: int
 
 
-def iter_scene_items(text: str, filename: str = "<stdin>") -> Iterator[Primitive | CommandLine]:
-    """The primitives and ``!`` command lines of .rad text, in order, commands not run.
+@dataclass(frozen=True)
+class Comment:
+    """A ``#`` comment of a scene file, from the '#' to the end of its line (no newline)."""
+
+    text: str
+    line: int
+
+
+def iter_scene_items(text: str, filename: str = "<stdin>", *, comments: bool = False
+                     ) -> Iterator[Primitive | CommandLine | Comment]:
+    """The primitives and ``!`` command lines of .rad text, in order, commands not run; with
+    ``comments`` the comments too (xform echoes them, as Radiance's does).
 
     Typographic characters (curly quotes, dashes, no-break spaces) are first mapped to ASCII with
     one warning. Errors are SceneErrors naming ``filename`` and the line."""
@@ -236,6 +246,8 @@ def iter_scene_items(text: str, filename: str = "<stdin>") -> Iterator[Primitive
         first = text[sc.pos]
         if first == "#":
             newline = text.find("\n", sc.pos)
+            if comments:
+                yield Comment(text[sc.pos:end if newline < 0 else newline], sc.line_at(sc.pos))
             sc.pos = end if newline < 0 else newline + 1
         elif first == "!":
             m = _COMMAND.match(text, sc.pos)
@@ -246,13 +258,14 @@ def iter_scene_items(text: str, filename: str = "<stdin>") -> Iterator[Primitive
             yield _read_primitive(sc)
 
 
-def read_scene_text(text: str, filename: str = "<stdin>", *,
-                    allow_commands: bool = False) -> list[Primitive]:
-    """Parse .rad text into primitives, expanding inline ``!`` commands (see iter_scene_items)."""
+def read_scene_text(text: str, filename: str = "<stdin>", *, allow_commands: bool = False,
+                    comments: bool = False) -> list[Primitive]:
+    """Parse .rad text into primitives, expanding inline ``!`` commands (see iter_scene_items);
+    with ``comments`` the file's Comment items stay in the list, in place."""
     from pyrad.scene.inline import run_inline_command  # inline.py reads command output with us
 
     primitives: list[Primitive] = []
-    for item in iter_scene_items(text, filename):
+    for item in iter_scene_items(text, filename, comments=comments):
         if isinstance(item, CommandLine):
             primitives.extend(run_inline_command(item.text, filename, item.line,
                                                  allow_commands=allow_commands))
@@ -269,14 +282,16 @@ def _decode(data: bytes) -> str:
         return data.decode("latin-1")
 
 
-def read_scene_file(path: str | Path, *, allow_commands: bool = False) -> list[Primitive]:
+def read_scene_file(path: str | Path, *, allow_commands: bool = False,
+                    comments: bool = False) -> list[Primitive]:
     """Read one .rad file (no search path: named files are opened as given, like oconv)."""
     try:
         data = Path(path).read_bytes()
     except OSError as exc:
         reason = exc.strerror or str(exc)
         raise SceneError(f"cannot open scene file ({reason})", str(path)) from None
-    return read_scene_text(_decode(data), str(path), allow_commands=allow_commands)
+    return read_scene_text(_decode(data), str(path), allow_commands=allow_commands,
+                           comments=comments)
 
 
 def read_command_output(argument: str, *, allow_commands: bool = False) -> list[Primitive]:

@@ -12,11 +12,22 @@ from pyrad.scene.primitive import Primitive
 
 
 def _quote(word: str) -> str:
-    if word and not any(c.isspace() or c in "\"'" for c in word):
-        return word
-    if '"' not in word:
-        return f'"{word}"'
-    return f"'{word}'"
+    """A word as Radiance's fputword() writes it: quoted when it holds white space, or a quote
+    character after its first and before its last one (then in the other kind of quote).
+    An empty word is written "" so it reads back (fputword would write nothing)."""
+    if not word:
+        return '""'
+    spaced = False
+    quote = ""
+    for i, c in enumerate(word):
+        if c.isspace():
+            spaced = True
+        elif 0 < i < len(word) - 1 and c in "\"'":
+            quote = "'" if c == '"' else '"'
+    if spaced or quote:
+        quote = quote or '"'
+        return f"{quote}{word}{quote}"
+    return word
 
 
 def format_real(value: float) -> str:
@@ -25,10 +36,11 @@ def format_real(value: float) -> str:
 
 def format_primitive(prim: Primitive) -> str:
     """One primitive as .rad text (ending in a newline)."""
+    head = f"\n{_quote(prim.modifier)} {prim.type} {_quote(prim.name)}"
     if prim.type == "alias":
-        target = f" {prim.strings[0]}" if prim.strings else ""
-        return f"\n{prim.modifier} alias {prim.name}{target}\n"
-    lines = [f"\n{prim.modifier} {prim.type} {prim.name}"]
+        target = f" {_quote(prim.strings[0])}" if prim.strings else ""
+        return f"{head}{target}\n"
+    lines = [head]
     lines.append(" ".join([str(len(prim.strings)), *map(_quote, prim.strings)]))
     lines.append(" ".join([str(len(prim.ints)), *map(str, prim.ints)]))
     reals = [format_real(v) for v in prim.reals]
