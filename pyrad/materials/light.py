@@ -7,8 +7,12 @@ except where Radiance avoids counting a source twice:
   samples, unless it is a glow seen from beyond its radius (badcomponent, distglow);
 * with -dv- sources are invisible except to shadow rays and distant glows (srcignore);
 * surfaces are one-sided: the back gives nothing.
-illum surfaces act as sources only for shadow rays aimed at them; every other ray sees the
-alternate material named by their string argument, or passes through.
+illum surfaces act as sources only for shadow rays aimed at them. Ambient and specular rays
+reaching an illum's front get nothing (badcomponent: its light came in as a source), as do
+shadow rays aimed at another illum or glow (illumblock: no relay between weak sources); every
+other ray sees the alternate material named by their string argument, or passes through.
+The material's own patterns (brightfunc distributions) apply only to the light it emits, as
+m_light calls raytexture() last: rays passed to an illum's alternate never see them.
 Spotlight cones (spotout) are handled in pyrad.render.sources when sampling; rays seeing a
 spotlight outside its cone get nothing.
 """
@@ -28,6 +32,8 @@ FTINY = 1e-6
 @register_material("light", "glow", "spotlight", "illum")
 class LightMaterial:
     is_light = True
+    applies_own_patterns = True     # the integrator sets own_patterns (see integrator)
+    own_patterns: list[int] = []
 
     def __init__(self, record, ctx):
         self.record = record
@@ -47,16 +53,22 @@ class LightMaterial:
         aimed = rays.source >= 0
         source_here = ctx.sources.source_of_surface(shading.surface)
         wrong = aimed & (rays.source != source_here)
+        bad = self._bad_component(shading)
         if self.type == "illum":
-            self._shade_illum(ctx, shading, aimed & ~wrong)
+            blocked = wrong & (shading.rod > 0.0) & ctx.sources.weak(rays.source)
+            self._shade_illum(ctx, shading, aimed & ~wrong, ~bad & ~blocked)
             return
-        keep = ~wrong & ~self._bad_component(shading) & ~self._ignored(ctx, shading)
+        keep = ~wrong & ~bad & ~self._ignored(ctx, shading)
         keep &= shading.rod >= 0.0
         if self.type == "spotlight":
             keep &= self._inside_spot(shading)
         if keep.any():
-            sub = shading.subset(keep)
-            ctx.add(sub, self.color * sub.pcol)
+            self._emit(ctx, shading.subset(keep))
+
+    def _emit(self, ctx, sub: Shading) -> None:
+        """The light leaving toward these rays, through the material's own patterns."""
+        ctx.apply_patterns(sub, self.own_patterns)
+        ctx.add(sub, self.color * sub.pcol)
 
     def _distant_glow(self, distance: np.ndarray) -> np.ndarray:
         if self.glow_radius is None or self.glow_radius < -FTINY:
@@ -84,12 +96,16 @@ class LightMaterial:
         cosines = -np.einsum("ij,j->i", shading.rays.direction, self.spot_axis)
         return cosines >= self.spot_cos
 
-    def _shade_illum(self, ctx, shading: Shading, is_its_shadow_ray: np.ndarray) -> None:
+    def _shade_illum(self, ctx, shading: Shading, is_its_shadow_ray: np.ndarray,
+                     allowed: np.ndarray) -> None:
+        """m_light's order for an illum: rays not ``allowed`` (badcomponent, illumblock) get
+        nothing; its own shadow rays get its light from the front; the others pass."""
+        is_its_shadow_ray = is_its_shadow_ray & allowed
         if is_its_shadow_ray.any():
             sub = shading.subset(is_its_shadow_ray & (shading.rod >= 0.0))
             if len(sub):
-                ctx.add(sub, self.color * sub.pcol)
-        others = ~is_its_shadow_ray
+                self._emit(ctx, sub)
+        others = ~is_its_shadow_ray & allowed
         if not others.any():
             return
         sub = shading.subset(others)

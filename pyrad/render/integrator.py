@@ -404,12 +404,21 @@ class RenderContext:
         if self.params.irradiance and chain.material >= 0:
             if self._irradiance_hack(shading, chain):
                 return
-        for index in chain.outer + chain.inner:
-            self._model(index, PATTERNS).apply(self, shading)
-        if chain.material < 0:
+        model = self._model(chain.material, MATERIALS) if chain.material >= 0 else None
+        # Emitting materials apply their own patterns, only to the light they emit: Radiance's
+        # m_light calls raytexture() after its checks, so rays passing an illum to its
+        # alternate never see the illum's pattern.
+        own = getattr(model, "applies_own_patterns", False)
+        self.apply_patterns(shading, chain.outer if own else chain.outer + chain.inner)
+        if model is None:
             self.spawn(shading, TRANS, shading.rays.direction, np.ones((len(shading), 3)))
             return
-        self._model(chain.material, MATERIALS).shade(self, shading)
+        model.shade(self, shading)
+
+    def apply_patterns(self, shading: Shading, patterns: list[int]) -> None:
+        """Apply the patterns and textures with these modifier indices, in order."""
+        for index in patterns:
+            self._model(index, PATTERNS).apply(self, shading)
 
     def _irradiance_hack(self, shading: Shading, chain: ModifierChain) -> bool:
         """-i: primary (and transmitted-primary) rays see every opaque, non-emitting surface
@@ -456,6 +465,8 @@ class RenderContext:
             if factory is None:
                 raise unsupported(record)
             model = factory(record, self)
+            if getattr(model, "applies_own_patterns", False):
+                model.own_patterns = self._chain(index).inner   # see _shade_chain
             self._models[index] = model
         return model
 

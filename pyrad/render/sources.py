@@ -85,6 +85,7 @@ class SourceSet:
             self._lookup[s] = i
         self.table = self._build_table()
         self._source_surface = None      # surface of each source, made when first needed
+        self._weak = None                # illum or glow, per source (weak())
         self.reset_statistics()
         # aiming credit (Radiance's sa.success): the second failure is reported (fourth for
         # cylinders)
@@ -266,6 +267,15 @@ class SourceSet:
                     shape.geometry["spot"]
             table.sampled[i] = not source.skip
         return table
+
+    def weak(self, source: np.ndarray) -> np.ndarray:
+        """Whether each source (index >= 0) is an illum or a glow: Radiance's weaksrcmat(),
+        the sources a shadow ray may not reach through another illum (illumblock)."""
+        if self._weak is None:
+            mods = self.ctx.scene.modifiers
+            self._weak = np.array([mods[s.material].type in ("illum", "glow")
+                                   for s in self.sources] + [False], bool)
+        return self._weak[np.where(source >= 0, source, len(self.sources))]
 
     def source_of_surface(self, surface: np.ndarray) -> np.ndarray:
         """Source index of each surface (-1 where the surface is no source)."""
