@@ -330,3 +330,32 @@ def test_auto_backend_loads_numba_only_once_the_work_repays_it():
         assert np.array_equal(big.t[:2000], small.t) and (small.t == 4).all()
     """
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_grazing_ray_leaving_a_wall_reaches_the_floor(backend):
+    """A ray leaving a wall of a closed room at a grazing angle (a shadow ray toward a
+    jittered sun straight below the room) hits the floor a hair from the wall. Embree, given
+    the float32-rounded start, found the wall again; pushing the start along the ray moved it
+    almost not at all off the wall, every retry found the wall, and the ray was lost: it saw
+    the sun through the floor (issue 14). Both backends, the same hits."""
+    wall = np.array([[0, 3, 0], [4, 3, 0], [4, 3, 2.5], [0, 3, 2.5]], np.float32)
+    floor = np.array([[0, 0, 0], [4, 0, 0], [4, 3, 0], [0, 3, 0]], np.float32)
+    quad = np.array([[0, 1, 2], [0, 2, 3]])
+    tracer = Tracer(np.vstack([wall, floor]), np.vstack([quad, quad + 4]), [0, 0, 1, 1],
+                    backend=backend)
+    rng = np.random.default_rng(5)
+    n = 4000
+    origins = np.column_stack([rng.uniform(0.1, 3.9, n), np.full(n, 3.0),
+                               rng.uniform(0.1, 2.4, n)])
+    dirs = np.column_stack([rng.uniform(-0.01, 0.01, n), -10.0 ** rng.uniform(-6, -2, n),
+                            -np.ones(n)])
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    hits = tracer.nearest(origins, dirs)
+    assert (hits.surface == 1).all(), f"{(hits.surface != 1).sum()} rays lost"
+    expected = origins[:, 2] / -dirs[:, 2]
+    assert np.allclose(hits.t, expected, rtol=1e-9)
+    assert tracer.occluded(origins, dirs, np.full(n, np.inf)).all()
+    other = Tracer(np.vstack([wall, floor]), np.vstack([quad, quad + 4]), [0, 0, 1, 1],
+                   backend="numpy" if backend == "numba" else "numba")
+    assert_same_hits(hits, other.nearest(origins, dirs))

@@ -14,10 +14,15 @@ and obey that rule directly.  Embree works in float32, so its answer is only a c
   * the candidate triangle is re-intersected in float64 against the plane of its vertices,
     which gives the exact t, point and normal;
   * if that exact t is <= FTINY, Embree has re-found the surface the ray starts on (float32
-    rounding of the origin put it on the wrong side); the ray is retraced from a start pushed
-    further along, ``FTINY + s * S`` with S = 1 + max |origin component| and s = 1e-6, 1e-5,
-    1e-4, the largest float32 rounding of the origin being about 6e-8 S.  So a genuine
-    triangle closer than that push is lost only on those retraced rays.
+    rounding of the origin put it on the wrong side); the ray is retraced from a start moved
+    off that triangle's plane, ``s * S`` across it to the side the ray goes (and FTINY
+    along), with S = 1 + max |origin component| and s = 1e-6, 1e-5, 1e-4, the largest
+    float32 rounding of the origin being about 6e-8 S.  A float32 ray starting on the far
+    side of the plane can never cross it again, however closely it grazes it: a push along
+    the ray would move a ray leaving a wall at a grazing angle (a jittered sun) almost not
+    at all off the wall, and all three retries found the wall again, so the ray was lost
+    and saw the sky through a closed room.  A genuine triangle within that push of the
+    plane is lost only on those retraced rays.
 The float64 re-intersection makes triangle distances agree with Radiance to about float32
 vertex rounding (1e-7 relative), far inside 1e-5.
 
@@ -266,9 +271,10 @@ class Tracer:
         scale = 1.0 + np.abs(origins).max(axis=1)
         todo = np.arange(n)
         push = np.full(n, FTINY)
+        across = np.zeros((n, 3))       # retries: off the plane Embree found again
         for attempt in range(len(RETRY_PUSH) + 1):
             o, d, p = origins[todo], dirs[todo], push[todo]
-            start = (o + p[:, None] * d).astype(np.float32)
+            start = ((o + across[todo]) + p[:, None] * d).astype(np.float32)
             far = np.minimum((tmax[todo] - p) * (1 + 1e-6), EMBREE_FAR).astype(np.float32)
             far = np.maximum(far, np.float32(0))
             prim = self.embree.run(start, d.astype(np.float32), dists=far,
@@ -284,8 +290,9 @@ class Tracer:
             retry = hit & ~good & ~(t_exact > tmax[todo])
             if attempt == len(RETRY_PUSH) or not retry.any():
                 break
+            across[todo[retry]] = off_plane(self.tri_normal[prim[retry]], d[retry],
+                                            RETRY_PUSH[attempt] * scale[todo[retry]])
             todo = todo[retry]
-            push[todo] = FTINY + RETRY_PUSH[attempt] * scale[todo]
         return t_best, tri_best
 
     # ---- the compiled backend (same answers; pyrad.render.trace_kernels) -----------------
@@ -346,17 +353,26 @@ class Tracer:
         t_best, tri_best, retry = k.exact_triangles(prim, origins, dirs, tmax, self.tri_normal,
                                                     self.tri_offset)
         todo = np.flatnonzero(retry)
+        found_again = prim[todo].astype(np.int64)
         for push in RETRY_PUSH:
             if not todo.size:
                 break
             o, d, tm = origins[todo], dirs[todo], tmax[todo]
             scale = 1.0 + np.abs(o).max(axis=1)
-            start, dir32, far = k.embree_rays(o, d, FTINY + push * scale, tm)
+            moved = o + off_plane(self.tri_normal[found_again], d, push * scale)
+            start, dir32, far = k.embree_rays(moved, d, np.full(len(todo), FTINY), tm)
             prim = self.embree.run(start, dir32, dists=far, query="INTERSECT")
             t, tri, retry = k.exact_triangles(prim, o, d, tm, self.tri_normal, self.tri_offset)
             t_best[todo], tri_best[todo] = t, tri
-            todo = todo[retry]
+            todo, found_again = todo[retry], prim[retry].astype(np.int64)
         return t_best, tri_best
+
+
+def off_plane(normal: np.ndarray, dirs: np.ndarray, distance: np.ndarray) -> np.ndarray:
+    """Offsets (N,3) of ``distance`` across planes of these normals, to the side the rays
+    go (for a retried ray: away from the plane Embree found again)."""
+    side = np.where(dot3(normal, dirs) < 0.0, -1.0, 1.0)
+    return (side * distance)[:, None] * normal
 
 
 def embree_started() -> bool:
