@@ -37,7 +37,9 @@ argument starting with '!' is a command whose output is read as a scene file
   --allow-commands run inline '!commands' that are not pyrad generators as real programs
 
 Errors name the scene file and line (undefined modifier, wrong argument count, unknown type,
-missing .cal or picture file).
+missing .cal or picture file). What pyrad's renderer cannot render yet is refused the same way,
+never left out: instance and mesh primitives, and materials or patterns it has no model for
+(trans, mirror, mixfunc, ...) once a surface uses them; unused definitions are accepted.
 
 Not supported (rejected with a message): none (every oconv option is accepted).
 """

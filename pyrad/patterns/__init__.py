@@ -7,8 +7,8 @@ One module per family of the scene language:
   data.py     brightdata, colordata             (Radiance data files, .cal coordinates)
   calenv.py   the ray variables the .cal functions see (Radiance's func.c)
 
-texdata, mixtures and text patterns are not implemented: the renderer
-reports them as "not supported by pyrad's renderer yet" (they are not registered).
+texdata, mixtures and text patterns are not implemented (they are not registered): oconv
+refuses them as "not supported by pyrad's renderer yet" once a surface uses them.
 """
 
 from pyrad.patterns import data, func, picture  # noqa: F401  (they register their types)

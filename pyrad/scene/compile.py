@@ -19,6 +19,11 @@ modobject.c):
 * curved surfaces are normalized as Radiance's cone.c/sphere.c do: negative radii turn a sphere
   into a bubble (cone into cup, cylinder into tube) with a warning; zero radii, zero-length axes
   and bad ring radii are dropped with a warning.
+* what pyrad's renderer cannot trace or shade is refused here, by name with file:line, never
+  dropped: instance and mesh primitives, and a modifier the renderer has no model for
+  (pyrad.materials' MATERIALS and PATTERNS) once a surface uses it, through its modifier
+  chain or an illum's alternate. A definition no surface uses is accepted, as Radiance
+  accepts it: it changes nothing in the picture (material libraries define many).
 """
 
 from __future__ import annotations
@@ -86,6 +91,7 @@ class _Builder:
     volumes: list = field(default_factory=list)
     warnings: _Warnings = field(default_factory=_Warnings)
     polygon_bounds: tuple | None = None     # float64 (min, max) of the polygon vertices
+    renderable: set = field(default_factory=set)   # modifier indices checked (_check_rendered)
 
     def __post_init__(self) -> None:
         self.file_index = {name: i for i, name in enumerate(self.files)}
@@ -144,6 +150,7 @@ def _add_all(b: _Builder, primitives: Iterable[Primitive], first_surface: int) -
             else:
                 found = defined.get(mod)
                 last_mod_index = _resolve(b, prim, mod) if found is None else found
+                _check_rendered(b, prim, last_mod_index)
             last_mod = mod
         file = prim.file
         if file is not last_file:
@@ -191,10 +198,41 @@ def _resolve(b: _Builder, prim: Primitive, name: str) -> int:
     return index
 
 
+def _check_rendered(b: _Builder, prim: Primitive, index: int) -> None:
+    """Refuse a modifier the renderer has no model for, now that surface ``prim`` uses it:
+    every modifier on its chain to void, and an illum's alternate with its own chain."""
+    from pyrad.materials import MATERIALS, PATTERNS, load_plugins
+
+    load_plugins()
+    todo = [index]
+    while todo:
+        index = todo.pop()
+        if index < 0 or index in b.renderable:
+            continue
+        record = b.modifiers[index]
+        if record.type not in MATERIALS and record.type not in PATTERNS:
+            raise SceneError(f"{record.type} '{record.name}' (used by {prim.type} "
+                             f"'{prim.name}' at {prim.where()}) is not supported by pyrad's "
+                             f"renderer yet", record.file, record.line)
+        b.renderable.add(index)
+        todo.append(record.modifier)
+        todo.extend(record.refs.values())
+
+
+def _refuse_volume(prim: Primitive) -> None:
+    """instance and mesh: pyrad's renderer traces neither yet, so they are refused, never
+    dropped (a scene with its cars or figures missing would look like a finished render)."""
+    what = "instances (octrees placed in the scene)" if prim.type == "instance" else \
+        "meshes (Radiance's compiled triangle meshes)"
+    raise SceneError(f"{prim.type} '{prim.name}': {what} are not supported by pyrad yet",
+                     prim.file, prim.line)
+
+
 def _surface_row(b: _Builder, prim: Primitive, type_name: str, first_surface: int) -> int:
     row = first_surface + len(b.s_type)
     b.s_type.append(SURFACE_TYPE_CODE[type_name])
     b.s_mod.append(_resolve(b, prim, prim.modifier))
+    _check_rendered(b, prim, b.s_mod[-1])
     file = prim.file
     if file is None:
         b.s_file.append(-1)
@@ -281,6 +319,8 @@ def _add_other_surface(b: _Builder, prim: Primitive, info: T.TypeInfo,
                        first_surface: int) -> None:
     a = [float(r) for r in prim.reals]
     kind = prim.type
+    if info.kind == T.VOLUME:
+        _refuse_volume(prim)
     if kind in ("sphere", "bubble"):
         inward = kind == "bubble"
         if a[3] < -FTINY:
@@ -305,12 +345,6 @@ def _add_other_surface(b: _Builder, prim: Primitive, info: T.TypeInfo,
             b.warnings.add("zero source direction, dropped", prim.where(), prim.name)
             return
         b.sources.append((direction / length, a[3], _surface_row(b, prim, kind, first_surface)))
-    else:                                   # instance, mesh
-        paths = _find_files(prim, info)
-        row = _surface_row(b, prim, kind, first_surface)
-        b.volumes.append({"type": kind, "name": prim.name, "modifier": b.s_mod[-1],
-                          "path": paths[0], "transform": list(prim.strings[1:]),
-                          "surface": row, "file": prim.file, "line": prim.line})
 
 
 def _normal_cone(b: _Builder, prim: Primitive, a: list[float]):
