@@ -201,6 +201,8 @@ def _resolve(b: _Builder, prim: Primitive, name: str) -> int:
 def _check_rendered(b: _Builder, prim: Primitive, index: int) -> None:
     """Refuse a modifier the renderer has no model for, now that surface ``prim`` uses it:
     every modifier on its chain to void, and an illum's alternate with its own chain."""
+    if index < 0 or index in b.renderable:      # the usual case: once per modifier
+        return
     from pyrad.materials import MATERIALS, PATTERNS, load_plugins
 
     load_plugins()
