@@ -51,6 +51,7 @@ def load_scene(paths: PathLike | Iterable[PathLike], *, allow_commands: bool = F
     ``allow_commands`` lets inline ``!commands`` that are not pyrad generators run as programs
     (oconv's --allow-commands). Errors raise pyrad.errors.SceneError with file and line.
     """
+    from pyrad.render.plugins import refuse_unrendered
     from pyrad.scene.compile import compile_scene
     from pyrad.scene.compiled import is_compiled_scene, load
     from pyrad.scene.reader import read_scene_files
@@ -62,7 +63,9 @@ def load_scene(paths: PathLike | Iterable[PathLike], *, allow_commands: bool = F
     if len(names) == 1 and is_compiled_scene(names[0]):
         return load(names[0])
     primitives = read_scene_files(names, allow_commands=allow_commands)
-    return compile_scene(primitives, info={"command": "oconv " + " ".join(names)})
+    scene = compile_scene(primitives, info={"command": "oconv " + " ".join(names)})
+    refuse_unrendered(scene)
+    return scene
 
 
 # ---------------------------------------------------------------------------------------------

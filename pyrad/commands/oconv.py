@@ -11,6 +11,7 @@ import sys
 from pyrad.diagnostics import set_warnings_enabled, warn
 from pyrad.errors import UsageError
 from pyrad.options import ArgReader, unknown_option
+from pyrad.render.plugins import refuse_unrendered
 from pyrad.scene.compile import compile_scene
 from pyrad.scene.compiled import load, write_scene
 from pyrad.streams import atomic_output
@@ -20,7 +21,9 @@ usage: pyrad oconv [-i scene.oct | -b xmin ymin zmin size] [-n objlim] [-r maxre
                    [--allow-commands] [-] [files ...] > scene.oct
 
 Read Radiance scene files (and '!command' lines in them) and write a compiled scene to standard
-output. A lone '-' reads the scene from standard input (and, as in oconv, ends the options).
+output. A lone '-' reads the scene from standard input (and, as in oconv, ends the options); an
+argument starting with '!' is a command whose output is read as a scene file
+('!xform -m gold vase.rad'), run as '!' lines are (pyrad generators in-process).
 
   -i scene.oct     start from an existing pyrad compiled scene and add the files to it
   -b x y z size    the scene must fit in this cube (else an error, as in oconv); with -i,
@@ -35,7 +38,9 @@ output. A lone '-' reads the scene from standard input (and, as in oconv, ends t
   --allow-commands run inline '!commands' that are not pyrad generators as real programs
 
 Errors name the scene file and line (undefined modifier, wrong argument count, unknown type,
-missing .cal or picture file).
+missing .cal or picture file). What pyrad's renderer cannot render yet is refused the same way,
+never left out: instance and mesh primitives, and materials or patterns it has no model for
+(trans, mirror, mixfunc, ...) once a surface uses them; unused definitions are accepted.
 
 Not supported (rejected with a message): none (every oconv option is accepted).
 """
@@ -83,6 +88,7 @@ def main(argv: list[str]) -> int:
     primitives = read_scene_files(files, allow_commands=opts["allow_commands"])
     info = {"command": "oconv " + " ".join(argv)}
     scene = compile_scene(primitives, base=base, bounds=opts["bounds"], info=info)
+    refuse_unrendered(scene)            # accepted means rendered
     with atomic_output(None) as stream:
         write_scene(scene, stream)
     return 0

@@ -15,7 +15,7 @@ from pyrad.generators.xform import (
     transform_primitives,
 )
 from pyrad.scene.primitive import Primitive
-from pyrad.scene.reader import READER, CommandLine, iter_scene_items
+from pyrad.scene.reader import READER, CommandLine, Comment, iter_scene_items
 from pyrad.scene.writer import format_primitive
 
 HELP = """\
@@ -40,7 +40,7 @@ Not supported (rejected with a message): none (every xform option is accepted).
 
 def main(argv: list[str]) -> int:
     words, allow = split_allow_commands(argv)
-    inputs = SceneInputs(allow, None, READER)
+    inputs = SceneInputs(allow, None, READER, comments=True)
     jobs = plan(words, "xform", inputs.stdin_text)
     write = sys.stdout.write
     for job in jobs:
@@ -50,11 +50,34 @@ def main(argv: list[str]) -> int:
         if not job.expand:
             _write_unexpanded(job, inputs)
             continue
-        copies = transform_primitives(job, inputs.primitives(job))
+        primitives, comments = _split_comments(inputs.primitives(job))
+        copies = transform_primitives(job, primitives)
         for header, copy in zip(copy_headers(job), copies):
             write(f"# {header}\n")
-            write("".join(map(format_primitive, copy)))
+            _write_with_comments(copy, comments, write)
     return 0
+
+
+def _split_comments(items: list) -> tuple[list[Primitive], list[tuple[int, str]]]:
+    """The primitives, and each comment with the number of primitives before it."""
+    primitives, comments = [], []
+    for item in items:
+        if isinstance(item, Comment):
+            comments.append((len(primitives), item.text))
+        else:
+            primitives.append(item)
+    return primitives, comments
+
+
+def _write_with_comments(copy: list[Primitive], comments: list[tuple[int, str]], write) -> None:
+    """One copy's primitives with the input's comments where they were: Radiance's xform
+    copies each comment line as it reads it, for every copy."""
+    done = 0
+    for position, text in comments:
+        write("".join(map(format_primitive, copy[done:position])))
+        write(text + "\n")
+        done = position
+    write("".join(map(format_primitive, copy[done:])))
 
 
 def _write_unexpanded(job: Job, inputs: SceneInputs) -> None:
@@ -72,7 +95,9 @@ def _write_unexpanded(job: Job, inputs: SceneInputs) -> None:
         words = header.split(" ")
         tail = ["xform", "-e", *(w for w in words[1:] if w != "-c")]
         for chunk in chunks:
-            if isinstance(chunk, str):
+            if isinstance(chunk, Comment):
+                sys.stdout.write(chunk.text + "\n")
+            elif isinstance(chunk, str):
                 piped = f" | {' '.join(tail)}" if len(words) > 1 else ""
                 sys.stdout.write(f"\n{chunk}{piped}\n")
             else:
@@ -91,15 +116,15 @@ def _single_copy(job: Job, k: int) -> Job:
 
 
 def _read_keeping_commands(text: str, filename: str) -> list:
-    """Primitive runs and '!command' lines, in order (commands kept as text)."""
+    """Primitive runs, '!command' lines and comments, in order (commands kept as text)."""
     chunks: list = []
     run: list[Primitive] = []
-    for item in iter_scene_items(text, filename):
-        if isinstance(item, CommandLine):
+    for item in iter_scene_items(text, filename, comments=True):
+        if isinstance(item, (CommandLine, Comment)):
             if run:
                 chunks.append(run)
                 run = []
-            chunks.append("!" + item.text)
+            chunks.append(item if isinstance(item, Comment) else "!" + item.text)
         else:
             run.append(item)
     if run:

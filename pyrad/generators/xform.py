@@ -500,10 +500,12 @@ class SceneInputs:
     ``given`` stands for standard input (a pipeline's previous stage); ``reader`` reads the
     files (pyrad.scene.reader's READER, handed down: see pyrad/scene/reading.py)."""
 
-    def __init__(self, allow_commands: bool, given: list[Primitive] | None, reader: SceneReader):
+    def __init__(self, allow_commands: bool, given: list[Primitive] | None, reader: SceneReader,
+                 comments: bool = False):
         self.allow = allow_commands
         self.given = given
         self.reader = reader
+        self.comments = comments        # the files' comments stay in place among primitives
         self.cache: dict[str, list[Primitive]] = {}
         self.stdin_cache: str | None = None
 
@@ -518,13 +520,15 @@ class SceneInputs:
                 return self.given
             if "<stdin>" not in self.cache:
                 self.cache["<stdin>"] = self.reader.read_text(self.stdin_text(), "<stdin>",
-                                                              allow_commands=self.allow)
+                                                              allow_commands=self.allow,
+                                                              comments=self.comments)
             return self.cache["<stdin>"]
         prims: list[Primitive] = []
         for name in job.files:
             if name not in self.cache:
                 self.cache[name] = self.reader.read_file(locate_scene_file(name),
-                                                         allow_commands=self.allow)
+                                                         allow_commands=self.allow,
+                                                         comments=self.comments)
             prims.extend(self.cache[name])
         return prims
 

@@ -8,6 +8,6 @@ One module per family of the scene language:
   calenv.py   the ray variables the .cal functions see (Radiance's func.c)
 
 Each declares its types with ``@implements(...)`` (pyrad.scene.types); pyrad.render.plugins
-finds the modules. texdata, mixtures and text patterns are not implemented: the renderer
-reports them as "not supported by pyrad's renderer yet".
+finds the modules. texdata, mixtures and text patterns are not implemented: oconv refuses
+them as "not supported by pyrad's renderer yet" once a surface uses them.
 """

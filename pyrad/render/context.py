@@ -51,6 +51,10 @@ class ShadingContext(Protocol):
     def shade_with_modifier(self, shading: Shading, modifier: int) -> None:
         """Shade the hits as if their surface had this modifier (illum's alternate)."""
 
+    def apply_patterns(self, shading: Shading, patterns) -> None:
+        """Apply the patterns and textures with these modifier indices, in order (a material
+        whose ``applies_own_patterns`` is true applies its own, pyrad.scene.chains)."""
+
 
 class MaterialModel(Protocol):
     """A material made once per modifier record: factory(record, ctx) -> model."""

@@ -20,7 +20,7 @@ import numpy as np
 
 from pyrad.render.interaction import Shading
 from pyrad.render.params import RenderParams
-from pyrad.render.plugins import implementation, make_model, unsupported
+from pyrad.render.plugins import implementation, make_model, refuse_unrendered, unsupported
 from pyrad.render.rays import (PRIMARY, SHADOW, TRANS, RayBatch, extinction, spawn,
                                take_rows)
 from pyrad.render.trace import Tracer
@@ -106,6 +106,7 @@ class RenderContext:
         self._pending: list[RayBatch] = []
         self._collectors: dict = {}       # gather(): per work list, flushed at its end
         self.ray_count = 0
+        refuse_unrendered(scene)            # a compiled scene from elsewhere, or an old one
         self._prepare_virtual_sources()
 
     # ----- the public entry ---------------------------------------------------------------
@@ -375,12 +376,21 @@ class RenderContext:
         if self.params.irradiance and chain.material >= 0:
             if self._irradiance_hack(shading, chain):
                 return
-        for index in chain.patterns:
-            self.model(index).apply(self, shading)
-        if chain.material < 0:
+        model = self.model(chain.material) if chain.material >= 0 else None
+        # Emitting materials apply their own patterns, only to the light they emit: Radiance's
+        # m_light calls raytexture() after its checks, so rays passing an illum to its
+        # alternate never see the illum's pattern.
+        own = getattr(model, "applies_own_patterns", False)
+        self.apply_patterns(shading, chain.outer if own else chain.patterns)
+        if model is None:
             self.spawn(shading, TRANS, shading.rays.direction, np.ones((len(shading), 3)))
             return
-        self.model(chain.material).shade(self, shading)
+        model.shade(self, shading)
+
+    def apply_patterns(self, shading: Shading, patterns) -> None:
+        """Apply the patterns and textures with these modifier indices, in order."""
+        for index in patterns:
+            self.model(index).apply(self, shading)
 
     def _irradiance_hack(self, shading: Shading, chain: ModifierChain) -> bool:
         """-i: primary (and transmitted-primary) rays see every opaque, non-emitting surface

@@ -13,8 +13,11 @@ from __future__ import annotations
 import importlib
 import pkgutil
 
+import numpy as np
+
 from pyrad.errors import SceneError
-from pyrad.scene.types import TYPES
+from pyrad.scene.compiled import SURFACE_TYPES
+from pyrad.scene.types import ALIAS, TYPES
 
 PLUGIN_PACKAGES = ("pyrad.materials", "pyrad.patterns")
 KERNELS_SUFFIX = "_kernels"
@@ -52,3 +55,33 @@ def make_model(record, ctx):
 def unsupported(record) -> SceneError:
     return SceneError(f"{record.type} '{record.name}' is not supported by pyrad's renderer yet",
                       record.file, record.line)
+
+
+def refuse_unrendered(scene) -> None:
+    """Refuse, by name with file:line, a modifier the renderer has no model for once a
+    surface uses it: every modifier on a surface's chain to void, and an illum's alternate
+    with its own chain. A definition no surface uses is accepted, as Radiance accepts it: it
+    changes nothing in the picture (material libraries define many)."""
+    modifiers = scene.modifiers
+    surface_modifier = np.asarray(scene.arrays["surface_modifier"])
+    used, first = np.unique(surface_modifier, return_index=True)
+    checked: set[int] = set()
+    for index, surface in zip(used.tolist(), first.tolist()):
+        todo = [index]
+        while todo:
+            index = todo.pop()
+            if index < 0 or index in checked:
+                continue
+            record = modifiers[index]
+            if implementation(record.type) is None and record.type != ALIAS:
+                raise SceneError(f"{record.type} '{record.name}' (used by "
+                                 f"{_surface_words(scene, surface)}) is not supported by "
+                                 "pyrad's renderer yet", record.file, record.line)
+            checked.add(index)
+            todo.append(record.modifier)
+            todo.extend(record.refs.values())
+
+
+def _surface_words(scene, surface: int) -> str:
+    kind = SURFACE_TYPES[int(scene.arrays["surface_type"][surface])]
+    return f"{kind} '{scene.surface_name(surface)}' at {scene.surface_where(surface)}"

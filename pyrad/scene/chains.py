@@ -38,6 +38,21 @@ def find_material(modifiers, index: int) -> int:
     return index
 
 
+def own_modifiers(modifiers, record) -> tuple[int, ...]:
+    """The modifiers of a material record itself (its patterns and textures, toward void);
+    another material among them is a SceneError (Radiance: "conflicting material")."""
+    own = []
+    below = record.modifier
+    while below >= 0:
+        other = modifiers[below]
+        if other.kind == MATERIAL:
+            raise SceneError(f"conflicting material '{other.name}' in the modifiers of "
+                             f"'{record.name}'", other.file, other.line)
+        own.append(below)
+        below = other.modifier
+    return tuple(own)
+
+
 def modifier_chain(modifiers, index: int) -> ModifierChain:
     """The chain of modifier ``index``; a second material below the first is a SceneError."""
     material = find_material(modifiers, index)
@@ -45,14 +60,5 @@ def modifier_chain(modifiers, index: int) -> ModifierChain:
     while index != material:
         outer.append(index)
         index = modifiers[index].modifier
-    inner = []
-    if material >= 0:
-        below = modifiers[material].modifier
-        while below >= 0:
-            record = modifiers[below]
-            if record.kind == MATERIAL:
-                raise SceneError(f"conflicting material '{record.name}' in the modifiers of "
-                                 f"'{modifiers[material].name}'", record.file, record.line)
-            inner.append(below)
-            below = record.modifier
-    return ModifierChain(tuple(outer), material, tuple(inner))
+    inner = own_modifiers(modifiers, modifiers[material]) if material >= 0 else ()
+    return ModifierChain(tuple(outer), material, inner)

@@ -19,6 +19,10 @@ modobject.c):
 * curved surfaces are normalized as Radiance's cone.c/sphere.c do: negative radii turn a sphere
   into a bubble (cone into cup, cylinder into tube) with a warning; zero radii, zero-length axes
   and bad ring radii are dropped with a warning.
+* instance and mesh primitives, which pyrad's tracer cannot place yet, are refused here by
+  name with file:line, never dropped. (A modifier the renderer has no model for is refused
+  once a surface uses it by pyrad.render.plugins.refuse_unrendered, which oconv runs on the
+  compiled scene.)
 """
 
 from __future__ import annotations
@@ -85,6 +89,7 @@ class _Builder:
     sources: list = field(default_factory=list)
     volumes: list = field(default_factory=list)
     warnings: _Warnings = field(default_factory=_Warnings)
+    polygon_bounds: tuple | None = None     # float64 (min, max) of the polygon vertices
 
     def __post_init__(self) -> None:
         self.file_index = {name: i for i, name in enumerate(self.files)}
@@ -190,6 +195,15 @@ def _resolve(b: _Builder, prim: Primitive, name: str) -> int:
     return index
 
 
+def _refuse_volume(prim: Primitive) -> None:
+    """instance and mesh: pyrad's renderer traces neither yet, so they are refused, never
+    dropped (a scene with its cars or figures missing would look like a finished render)."""
+    what = "instances (octrees placed in the scene)" if prim.type == "instance" else \
+        "meshes (Radiance's compiled triangle meshes)"
+    raise SceneError(f"{prim.type} '{prim.name}': {what} are not supported by pyrad yet",
+                     prim.file, prim.line)
+
+
 def _surface_row(b: _Builder, prim: Primitive, type_name: str, first_surface: int) -> int:
     row = first_surface + len(b.s_type)
     b.s_type.append(SURFACE_TYPE_CODE[type_name])
@@ -280,6 +294,8 @@ def _add_other_surface(b: _Builder, prim: Primitive, info: T.TypeInfo,
                        first_surface: int) -> None:
     a = [float(r) for r in prim.reals]
     kind = prim.type
+    if info.kind == T.VOLUME:
+        _refuse_volume(prim)
     if kind in ("sphere", "bubble"):
         inward = kind == "bubble"
         if a[3] < -FTINY:
@@ -304,12 +320,6 @@ def _add_other_surface(b: _Builder, prim: Primitive, info: T.TypeInfo,
             b.warnings.add("zero source direction, dropped", prim.where(), prim.name)
             return
         b.sources.append((direction / length, a[3], _surface_row(b, prim, kind, first_surface)))
-    else:                                   # instance, mesh
-        paths = _find_files(prim, info)
-        row = _surface_row(b, prim, kind, first_surface)
-        b.volumes.append({"type": kind, "name": prim.name, "modifier": b.s_mod[-1],
-                          "path": paths[0], "transform": list(prim.strings[1:]),
-                          "surface": row, "file": prim.file, "line": prim.line})
 
 
 def _normal_cone(b: _Builder, prim: Primitive, a: list[float]):
@@ -430,6 +440,10 @@ def _triangles(b: _Builder, first_surface: int) -> dict[str, np.ndarray]:
         raise SceneError("scene has more than 2**31 polygon vertices (embree's index limit)")
     if not vertices:
         return {}
+    # the exact (float64) extent, before the vertices are stored as float32: the scene's cube
+    # is oconv's, computed from the scene file's numbers
+    b.polygon_bounds = (np.min([v.min(axis=0) for v in vertices], axis=0),
+                        np.max([v.max(axis=0) for v in vertices], axis=0))
     return {"vertices": np.concatenate(vertices).astype(np.float32),
             "triangles": np.concatenate(triangles).astype(np.int32),
             "triangle_surface": np.concatenate(tri_surface).astype(np.int32),
@@ -466,15 +480,19 @@ def _assemble(b: _Builder, first_surface: int, info: dict) -> Scene:
     arrays.update(_columns(b.sources, ["source_direction", "source_angle", "source_surface"]))
     scene = Scene(arrays=arrays, modifiers=b.modifiers, volumes=b.volumes, files=b.files,
                   info=info)
-    scene.bounds = scene_bounds(scene)
+    scene.bounds = scene_bounds(scene, b.polygon_bounds)
     return scene
 
 
-def scene_bounds(scene: Scene) -> tuple[list[float], list[float]] | None:
-    """Axis-aligned (min, max) of every surface except distant sources."""
+def scene_bounds(scene: Scene, polygon_bounds=None) -> tuple[list[float], list[float]] | None:
+    """Axis-aligned (min, max) of every surface except distant sources; ``polygon_bounds``
+    is the polygons' exact extent when known (scene.vertices are float32)."""
     lows, highs = [], []
     v = scene.vertices
-    if len(v):
+    if polygon_bounds is not None:
+        lows.append(polygon_bounds[0])
+        highs.append(polygon_bounds[1])
+    elif len(v):
         lows.append(v.min(axis=0))
         highs.append(v.max(axis=0))
     if len(scene.sphere_radius):
@@ -512,7 +530,9 @@ def _append(base: Scene, new: Scene) -> Scene:
         arrays["surface_names"] = names_base.copy()
     scene = Scene(arrays=arrays, modifiers=new.modifiers, volumes=base.volumes + new.volumes,
                   files=new.files, info=new.info)
-    scene.bounds = scene_bounds(scene)
+    known = [bounds for bounds in (base.bounds, new.bounds) if bounds is not None]
+    scene.bounds = None if not known else (np.min([lo for lo, _ in known], axis=0).tolist(),
+                                           np.max([hi for _, hi in known], axis=0).tolist())
     return scene
 
 

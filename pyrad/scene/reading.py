@@ -16,8 +16,9 @@ from pyrad.scene.primitive import Primitive
 
 @dataclass(frozen=True)
 class SceneReader:
-    """pyrad.scene.reader's READER: ``read_text(text, filename, *, allow_commands)`` and
-    ``read_file(path, *, allow_commands)``, each returning primitives with commands expanded."""
+    """pyrad.scene.reader's READER: ``read_text(text, filename, *, allow_commands, comments)``
+    and ``read_file(path, *, allow_commands, comments)``, each returning primitives with
+    commands expanded (and with ``comments``, the files' Comment items in place)."""
 
     read_text: Callable[..., list[Primitive]]
     read_file: Callable[..., list[Primitive]]
