@@ -35,6 +35,7 @@ COMMANDS: dict[str, str] = {
     "ximage": "show a picture (a window where there is a display, else a PNG)",
     "demo": "first run: a sunset light probe and the tutorial's IBL scene (README)",
     "shims": "write 'rpict', 'oconv', ... scripts into a directory (opt-in, for PATH)",
+    "probeseq": "probe sequences: build, check, precompute diffuse data, simplify",
 }
 
 

@@ -100,6 +100,12 @@ SUPPORTED = {
     "demo": [("--size", ["--size", "0"]), ("--ab", ["--ab", "-1"]),
              ("--probe-size", ["--probe-size", "0"]), ("--dir", ["--dir", "d", "--size", "0"])],
     "shims": [("--list", ["--list"]), ("--force", ["--force", "--list"])],
+    "probeseq": [("build", ["build", "-p", MISSING, "-radius", "0.1", "-camera", "0", "0", "1",
+                            "-o", "out.seq", "a.hdr"]),
+                 ("check", ["check", MISSING]),
+                 ("precompute", ["precompute", "-n", "1", "-o", "d.npz", MISSING]),
+                 ("simplify", ["simplify", "-t", "0.05", "-floor", "0.01", "-o", "s.seq",
+                               MISSING])],
 }
 
 

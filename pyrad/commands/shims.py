@@ -28,7 +28,7 @@ each running 'pyrad COMMAND "$@"' with this installation's Python. Then
 
 makes Radiance command lines run pyrad. Opt-in: installing pyrad puts none of these names on
 PATH. A file in DIR that is not a pyrad shim is left alone (an error names it) unless --force.
-pyrad's own commands that are not Radiance programs (demo, shims) get no shim.
+pyrad's own commands that are not Radiance programs (demo, shims, probeseq) get no shim.
 
   --force   replace files of those names that are not pyrad shims
   --list    print the names that would be written, and exit
@@ -37,7 +37,7 @@ Not supported (rejected with a message): none (a pyrad command, not a Radiance p
 """
 
 MARKER = "# pyrad shim"
-NOT_RADIANCE = {"demo", "shims"}
+NOT_RADIANCE = {"demo", "shims", "probeseq"}
 
 
 def shim_names() -> list[str]:
