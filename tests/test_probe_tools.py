@@ -299,3 +299,89 @@ def test_precompute_writes_the_documented_file(stretch, run):
     grid = angular_pixel_grid(32, 32)
     assert np.allclose(data.sh, sh.project_stack(stack.pixels, grid))
     assert data.positions.tolist() == sequence.positions.tolist()
+
+
+# ----- the diffuse preview --------------------------------------------------------------------
+
+FLOOR_SCENE = """
+void probeseq env
+7 red green blue path.seq angmap.cal u v
+0
+1 {method}
+env glow env_glow 0 0 4 1 1 1 0
+env_glow source sky 0 0 4 0 1 0 360
+void plastic grey 0 0 5 0.6 0.5 0.4 0 0
+grey polygon floor 0 0 12  -50 0 -50  -50 0 50  50 0 50  50 0 -50
+"""
+
+
+def lobe_probe(path, axis, size=48):
+    """An angular-map probe of a smooth lobe around ``axis`` over a dim sky."""
+    axis = np.asarray(axis, np.float64) / np.linalg.norm(axis)
+    grid = angular_pixel_grid(size, size)
+    grey = 0.3 + 2.0 * np.exp(2.0 * (grid.directions @ axis - 1.0))
+    rgb = grey[..., None] * np.array([1.0, 0.8, 0.6])
+    write_picture(path, rgb[::-1].astype(np.float32))      # top row first in the file
+
+
+@pytest.fixture
+def lobes(tmp_path, monkeypatch):
+    """Three probes along x at height 1, their lobes turning from +x through +y to -x."""
+    monkeypatch.chdir(tmp_path)
+    axes = [(1, 0.5, 0), (0, 1, 0.3), (-1, 0.5, 0)]
+    for k, axis in enumerate(axes):
+        lobe_probe(tmp_path / f"lobe{k}.hdr", axis)
+    write_sequence(tmp_path, [f"{x} 1 0 lobe{k}.hdr" for k, x in enumerate((-2, 0, 3))])
+    return tmp_path
+
+
+def floor_values(directory, params, points):
+    from pyrad.render.integrator import RenderContext
+    from pyrad.render.rays import RayBatch
+    from pyrad.scene.compile import compile_scene
+    from pyrad.scene.reader import read_scene_text
+    scene = compile_scene(read_scene_text(FLOOR_SCENE.format(method=0),
+                                          str(directory / "floor.rad")))
+    ctx = RenderContext(scene, params)
+    origin = points + np.array([0.0, 1.0, 0.0])
+    direction = np.tile([0.0, -1.0, 0.0], (len(points), 1))
+    return ctx.trace(RayBatch.primary(origin, direction), slots=len(points))
+
+
+@pytest.mark.parametrize("mode, bound", [("sh", 0.02), ("voronoi", 0.02)])
+def test_the_preview_matches_the_full_ambient_calculation_on_an_open_floor(lobes, mode, bound):
+    """Nothing occludes an infinite floor's hemisphere, so the full calculation (-aa 0, many
+    divisions) and the preview see the same light; they differ by the preview's truncation
+    and the full calculation's noise (the probes are nearest's, as the preview's are).
+    Measured: sh 0.22%, voronoi (162 directions) 0.38%; the full calculation's own spread
+    between two seeds 0.09%."""
+    from pyrad.render.params import RenderParams
+    points = np.column_stack([np.linspace(-3, 4, 8), np.zeros(8), np.linspace(-1, 1, 8)])
+    full = RenderParams.for_rtrace()
+    full.ambient_bounces, full.ambient_accuracy, full.ambient_divisions = 1, 0.0, 4096
+    full.ambient_supersamples = 0
+    full.seed = 7
+    reference = floor_values(lobes, full, points)
+    preview = RenderParams.for_rtrace()
+    preview.ambient_bounces, preview.diffuse_preview = 1, mode
+    got = floor_values(lobes, preview, points)
+    assert np.max(np.abs(got - reference) / reference) < bound
+
+
+def test_the_preview_uses_precomputed_data_and_refuses_what_it_cannot_do(lobes, run, capsys):
+    from pyrad.errors import UsageError
+    from pyrad.render.params import RenderParams
+    params = RenderParams.for_rtrace()
+    params.ambient_bounces, params.diffuse_preview = 1, "sh"
+    points = np.array([[0.5, 0.0, 0.2]])
+    computed = floor_values(lobes, params, points)
+    assert "no diffuse data" in capsys.readouterr().err
+    assert run(["precompute", "path.seq"])[0] == 0
+    assert np.array_equal(floor_values(lobes, params, points), computed)
+    assert "diffuse data" not in capsys.readouterr().err
+    params.ambient_file = "x.amb"
+    with pytest.raises(UsageError, match="-af"):
+        params.check()
+    params.ambient_file, params.diffuse_preview = None, "spline"
+    with pytest.raises(UsageError, match="one of sh, voronoi"):
+        params.check()

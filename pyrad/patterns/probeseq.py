@@ -26,6 +26,10 @@ reprojection (projection corrected for probes captured as mirror-sphere pictures
 file must give ``radius`` and ``camera``). Between the two probes around the chosen point the
 value is interpolated linearly; each probe is interpolated as colorpict interpolates a picture.
 
+For rpict/rtrace --diffuse-preview the pattern declares EnvironmentIrradiance
+(pyrad.render.context): ``irradiance(points, normals, mode)`` from the sequence's diffuse
+data (pyrad.probes.diffuse, NAME.diffuse.npz beside NAME.seq, else computed on first use).
+
 The point used is the ray's origin (the point being lit), not its hit on the distant source.
 Probe positions are in the pattern's coordinates: without a transform, the scene's; with one,
 the frame the transform takes into the scene, like the directions the mapping sees.
@@ -38,9 +42,11 @@ from pathlib import Path
 
 import numpy as np
 
+from pyrad.diagnostics import warn
 from pyrad.image import read_picture
-from pyrad.patterns.calenv import environment_ray
+from pyrad.patterns.calenv import environment_ray, times_matrix
 from pyrad.patterns.picture import ColorPict
+from pyrad.probes.diffuse import DiffuseData, data_path, digest
 from pyrad.probes.path import METHODS, NEAREST, PROJECTION, REPROJECTION, ProbePath
 from pyrad.probes.sequence import ProbeStack, read_sequence
 from pyrad.render.context import ShadingContext
@@ -87,6 +93,37 @@ class ProbeSequencePattern(ColorPict):
         if path is None:
             raise self.error(f"cannot find probe sequence \"{name}\"")
         return path
+
+    def irradiance(self, points: np.ndarray, normals: np.ndarray, mode: str) -> np.ndarray:
+        """The irradiance (N,3) the probes give unit ``normals`` at world ``points``, from
+        their diffuse data (pyrad.probes.diffuse: "sh" or "voronoi"), interpolated between
+        the two probes around the path point nearest each point whatever the method (the
+        data depends on the normal only: Khoury's SH preview has nearest's parallax). The
+        channel functions are taken as identities (rayinit.cal's red green blue)."""
+        if Path(self.record.strings[4]).name != "angmap.cal" or \
+                tuple(self.record.strings[5:7]) != ("u", "v"):
+            raise self.error("--diffuse-preview needs angular-map probes (angmap.cal u v)")
+        data = self._diffuse_data()
+        points, normals = np.asarray(points, np.float64), np.asarray(normals, np.float64)
+        if not self.frame.is_identity:
+            m = self.frame.inverse
+            points = times_matrix(points, m[:3, :3]) + m[3, :3]
+            normals = times_matrix(normals, m[:3, :3]) / self.frame.scale
+        first, second, weight = self.path.weights(*self.path.nearest(points))
+        return data.irradiance(mode, first, second, weight, normals)
+
+    def _diffuse_data(self) -> DiffuseData:
+        """NAME.diffuse.npz when it is that of this sequence as it is now, else computed here
+        (with a warning: pyrad probeseq precompute makes it once)."""
+        if getattr(self, "_diffuse", None) is None:
+            path = data_path(self.sequence.file)
+            data = DiffuseData.load(path) if path.is_file() else None
+            if data is None or data.digest != digest(self.sequence):
+                warn(f"{self.sequence.file}: {'stale' if data else 'no'} diffuse data "
+                     f"({path.name}); computing it (pyrad probeseq precompute makes it once)")
+                data = DiffuseData.compute(self.sequence, self.stack)
+            self._diffuse = data
+        return self._diffuse
 
     def raw_values(self, shading: Shading, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The probes' interpolated values (N,3) for each row's ray at (u, v)."""

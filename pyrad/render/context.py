@@ -13,7 +13,7 @@ declares which scene types it implements with pyrad.scene.types.implements.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -50,6 +50,25 @@ class ShadingContext(Protocol):
 
     def shade_with_modifier(self, shading: Shading, modifier: int) -> None:
         """Shade the hits as if their surface had this modifier (illum's alternate)."""
+
+    def environment_irradiance(self) -> "IrradianceProvider":
+        """The environment's irradiance at points and normals, for --diffuse-preview (a
+        UsageError when the environment cannot give it: pyrad.render.diffuse_preview)."""
+
+
+class IrradianceProvider(Protocol):
+    def irradiance(self, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """Irradiance (N,3), the integral of L(w) max(n.w, 0) dw over the sphere, at world
+        points (N,3) for unit normals (N,3); no occlusion by the scene."""
+
+
+@runtime_checkable
+class EnvironmentIrradiance(Protocol):
+    """A pattern on a distant source that can tell the irradiance its values give (the
+    probeseq pattern): the factor it multiplies the source's colour by, integrated."""
+
+    def irradiance(self, points: np.ndarray, normals: np.ndarray, mode: str) -> np.ndarray:
+        """(N,3) at world points and unit normals, by ``mode`` (params.DIFFUSE_PREVIEWS)."""
 
 
 class MaterialModel(Protocol):

@@ -228,6 +228,16 @@ class RenderContext:
         see pyrad.render.ambient."""
         return self.ambient.multambient(shading, coef, normal)
 
+    def environment_irradiance(self):
+        """The environment's irradiance provider for --diffuse-preview (made once; a
+        UsageError when the environment has none): pyrad.render.diffuse_preview."""
+        provider = getattr(self, "_environment_irradiance", None)
+        if provider is None:
+            from pyrad.render.diffuse_preview import find_environment_irradiance
+            provider = self._environment_irradiance = find_environment_irradiance(
+                self, self.params.diffuse_preview)
+        return provider
+
     @property
     def ambient(self):
         """The ambient engine (pyrad.render.ambient), made on first use."""

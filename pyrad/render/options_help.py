@@ -44,6 +44,10 @@ render options ([+-] booleans toggle without a sign):
                 -aE file reads the modifiers from file
   -ai mod       include only surfaces with modifier mod; -aI file reads them from file
   -me/-ma/-mg/-ms  participating medium: only the zero medium (the default) is accepted
+  --diffuse-preview sh|voronoi  pyrad only, with -ab 1 or more: the ambient light of diffuse
+                surfaces is the irradiance of a probeseq environment's precomputed diffuse
+                data (spherical harmonics or Voronoi down-sampling) at the nearest path
+                point; fast, and nothing in the scene occludes or reflects it (README)
 """
 
 RENDER_NOT_SUPPORTED = """\

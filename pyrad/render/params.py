@@ -59,6 +59,9 @@ class RenderParams:
     mist_eccentricity: float = 0.0
     mist_sampling: float = 0.0
     seed: int = 0                        # pyrad: the random seed (-u draws a fresh one)
+    # pyrad: --diffuse-preview sh|voronoi, the ambient light of diffuse hits from the
+    # environment's precomputed diffuse data instead of the ambient calculation
+    diffuse_preview: str | None = None
 
     @classmethod
     def for_rpict(cls) -> "RenderParams":
@@ -86,6 +89,13 @@ class RenderParams:
             raise UsageError("participating media (-me -ma -mg -ms) are not supported yet")
         if self.max_depth <= 0 and self.min_weight <= 0:
             raise UsageError("zero ray weight in Russian roulette (-lr <= 0 needs -lw > 0)")
+        if self.diffuse_preview is not None:
+            if self.diffuse_preview not in DIFFUSE_PREVIEWS:
+                raise UsageError(f"--diffuse-preview {self.diffuse_preview}: one of "
+                                 f"{', '.join(DIFFUSE_PREVIEWS)}")
+            if self.ambient_file:
+                raise UsageError("--diffuse-preview makes no ambient values to keep: drop "
+                                 f"-af {self.ambient_file}")
 
     def defaults_text(self) -> str:
         """The render part of `-defaults`, in Radiance's layout."""
@@ -121,6 +131,9 @@ class RenderParams:
             f"-lw {self.min_weight:.2e}\t\t\t# limit weight",
         ]
         return "\n".join(lines) + "\n"
+
+
+DIFFUSE_PREVIEWS = ("sh", "voronoi")
 
 
 def _values(words: list[str], i: int, count: int) -> list[str]:
@@ -234,6 +247,7 @@ _VALUE_OPTIONS = {
     "-as": _int_option("ambient_supersamples"),
     "-ab": _int_option("ambient_bounces"),
     "-af": _string_option("ambient_file"),
+    "--diffuse-preview": _string_option("diffuse_preview"),
     "-ai": _ambient_list_option(True, False),
     "-aI": _ambient_list_option(True, True),
     "-ae": _ambient_list_option(False, False),

@@ -8,6 +8,9 @@ leaving a batch of diffuse hits for material coefficients ``coef`` and (perturbe
   recursion depth counts the hemisphere evaluations we are inside of; the surface's modifier
   excluded by -ae/-aE or missing from -ai/-aI): the -av value, or with -aw N a log-average of
   it (weight N) and the records' values (each weight 1, darkened by AVGREFL);
+* --diffuse-preview (pyrad only): no calculation either, but coef E / pi with E the
+  environment's irradiance from its precomputed diffuse data (ctx.environment_irradiance,
+  pyrad.render.diffuse_preview): no sampling, no occlusion;
 * -aa 0: every value is computed (samp_hemi with the coefficient itself, divisions reduced
   with the ray's weight), and on textured surfaces scaled by the rotational gradient;
 * otherwise the cache is searched (cache.AmbientCache.lookup); rows it covers interpolate;
@@ -117,6 +120,9 @@ class AmbientEngine:
         compute = self._computes(shading)
         result = np.zeros((n, 3))
         todo = np.flatnonzero(compute)
+        if len(todo) and self.params.diffuse_preview:
+            result[todo] = self._preview(shading, todo, coef[todo], normal[todo])
+            todo = todo[:0]
         gather = getattr(self.ctx, "gather", None) if self.gathered else None
         if len(todo) and gather is not None:
             gather(("ambient", id(self)), lambda: _GatheredRequests(self)).add(
@@ -127,6 +133,15 @@ class AmbientEngine:
         if rest.any():
             result[rest] = self._default(coef[rest])
         return result
+
+    def _preview(self, shading: Shading, rows, coef, normal) -> np.ndarray:
+        """--diffuse-preview: coef E / pi from the environment's diffuse data, no sampling
+        (pyrad.render.diffuse_preview). E is taken at the perturbed normal itself, which is
+        on the side of the hemisphere the full calculation samples (sgn ron in _uncached)."""
+        length = np.linalg.norm(normal, axis=1, keepdims=True)
+        unit = normal / np.where(length > 0, length, 1.0)
+        provider = self.ctx.environment_irradiance()
+        return coef * provider.irradiance(shading.point[rows], unit) * (1 / math.pi)
 
     def compute(self, shading: Shading, coef: np.ndarray, normal: np.ndarray) -> np.ndarray:
         """The computed ambient light (N,3) of rows that need it: the cache (or with -aa 0
