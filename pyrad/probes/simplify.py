@@ -17,6 +17,11 @@ the largest of those values. So a tolerance of 0.02 means no pixel of any remove
 predicted more than 2% wrong (or 0.02 x 0.007 absolute where it is dark). The first and the
 last probe are always kept.
 
+Where the path bends inside a removed run, the kept path is the chord between the run's ends,
+so the path point a shaded point or ray is given may move; the probes between identical kept
+ends are identical anyway, but a point nearer another part of the path may now pick that part.
+On a straight stretch nothing moves, and the render does not change by a bit.
+
 The search is greedy along the path: from the last kept probe a, the farthest b whose every
 probe in between passes is found by doubling the step and then bisecting, so a run of L
 probes costs O(L log L) probe comparisons instead of O(L^2). Bisection assumes that if b
