@@ -57,11 +57,13 @@ SUPPORTED = {
               ("-dj", ["-dj", "0.5", "-dv-", "-bv+", "-i", "-u+", MISSING]),
               ("-pm", ["-pm", "0", "-pd", "0", "-pRGB", MISSING]),
               ("-lr", ["-lr", "4", "-lw", "0.01", "-ss", "0", "-st", "0.1", "-t", "5", MISSING]),
-              ("-ae", ["-ae", "m", "-ai", "n", "-av", "1", "1", "1", "-aw", "2", MISSING])],
+              ("-ae", ["-ae", "m", "-ai", "n", "-av", "1", "1", "1", "-aw", "2", MISSING]),
+              ("--diffuse-preview", ["-ab", "1", "--diffuse-preview", "sh", MISSING])],
     "rtrace": [("-oSPEC", ["-ovodnNpLlsmM~", MISSING]), ("-f", ["-fad", MISSING]),
                ("-h", ["-h-", "-ld+", "-I+", MISSING]), ("-x", ["-x", "4", "-y", "2", MISSING]),
                ("-n", ["-n", "2", "-pRGB", "-w-", MISSING]),
-               ("-ab", ["-ab", "1", "-ad", "64", "-dt", "0.1", "-dc", "0.5", MISSING])],
+               ("-ab", ["-ab", "1", "-ad", "64", "-dt", "0.1", "-dc", "0.5", MISSING]),
+               ("--diffuse-preview", ["--diffuse-preview", "voronoi", MISSING])],
     "pfilt": [("-x", ["-x", "/2", "-y", "/2", MISSING]), ("-e", ["-e", "+1", "-er", "2", MISSING]),
               ("-1", ["-1", MISSING]), ("-r", ["-r", "0.6", "-m", "0.25", MISSING]),
               ("-n", ["-h", "50", "-n", "6", "-s", "0.001", "-2", MISSING]),
@@ -103,6 +105,12 @@ SUPPORTED = {
     "demo": [("--size", ["--size", "0"]), ("--ab", ["--ab", "-1"]),
              ("--probe-size", ["--probe-size", "0"]), ("--dir", ["--dir", "d", "--size", "0"])],
     "shims": [("--list", ["--list"]), ("--force", ["--force", "--list"])],
+    "probeseq": [("build", ["build", "-p", MISSING, "-radius", "0.1", "-camera", "0", "0", "1",
+                            "-o", "out.seq", "a.hdr"]),
+                 ("check", ["check", MISSING]),
+                 ("precompute", ["precompute", "-n", "1", "-o", "d.npz", MISSING]),
+                 ("simplify", ["simplify", "-t", "0.05", "-floor", "0.01", "-o", "s.seq",
+                               MISSING])],
 }
 
 

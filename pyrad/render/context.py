@@ -13,7 +13,7 @@ declares which scene types it implements with pyrad.scene.types.implements.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -54,6 +54,25 @@ class ShadingContext(Protocol):
     def apply_patterns(self, shading: Shading, patterns) -> None:
         """Apply the patterns and textures with these modifier indices, in order (a material
         whose ``applies_own_patterns`` is true applies its own, pyrad.scene.chains)."""
+
+    def environment_irradiance(self) -> "IrradianceProvider":
+        """The environment's irradiance at points and normals, for --diffuse-preview (a
+        UsageError when the environment cannot give it: pyrad.render.diffuse_preview)."""
+
+
+class IrradianceProvider(Protocol):
+    def irradiance(self, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """Irradiance (N,3), the integral of L(w) max(n.w, 0) dw over the sphere, at world
+        points (N,3) for unit normals (N,3); no occlusion by the scene."""
+
+
+@runtime_checkable
+class EnvironmentIrradiance(Protocol):
+    """A pattern on a distant source that can tell the irradiance its values give (the
+    probeseq pattern): the factor it multiplies the source's colour by, integrated."""
+
+    def irradiance(self, points: np.ndarray, normals: np.ndarray, mode: str) -> np.ndarray:
+        """(N,3) at world points and unit normals, by ``mode`` (params.DIFFUSE_PREVIEWS)."""
 
 
 class MaterialModel(Protocol):

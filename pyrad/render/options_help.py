@@ -45,6 +45,10 @@ render options ([+-] booleans toggle without a sign):
   -ai mod       include only surfaces with modifier mod; -aI file reads them from file
   -ma r g b, -mg gecc, -ms dist  medium albedo, eccentricity, sampling distance: accepted,
                 without a medium (-me 0 0 0, no mist) they change nothing
+  --diffuse-preview sh|voronoi  pyrad only, with -ab 1 or more: the ambient light of diffuse
+                surfaces is the irradiance of a probeseq environment's precomputed diffuse
+                data (spherical harmonics or Voronoi down-sampling) at the nearest path
+                point; fast, and nothing in the scene occludes or reflects it (README)
 """
 
 RENDER_NOT_SUPPORTED = """\
