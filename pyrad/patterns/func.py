@@ -70,18 +70,25 @@ class FunctionModifier:
         r = self.record
         return SceneError(f"{r.type} '{r.name}': {message}", r.file, r.line)
 
-    def _load_context(self, record) -> CalContext:
-        cal = CalContext()
-        name = record.strings[self.file_position]
-        if name == ".":
-            return cal
-        path = record.paths.get(self.file_position)
+    def named_file(self, position: int, what: str) -> str:
+        """The file string ``position`` names: where oconv found it, else looked up again
+        (a compiled scene moved since); missing, an error naming ``what`` it should be."""
+        record = self.record
+        name = record.strings[position]
+        path = record.paths.get(position)
         if path is None or not Path(path).is_file():
             found = find_file(name, record.file if record.file and
                               not record.file.startswith("!") else None)
             path = None if found is None else str(found)
         if path is None:
-            raise self.error(f"cannot find function file \"{name}\"")
+            raise self.error(f"cannot find {what} \"{name}\"")
+        return path
+
+    def _load_context(self, record) -> CalContext:
+        cal = CalContext()
+        if record.strings[self.file_position] == ".":
+            return cal
+        path = self.named_file(self.file_position, "function file")
         try:
             cal.load_file(path)
         except SceneError as err:

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -36,7 +35,6 @@ from pyrad.render.context import ShadingContext
 from pyrad.render.interaction import Shading
 from pyrad.scene.types import implements
 from pyrad.patterns.func import FunctionModifier
-from pyrad.searchpath import find_file
 
 FTINY = 1e-6
 _PICTURES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()   # ctx -> {path: data}
@@ -115,15 +113,8 @@ class ColorPict(FunctionModifier):
         self._load_picture(record, ctx)
 
     def _load_picture(self, record, ctx: ShadingContext) -> None:
-        name = record.strings[3]
-        path = record.paths.get(3)
-        if path is None or not Path(path).is_file():
-            found = find_file(name, record.file if record.file and
-                              not record.file.startswith("!") else None)
-            path = None if found is None else str(found)
-        if path is None:
-            raise self.error(f"cannot find picture file \"{name}\"")
-        self.picture = load_picture_data(ctx, path, name, record)
+        path = self.named_file(3, "picture file")
+        self.picture = load_picture_data(ctx, path, record.strings[3], record)
 
     def raw_values(self, shading: Shading, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The picture's interpolated values (N,3) at (u, v), before the channel functions."""

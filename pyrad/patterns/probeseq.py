@@ -52,7 +52,6 @@ from pyrad.probes.sequence import ProbeStack, read_sequence
 from pyrad.render.context import ShadingContext
 from pyrad.render.interaction import Shading
 from pyrad.scene.types import implements
-from pyrad.searchpath import find_file
 
 _STACKS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()   # ctx -> {path: stack}
 
@@ -64,7 +63,7 @@ class ProbeSequencePattern(ColorPict):
 
     def _load_picture(self, record, ctx: ShadingContext) -> None:
         self.method = self._method(record)
-        path = self._sequence_path(record)
+        path = self.named_file(3, "probe sequence")
         self.sequence = read_sequence(path)
         if self.method == REPROJECTION and (self.sequence.radius is None
                                             or self.sequence.camera is None):
@@ -85,17 +84,6 @@ class ProbeSequencePattern(ColorPict):
             choices = ", ".join(f"{k} {name}" for k, name in METHODS.items())
             raise self.error(f"the method must be one of {choices}; got {value:g}")
         return int(value)
-
-    def _sequence_path(self, record) -> str:
-        name = record.strings[3]
-        path = record.paths.get(3)
-        if path is None or not Path(path).is_file():
-            found = find_file(name, record.file if record.file and
-                              not record.file.startswith("!") else None)
-            path = None if found is None else str(found)
-        if path is None:
-            raise self.error(f"cannot find probe sequence \"{name}\"")
-        return path
 
     def irradiance(self, points: np.ndarray, normals: np.ndarray, mode: str) -> np.ndarray:
         """The irradiance (N,3) the probes give unit ``normals`` at world ``points``, from
