@@ -13,7 +13,7 @@ import importlib.util
 import os
 import sys
 
-from pyrad.errors import PyradError
+from pyrad.errors import PyradError, printable
 
 # name -> one-line summary; the module is pyrad.commands.<name>.
 COMMANDS: dict[str, str] = {
@@ -68,7 +68,8 @@ def run_command(command: str, argv: list[str]) -> int:
         with _quiet_floating_point():
             return int(module.main(argv) or 0)
     except PyradError as exc:
-        print(f"pyrad {command}: error: {exc}", file=sys.stderr)
+        # names from the input are escaped: one line, and no terminal escape sequences
+        print(f"pyrad {command}: error: {printable(str(exc))}", file=sys.stderr)
         return exc.exit_status
     except KeyboardInterrupt:
         print(f"pyrad {command}: interrupted", file=sys.stderr)

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import sys
 
+from pyrad.errors import printable
+
 _enabled = True
 
 
@@ -18,4 +20,4 @@ def set_warnings_enabled(enabled: bool) -> None:
 def warn(message: str) -> None:
     """Print one warning line on stderr (unless warnings are switched off)."""
     if _enabled:
-        print(f"pyrad: warning: {message}", file=sys.stderr)
+        print(f"pyrad: warning: {printable(message)}", file=sys.stderr)

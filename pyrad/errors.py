@@ -37,3 +37,20 @@ def format_location(file: str | None, line: int | None) -> str:
     if line is None:
         return f"{file}: "
     return f"{file}:{line}: "
+
+
+# C0 and C1 controls, DEL, and the Unicode line and paragraph separators: characters that move
+# a terminal's cursor, start escape sequences or end a line where a reader does not expect one.
+_CONTROL = "".join(chr(c) for c in [*range(0x20), *range(0x7F, 0xA0), 0x2028, 0x2029])
+_CONTROL_TABLE = {ord(c): c.encode("unicode_escape").decode("ascii") for c in _CONTROL}
+
+
+def has_control_character(text: str) -> bool:
+    """True when ``text`` holds a character that printable() would escape."""
+    return not text.isprintable() and any(c in _CONTROL for c in text)
+
+
+def printable(text: str) -> str:
+    """``text`` with control characters written as Python escapes (``\\n``, ``\\x1b``), so a
+    name from the input can neither spread a message over lines nor drive the terminal."""
+    return text.translate(_CONTROL_TABLE)

@@ -41,6 +41,10 @@ MATERIAL_VARIABLES = ("NxP", "NyP", "NzP", "RdotP", "CrP", "CgP", "CbP", "DxA", 
 RAY_VARIABLES = frozenset(RAY_CHANNELS + MATERIAL_VARIABLES)
 
 
+# The file name of every generated code object: fixed, so no input text reaches compile().
+GENERATED_FILENAME = "<pyrad cal>"
+
+
 class RayInConstant(Exception):
     """A ':' constant expression asked for a ray variable."""
 
@@ -183,6 +187,7 @@ class Linker:
         for name, builtin in library.BUILTINS.items():
             self.namespace[self._builtin_name(name)] = builtin.impl
         self.names = {}          # id(definition) -> generated function name
+        self.origins = {}        # generated function name -> its Definition (for debugging)
         self.done = set()        # ids whose code has been executed
         self.in_progress = set()
         self._deps = {}
@@ -209,9 +214,11 @@ class Linker:
         try:
             body = self.fold(definition.body, definition)
             source = self._generate(definition, body, pyname)
-            code = compile(source, f"<cal {definition.file}:{definition.line} {definition.name}>",
-                           "exec")
+            # The source and its code object's file name hold nothing from the input (names
+            # and files could carry newlines and so code); ``origins`` maps back to them.
+            code = compile(source, GENERATED_FILENAME, "exec")
             exec(code, self.namespace)
+            self.origins[pyname] = definition
         except BaseException:
             del self.names[key]
             raise
@@ -325,14 +332,16 @@ class Linker:
     # -- code generation -----------------------------------------------------------------------
 
     def _generate(self, definition: Definition, body, pyname: str) -> str:
-        header = f"# {definition.name}  ({definition.file}:{definition.line})\n"
+        """Python source for one definition. Everything in it is made here: generated names
+        (F3, a0, B_sin), numbers printed by repr(float) and the fixed ray-variable names;
+        never a name, a file name or any other text from the input."""
         if definition.is_function:
             params = ", ".join(_local(i) for i in range(len(definition.params)))
             expr = self._expr(body, definition)
-            return header + f"def {pyname}(env, {params}):\n    return {expr}\n"
+            return f"def {pyname}(env, {params}):\n    return {expr}\n"
         expr = self._expr(body, definition)
         key = repr(pyname)
-        return header + (f"def {pyname}(env):\n"
+        return (f"def {pyname}(env):\n"
                          f"    r = env.cache.get({key})\n"
                          f"    if r is None:\n"
                          f"        r = env.cache[{key}] = {expr}\n"

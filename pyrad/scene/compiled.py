@@ -43,6 +43,7 @@ a 64-byte boundary, then the raw little-endian arrays at the offsets the directo
 from __future__ import annotations
 
 import json
+import math
 import mmap
 import os
 from dataclasses import asdict, dataclass, field
@@ -50,7 +51,8 @@ from typing import BinaryIO
 
 import numpy as np
 
-from pyrad.errors import PyradError
+from pyrad.errors import PyradError, printable
+from pyrad.scene import validate
 
 MAGIC = b"#?PYRAD_SCENE\n"
 FORMAT_VERSION = 1
@@ -181,7 +183,12 @@ def _metadata(scene: Scene) -> tuple[dict, list[tuple[int, np.ndarray]]]:
 
 
 def write_scene(scene: Scene, stream: BinaryIO) -> None:
-    """Write ``scene`` to a binary stream (a file or standard output: no seeking needed)."""
+    """Write ``scene`` to a binary stream (a file or standard output: no seeking needed).
+    It is checked as a loaded scene is, so pyrad never writes a scene it would refuse."""
+    try:
+        validate.check_scene(scene, len(SURFACE_TYPES))
+    except validate.InvalidScene as err:
+        raise PyradError(f"cannot compile the scene: {err}") from None
     meta, chunks = _metadata(scene)
     meta_bytes = json.dumps(meta, separators=(",", ":")).encode()
     head = MAGIC + f"FORMAT_VERSION={FORMAT_VERSION} META_BYTES={len(meta_bytes)}\n".encode()
@@ -233,21 +240,32 @@ def _parse_header(head: bytes, source: str) -> tuple[int, int]:
 
 
 def scene_from_buffer(buffer, source: str = "scene") -> Scene:
-    """A Scene viewing ``buffer`` (bytes or an mmap) without copying its arrays."""
+    """A Scene viewing ``buffer`` (bytes or an mmap) without copying its arrays; every field
+    is checked first (pyrad.scene.validate): a compiled scene is untrusted input."""
     head = bytes(buffer[:256])
     meta_start, meta_len = _parse_header(head, source)
     try:
         meta = json.loads(bytes(buffer[meta_start:meta_start + meta_len]))
-    except (ValueError, UnicodeDecodeError):
+    except (ValueError, UnicodeDecodeError, RecursionError):
         raise PyradError(f"{source}: damaged compiled scene metadata") from None
-    data_start = -(-(meta_start + meta_len) // _ALIGN) * _ALIGN
+    try:
+        validate.check_metadata(meta, ARRAYS)
+        scene = _scene_from_metadata(buffer, meta, meta_start + meta_len, source)
+        validate.check_scene(scene, len(SURFACE_TYPES))
+    except validate.InvalidScene as err:
+        raise PyradError(f"{printable(source)}: damaged compiled scene: {err}") from None
+    return scene
+
+
+def _scene_from_metadata(buffer, meta: dict, meta_end: int, source: str) -> Scene:
+    data_start = -(-meta_end // _ALIGN) * _ALIGN
     arrays = {}
     for name, (dtype, _) in ARRAYS.items():
         entry = meta["arrays"].get(name)
         if entry is None:
             continue
         shape = tuple(entry["shape"])
-        count = int(np.prod(shape)) if shape else 0
+        count = math.prod(shape) if shape else 0   # Python ints: no overflow
         offset = data_start + entry["offset"]
         if offset + count * np.dtype(dtype).itemsize > len(buffer):
             raise PyradError(f"{source}: compiled scene is truncated")
