@@ -399,12 +399,11 @@ def test_interrupted_render_keeps_complete_scanlines_for_recovery(scenes, tmp_pa
     args = [*VIEWS["v"].split(), "-x", "1000", "-y", "1000", "-pj", "0", "-ps", "1"]
     process = subprocess.Popen([sys.executable, "-m", "pyrad", "rpict", *args, "-o", str(out),
                                 str(poct)], stderr=subprocess.PIPE)
-    # wait for the header and some scanlines to reach the temporary file, then stop it
+    # wait for the header and some scanlines to reach the picture, then stop it
     import time
     deadline = time.time() + 60
     while time.time() < deadline and process.poll() is None:
-        parts = list(tmp_path.glob(".killed.hdr.*.part"))
-        if parts and parts[0].stat().st_size > 2000:
+        if out.exists() and out.stat().st_size > 2000:
             break
         time.sleep(0.02)
     process.terminate()

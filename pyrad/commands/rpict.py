@@ -22,6 +22,7 @@ import socket
 import sys
 import tempfile
 import time
+from glob import escape as glob_escape
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +41,7 @@ from pyrad.render.pixel_farm import ChunkTracer, LocalFarm, start_farm
 from pyrad.render.rpict_options import MAXDIV, RpictOptions, parse_rpict_args
 from pyrad.render.srcdraw import source_drawer
 from pyrad.render.view import View, fit_resolution
+from pyrad.streams import SafeOutput, claim_new_file
 
 HELP = f"""\
 usage: pyrad rpict [options] [@file] [scene.oct] > picture.hdr
@@ -322,6 +324,9 @@ def _prepare_recovery(opts: RpictOptions) -> Recovery | None:
         return None
     source = Path(opts.recover)
     if opts.output is not None and Path(opts.output) == source:
+        leftover = _adopt_leftover_part(source)
+        if leftover is not None:
+            return Recovery(leftover, remove_after=True)
         if not source.exists():
             warn(f"new output file '{source}'")
             return None
@@ -335,29 +340,59 @@ def _prepare_recovery(opts: RpictOptions) -> Recovery | None:
     return Recovery(source, remove_after=True)
 
 
+def _adopt_leftover_part(target: Path) -> Path | None:
+    """Earlier pyrads wrote -o pictures to ``.NAME.XXXXXX.part`` and renamed them when done,
+    so a killed run left its scanlines there. When NAME is missing, the newest such file is
+    what -ro recovers; the others (of processes no longer running) are removed."""
+    directory = target.parent if str(target.parent) else Path(".")
+    try:
+        parts = sorted((p for p in directory.glob(f".{glob_escape(target.name)}.*.part")
+                        if p.is_file() and not _written_by_live_process(p)),
+                       key=lambda p: p.stat().st_mtime)
+    except OSError:
+        return None
+    adopt = parts.pop() if parts and not (target.exists() or target.is_symlink()) else None
+    for old in parts:
+        with contextlib.suppress(OSError):
+            old.unlink()
+    if adopt is not None:
+        warn(f"recovering '{target}' from the unfinished '{adopt.name}'")
+    return adopt
+
+
+def _written_by_live_process(part: Path) -> bool:
+    """SafeOutput's temporary names carry the writer's process id after the target's name."""
+    pid = part.name.rsplit(".", 3)[-3] if part.name.count(".") >= 4 else ""
+    if not pid.isdigit():
+        return False
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
+
+
 # ---------------------------------------------------------------------------------------------
 # output files
-class _PendingFile:
-    """A named output written beside its target and renamed into place."""
+class _ClaimedPicture:
+    """The -o picture: its name is claimed before the first scanline (O_EXCL, as Radiance's
+    rpict opens it), and scanlines are written into it as they are finished, so a run killed
+    by any signal leaves exactly what -ro recovers. Only an error removes it."""
 
     def __init__(self, target: str):
         self.target = Path(target)
-        directory = self.target.parent if str(self.target.parent) else Path(".")
-        try:
-            fd, self.tmp = tempfile.mkstemp(prefix=f".{self.target.name}.", suffix=".part",
-                                            dir=directory)
-        except OSError as exc:
-            raise PyradError(f"cannot write '{target}': {exc.strerror}") from None
-        self.stream = os.fdopen(fd, "wb")
+        self.stream = claim_new_file(target)
 
     def commit(self) -> None:
         self.stream.close()
-        os.replace(self.tmp, self.target)
 
     def discard(self) -> None:
-        self.stream.close()
         with contextlib.suppress(OSError):
-            os.unlink(self.tmp)
+            self.stream.close()
+        with contextlib.suppress(OSError):
+            self.target.unlink()
 
 
 class Outputs:
@@ -367,11 +402,12 @@ class Outputs:
         self.opts, self.header, self.hres, self.vres = opts, header, hres, vres
         self.rows = 0
         self.interrupted = False
-        self._files: list[_PendingFile] = []
+        self._files: list = []          # _ClaimedPicture and SafeOutput
 
     def __enter__(self) -> "Outputs":
         if self.opts.output is not None:
-            self.picture = self._open(self.opts.output)
+            self._files.append(_ClaimedPicture(self.opts.output))
+            self.picture = self._files[-1].stream
         else:
             self.picture = sys.stdout.buffer
         self.zstream = self._open(self.opts.zfile) if self.opts.zfile is not None else None
@@ -380,7 +416,11 @@ class Outputs:
         return self
 
     def _open(self, path: str):
-        pending = _PendingFile(path)
+        try:
+            pending = SafeOutput(path)
+        except BaseException:
+            self.__exit__(PyradError, None, None)   # the claimed picture goes too
+            raise
         self._files.append(pending)
         return pending.stream
 
