@@ -37,6 +37,13 @@ from pyrad.render.rays import AMBIENT, intensity, spawn
 FTINY = 1e-6
 FHUGE = 1e10
 MINADIV = 7            # least divisions per axis with the cache on
+# Memory bounds (issue 12): a hemisphere has at most MAXADIV x MAXADIV divisions (-ad 1e8
+# would otherwise ask for 1e8 samples of ~300 bytes each), the hemispheres of one call are
+# sampled in batches of at most SAMPLE_BATCH first samples, and rays are traced TRACE_SLICE
+# at a time. Calls within these sizes (renders at usual settings) run exactly as before.
+MAXADIV = 1024
+SAMPLE_BATCH = 1 << 20
+TRACE_SLICE = 1 << 17
 MINSDIST = 0.2
 CIE = np.array([0.265074126, 0.670114631, 0.064811243])   # Radiance's pbright weights
 
@@ -76,7 +83,22 @@ def division_count(ctx, rcol: np.ndarray, weight: np.ndarray, ray_weight: np.nda
         wt = np.where(wt > limit, limit, wt)
     n = (np.sqrt(p.ambient_divisions * wt) + 0.5).astype(np.int64)
     n = np.maximum(n, MINADIV if cached else 1)
-    return np.where(d <= FTINY, 0, n), wt
+    return np.where(d <= FTINY, 0, _limited_divisions(n)), wt
+
+
+_warned_divisions = False
+
+
+def _limited_divisions(n: np.ndarray) -> np.ndarray:
+    global _warned_divisions
+    if n.size and n.max() > MAXADIV:
+        if not _warned_divisions:
+            _warned_divisions = True
+            from pyrad.diagnostics import warn
+            warn(f"ambient divisions reduced to {MAXADIV} x {MAXADIV} per hemisphere "
+                 f"({int(n.max())} x {int(n.max())} asked for)")
+        n = np.minimum(n, MAXADIV)
+    return n
 
 
 def square_to_disk(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -169,14 +191,39 @@ def sample_hemispheres(ctx, shading: Shading, normal: np.ndarray, rcol: np.ndarr
     if h == 0:
         return result
     n, wt = division_count(ctx, rcol, weight, shading.rays.weight, cached)
+    for batch in _hemisphere_batches(n):
+        _sample_batch(ctx, shading, batch, normal, rcol, wt, cached, want_dirgrad, minarad,
+                      maxarad, scene_size, result)
+    return result
+
+
+def _hemisphere_batches(n: np.ndarray) -> list[list[tuple[int, np.ndarray]]]:
+    """The hemispheres as batches of (division count, rows) whose first samples number at
+    most SAMPLE_BATCH (a single hemisphere may exceed it); one batch when all fit."""
+    groups = [(int(ns), np.flatnonzero(n == ns)) for ns in np.unique(n[n > 0])]
+    if sum(ns * ns * len(rows) for ns, rows in groups) <= SAMPLE_BATCH:
+        return [groups] if groups else []
+    batches, current, size = [], [], 0
+    for ns, rows in groups:
+        per_batch = max(1, SAMPLE_BATCH // (ns * ns))
+        for start in range(0, len(rows), per_batch):
+            piece = rows[start:start + per_batch]
+            if current and size + ns * ns * len(piece) > SAMPLE_BATCH:
+                batches.append(current)
+                current, size = [], 0
+            current.append((ns, piece))
+            size += ns * ns * len(piece)
+    batches.append(current)
+    return batches
+
+
+def _sample_batch(ctx, shading, batch, normal, rcol, wt, cached, want_dirgrad, minarad,
+                  maxarad, scene_size, result) -> None:
     # the first samples of every division count are traced as one batch (one work list)
-    groups = [_GroupSamples(ctx, np.flatnonzero(n == ns), int(ns), normal, rcol, cached)
-              for ns in np.unique(n[n > 0])]
-    if not groups:
-        return result
-    traced = trace_samples(ctx, shading, np.concatenate([gs.rows for gs in groups]),
-                           np.concatenate([gs.directions.reshape(-1, 3) for gs in groups]),
-                           np.concatenate([gs.wc for gs in groups]))
+    groups = [_GroupSamples(ctx, rows, ns, normal, rcol, cached) for ns, rows in batch]
+    traced = _trace_in_slices(ctx, shading, np.concatenate([gs.rows for gs in groups]),
+                              np.concatenate([gs.directions.reshape(-1, 3) for gs in groups]),
+                              np.concatenate([gs.wc for gs in groups]))
     first = 0
     for gs in groups:
         part = slice(first, first + len(gs.rows))
@@ -185,7 +232,17 @@ def sample_hemispheres(ctx, shading: Shading, normal: np.ndarray, rcol: np.ndarr
         _finish_group(ctx, shading, gs, *(a[part] for a in traced), wt[group], cached,
                       None if want_dirgrad is None else want_dirgrad[group],
                       minarad, maxarad, scene_size, result)
-    return result
+
+
+def _trace_in_slices(ctx, shading, rows, directions, weight_coef):
+    """trace_samples, TRACE_SLICE rays at a time (a traced ray holds ~1 kB while its
+    children are shaded); one call when they fit, as at usual settings."""
+    if len(rows) <= TRACE_SLICE:
+        return trace_samples(ctx, shading, rows, directions, weight_coef)
+    pieces = [trace_samples(ctx, shading, rows[k:k + TRACE_SLICE],
+                            directions[k:k + TRACE_SLICE], weight_coef[k:k + TRACE_SLICE])
+              for k in range(0, len(rows), TRACE_SLICE)]
+    return tuple(np.concatenate(parts) for parts in zip(*pieces))
 
 
 class _GroupSamples:
@@ -228,7 +285,8 @@ def _finish_group(ctx, shading, gs: _GroupSamples, ok, value, distance, wt, cach
     acol = value.reshape(g, -1, 3).sum(axis=1)
     status = np.where(sampled == 0, 0, np.where(sampled < ns * ns, -1, 1))
     # super-sampling where the divisions differ most
-    nss = (p.ambient_supersamples * wt + 0.5).astype(np.int64)
+    # (at most SAMPLE_BATCH super-samples a hemisphere: the memory bound of -as)
+    nss = np.minimum(p.ambient_supersamples * wt + 0.5, SAMPLE_BATCH).astype(np.int64)
     extra = (status == 1) & (sampled > MINADIV * MINADIV) & (nss >= 4 * ns)
     if extra.any():
         value = _supersample(ctx, shading, group, ns, extra, nss, value, recip, acoef,
@@ -306,7 +364,10 @@ def supersample_counts(rng, earr: np.ndarray, budget: np.ndarray) -> np.ndarray:
             break
         with np.errstate(divide="ignore", invalid="ignore"):
             want = (flat[:, k] / np.where(live, e2rem, 1.0) * cnt + rng.random(g))
-        want = np.where(live, np.floor(want), 0).astype(np.int64)
+        # an overflowing variance (a glow of 1e200) gives inf/nan shares: no super-samples
+        # there, where a cast to int64 would make huge negative counts
+        want = np.where(live & np.isfinite(want), np.floor(want), 0)
+        want = np.clip(want, 0, cnt).astype(np.int64)
         take = np.minimum(want, cnt)
         counts[:, k] = take
         cnt -= take
@@ -322,7 +383,46 @@ def _supersample(ctx, shading, group, ns, extra, nss, value, recip, acoef, weigh
     total = counts.reshape(-1)
     if not total.sum():
         return value
-    cell = np.repeat(np.arange(len(total)), total)           # flat (hemi, i, j) index
+    sums = np.zeros((len(e) * ns * ns, 3))
+    good = np.zeros(len(e) * ns * ns, np.int64)
+    near = np.zeros(len(e) * ns * ns)
+    divisions = ns * ns
+    for first, last in _runs_within(counts.reshape(len(e), -1).sum(axis=1), SAMPLE_BATCH):
+        # one run and one batch at usual settings; runs bound the memory of ``cell``
+        cell = np.repeat(np.arange(first * divisions, last * divisions),
+                         total[first * divisions:last * divisions])   # flat (hemi, i, j)
+        for start in range(0, len(cell), TRACE_SLICE):
+            _supersample_batch(ctx, shading, group, ns, e, cell[start:start + TRACE_SLICE],
+                               acoef, weight_coef, ux, uy, onrm, sums, good, near)
+    # each division's value becomes the mean of its first and its good extra samples
+    sub = value[e].reshape(-1, 3)
+    merged = (sub + sums) / (1.0 + good)[:, None]
+    value = value.copy()
+    value[e] = merged.reshape(len(e), ns, ns, 3)
+    # nearer distances replace the recorded reciprocal distance (the point stays the first)
+    flat_recip = recip[e].reshape(-1)
+    recip[e] = np.maximum(flat_recip, near).reshape(len(e), ns, ns)
+    return value
+
+
+def _runs_within(sizes: np.ndarray, budget: int) -> list[tuple[int, int]]:
+    """Consecutive runs [first, last) of ``sizes`` each summing to at most ``budget`` (a
+    run holds at least one element)."""
+    runs, first, size = [], 0, 0
+    for index, value in enumerate(sizes.tolist()):
+        if index > first and size + value > budget:
+            runs.append((first, index))
+            first, size = index, 0
+        size += value
+    if len(sizes):
+        runs.append((first, len(sizes)))
+    return runs
+
+
+def _supersample_batch(ctx, shading, group, ns, e, cell, acoef, weight_coef, ux, uy, onrm,
+                       sums, good, near) -> None:
+    """Trace the super-samples of divisions ``cell``; their values, counts and nearest
+    reciprocal distances are added into ``sums``, ``good`` and ``near``."""
     hemi, rest = np.divmod(cell, ns * ns)
     i, j = np.divmod(rest, ns)
     jitter = ctx.rng.random((len(cell), 2))
@@ -333,20 +433,9 @@ def _supersample(ctx, shading, group, ns, extra, nss, value, recip, acoef, weigh
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     ok, v, dist = trace_samples(ctx, shading, group[hg], d, weight_coef[hg])
     v = np.where(ok[:, None], v * acoef[hg], 0.0)
-    # each division's value becomes the mean of its first and its good extra samples
-    sums = np.zeros((len(e) * ns * ns, 3))
     np.add.at(sums, cell[ok], v[ok])
-    good = np.bincount(cell[ok], minlength=len(e) * ns * ns)
-    sub = value[e].reshape(-1, 3)
-    merged = (sub + sums) / (1.0 + good)[:, None]
-    value = value.copy()
-    value[e] = merged.reshape(len(e), ns, ns, 3)
-    # nearer distances replace the recorded reciprocal distance (the point stays the first)
-    near = np.zeros(len(e) * ns * ns)
+    good += np.bincount(cell[ok], minlength=len(good))
     np.maximum.at(near, cell[ok], 1.0 / np.maximum(dist[ok], FTINY))
-    flat_recip = recip[e].reshape(-1)
-    recip[e] = np.maximum(flat_recip, near).reshape(len(e), ns, ns)
-    return value
 
 
 # ----- Hessian, gradients, radii (ambHessian and friends) ----------------------------------------
