@@ -47,6 +47,7 @@ from typing import Callable
 import numpy as np
 
 from pyrad.errors import PyradError, UsageError
+from pyrad.render.parent_watch import die_with_parent
 
 CHUNK_PIXELS = 1 << 16        # the most pixel samples traced as one chunk
 # Below twice this a request is one chunk. The adaptive sampler's later subdivision levels
@@ -289,7 +290,8 @@ def _raise_worker_error(error, text: str):
 
 def _worker_main(connection, others, make_chunk_tracer) -> None:
     """A worker: build the integrator, then do the tasks it is sent until told to stop
-    (None) or until this process's parent is gone (end of file)."""
+    (None) or until this process's parent is gone (end of file, or killed with it)."""
+    die_with_parent()
     for other in others:               # the parent's ends of earlier workers' pipes
         other.close()
     # Ctrl-C reaches the whole process group: the parent decides what stops; a TERM or

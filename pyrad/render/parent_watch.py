@@ -1,0 +1,51 @@
+"""Worker processes die with their parent.
+
+A worker notices its parent has gone only when it next reads its pipe, which a busy worker
+does only after its chunk: a SIGKILLed rpict left its workers tracing (re-parented, hundreds
+of megabytes between them). On Linux the kernel sends the worker SIGKILL when the parent dies
+(prctl PR_SET_PDEATHSIG, asked for right after the fork, from a parent whose forking thread is
+its main thread, which lives as long as the process); elsewhere a thread polls for the change
+of parent.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+import time
+
+PR_SET_PDEATHSIG = 1
+POLL_SECONDS = 0.5
+
+
+def die_with_parent() -> None:
+    """Call first thing in a forked worker."""
+    parent = multiprocessing.parent_process()
+    parent_pid = parent.pid if parent is not None else os.getppid()
+    if _parent_death_signal():
+        if os.getppid() != parent_pid:      # the parent died before the signal was asked for
+            os._exit(1)
+        return
+    threading.Thread(target=_poll_parent, args=(parent_pid,), name="pyrad-parent-watch",
+                     daemon=True).start()
+
+
+def _parent_death_signal() -> bool:
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        return libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def _poll_parent(parent_pid: int) -> None:
+    while os.getppid() == parent_pid:
+        time.sleep(POLL_SECONDS)
+    os._exit(1)
