@@ -70,7 +70,7 @@ def _locate(name: str) -> str:
     from pyrad.searchpath import find_file
     path = find_file(name)
     if path is None:
-        raise PyradError(f"xform: cannot find file \"{name}\"")
+        raise PyradError(f"cannot find file \"{name}\"")
     return str(path)
 
 

@@ -126,15 +126,15 @@ def plan(argv: Sequence[str], program: str = "xform", stdin_text: Callable[[], s
 def _read_argfile(name: str, stdin_text) -> list[str]:
     if name == "-":
         if stdin_text is None:
-            raise UsageError("xform: -f - needs standard input")
+            raise UsageError("-f - needs standard input")
         return stdin_text().splitlines()
     try:
         with open(name) as handle:
             lines = handle.read().splitlines()
     except OSError:
-        raise PyradError(f"xform: cannot open argument file \"{name}\"") from None
+        raise PyradError(f"cannot open argument file \"{name}\"") from None
     if not any(line and not line.startswith("#") for line in lines):
-        raise PyradError(f"xform: empty argument file \"{name}\"")
+        raise PyradError(f"empty argument file \"{name}\"")
     return lines
 
 
@@ -145,13 +145,13 @@ def _argfile_words(line: str) -> list[str]:
     try:
         return shlex.split(text)
     except ValueError as exc:
-        raise UsageError(f"xform: bad argument line '{line}': {exc}") from None
+        raise UsageError(f"bad argument line '{line}': {exc}") from None
 
 
 def _plan_argfile(words: list[str], program: str, stdin_text) -> list[Job | ArgFileComment]:
     at = words.index("-f")
     if at + 1 >= len(words) or (words[at + 1].startswith("-") and words[at + 1] != "-"):
-        raise UsageError("xform: missing file for -f option")
+        raise UsageError("missing file for -f option")
     before, after = words[:at], words[at + 2:]
     out: list[Job | ArgFileComment] = []
     k = 0
@@ -176,7 +176,7 @@ def _plan_arrays(words: list[Word], program: str) -> Job:
         at = words.index("-a")
         count = _atoi(words[at + 1]) if at + 1 < len(words) and isinstance(words[at + 1], str) else 0
         if count <= 0:
-            raise UsageError("xform: missing count for -a option")
+            raise UsageError("missing count for -a option")
         which = len(sizes)
         sizes.append(count)
         old = None
@@ -223,14 +223,14 @@ def _plan_main(words: list[Word], sizes: list[int], program: str) -> Job:
     a += used
     if a < len(words) and isinstance(words[a], str) and words[a].startswith("-") \
             and words[a] != "-":
-        raise UsageError(f"xform: command line error at '{words[a]}'")
+        raise UsageError(f"command line error at '{words[a]}'")
     if any(not isinstance(w, str) for w in words[a:]):
-        raise UsageError("xform: command line error (misplaced -a or -n)")
+        raise UsageError("command line error (misplaced -a or -n)")
     matrices, scales = compose_segments(segments, sizes)
     if not sizes:
         matrices, scales = matrices[None], np.array([scales])
     if not np.isfinite(matrices).all():
-        raise UsageError("xform: the transform is not finite")
+        raise UsageError("the transform is not finite")
     return Job(sizes, [program, *words[:a]], list(words[xf_start:a]), prefixes, modifier,
                invert, expand, [str(f) for f in words[a:]], matrices, scales)
 
@@ -447,12 +447,12 @@ def _transform_all(job: Job, prims: Sequence[Primitive]) -> list[list[Primitive]
     for prim in prims:
         handler = HANDLERS.get(prim.type)
         if handler is None:
-            raise PyradError(f"xform: ({prim.where()}): cannot transform unknown object type "
+            raise PyradError(f"{prim.where()}: cannot transform unknown object type "
                              f"\"{prim.type}\"")
         try:
             strings, reals = handler(prim, c)
         except BadPrimitive:
-            raise PyradError(f"xform: ({prim.where()}): bad {prim.type} \"{prim.name}\"") \
+            raise PyradError(f"{prim.where()}: bad {prim.type} \"{prim.name}\"") \
                 from None
         columns.append(_column(prim, strings, reals, job, c, n))
     if not columns:

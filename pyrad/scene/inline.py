@@ -201,26 +201,45 @@ def run_inline_command(command: str, file: str | None, line: int | None, *,
         warn(f"{where}running external program '{unknown[0]}' of inline command '!{shown}' "
              "(--allow-commands)")
 
-    data: list[Primitive] | None = None
+    # Between stages flows what a pipe carries: a program's output goes to the next stage
+    # as it is (text, not necessarily a scene: `!echo ... | sh`), and is read as scene text
+    # only where a pyrad generator or the scene itself takes it.
+    data: list[Primitive] | str | None = None
     for words, name, generate in stages:
         if generate is None:
-            data = _run_external(words, data, shown, file, line)
+            data = _run_program(words, data, shown, file, line)
             continue
+        if isinstance(data, str):
+            data = _read_output(data, shown, file, line)
         try:
             data = list(generate(_stage_argv(words), data))
         except SceneError:
             raise
         except PyradError as exc:
             raise SceneError(f"inline command '!{shown}': {name}: {exc}", file, line) from None
+    if isinstance(data, str):
+        data = _read_output(data, shown, file, line)
     return _relocate(data or [], file, line)
 
 
 def _run_external(argv: list[str], data: list[Primitive] | None, shown: str,
                   file: str | None, line: int | None) -> list[Primitive]:
+    return _read_output(_run_program(argv, data, shown, file, line), shown, file, line)
+
+
+def _read_output(text: str, shown: str, file: str | None, line: int | None) -> list[Primitive]:
     from pyrad.scene.reader import read_scene_text  # the reader runs us; import lazily
 
-    stdin = None
-    if data is not None:
+    origin = f"{format_location(file, line)}output of '!{shown}'"
+    return read_scene_text(text, origin, allow_commands=True)
+
+
+def _run_program(argv: list[str], data: list[Primitive] | str | None, shown: str,
+                 file: str | None, line: int | None) -> str:
+    """Run one program with ``data`` (primitives, or the previous program's text) as its
+    standard input; its standard output."""
+    stdin = data if isinstance(data, str) else None
+    if isinstance(data, list):
         buffer = io.StringIO()
         write_primitives(data, buffer)
         stdin = buffer.getvalue()
@@ -235,8 +254,7 @@ def _run_external(argv: list[str], data: list[Primitive] | None, shown: str,
         reason = f": {detail[-1]}" if detail else ""
         raise SceneError(f"inline command '!{shown}': '{argv[0]}' failed with status "
                          f"{result.returncode}{reason}", file, line)
-    origin = f"{format_location(file, line)}output of '!{shown}'"
-    return read_scene_text(result.stdout, origin, allow_commands=True)
+    return result.stdout
 
 
 def _relocate(primitives: list[Primitive], file: str | None, line: int | None) -> list[Primitive]:

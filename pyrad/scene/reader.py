@@ -32,6 +32,7 @@ from typing import Iterable, Iterator
 from lark import Lark
 
 from pyrad.errors import SceneError
+from pyrad.scene.include import allowing_commands, commands_allowed, reading_file
 from pyrad.scene.primitive import Primitive
 from pyrad.scene.typography import normalize_typography
 
@@ -252,12 +253,14 @@ def read_scene_text(text: str, filename: str = "<stdin>", *,
     from pyrad.scene.inline import run_inline_command  # inline.py reads command output with us
 
     primitives: list[Primitive] = []
-    for item in iter_scene_items(text, filename):
-        if isinstance(item, CommandLine):
-            primitives.extend(run_inline_command(item.text, filename, item.line,
-                                                 allow_commands=allow_commands))
-        else:
-            primitives.append(item)
+    with allowing_commands(allow_commands):
+        allow_commands = commands_allowed()       # an outer reader's --allow-commands counts
+        for item in iter_scene_items(text, filename):
+            if isinstance(item, CommandLine):
+                primitives.extend(run_inline_command(item.text, filename, item.line,
+                                                     allow_commands=allow_commands))
+            else:
+                primitives.append(item)
     return primitives
 
 
@@ -271,12 +274,38 @@ def _decode(data: bytes) -> str:
 
 def read_scene_file(path: str | Path, *, allow_commands: bool = False) -> list[Primitive]:
     """Read one .rad file (no search path: named files are opened as given, like oconv)."""
+    with reading_file(str(path)):          # include cycles and depth (pyrad.scene.include)
+        data = _read_scene_bytes(path)
+        return read_scene_text(_decode(data), str(path), allow_commands=allow_commands)
+
+
+_CHUNK = 1 << 20
+
+
+def _read_scene_bytes(path) -> bytes:
+    """A scene file's bytes, read in pieces: a NUL byte means binary data, not a scene, and
+    stops the reading there (``oconv /dev/zero`` read forever into memory)."""
     try:
-        data = Path(path).read_bytes()
+        with open(path, "rb") as stream:
+            return read_text_stream(stream, str(path))
     except OSError as exc:
         reason = exc.strerror or str(exc)
         raise SceneError(f"cannot open scene file ({reason})", str(path)) from None
-    return read_scene_text(_decode(data), str(path), allow_commands=allow_commands)
+
+
+def read_text_stream(stream, name: str) -> bytes:
+    """All bytes of a scene stream, refusing binary data (a NUL byte) as soon as it comes."""
+    pieces, offset = [], 0
+    while True:
+        piece = stream.read(_CHUNK)
+        if not piece:
+            return b"".join(pieces)
+        nul = piece.find(b"\0")
+        if nul >= 0:
+            raise SceneError(f"binary data (a NUL byte at byte {offset + nul}), not scene "
+                             f"text", name)
+        pieces.append(piece)
+        offset += len(piece)
 
 
 def read_scene_files(paths: Iterable[str | Path], *,
@@ -285,7 +314,7 @@ def read_scene_files(paths: Iterable[str | Path], *,
     primitives: list[Primitive] = []
     for path in paths:
         if str(path) == "-":
-            text = _decode(sys.stdin.buffer.read())
+            text = _decode(read_text_stream(sys.stdin.buffer, "<stdin>"))
             primitives.extend(read_scene_text(text, "<stdin>", allow_commands=allow_commands))
         else:
             primitives.extend(read_scene_file(path, allow_commands=allow_commands))
