@@ -71,6 +71,9 @@ def run_command(command: str, argv: list[str]) -> int:
         # names from the input are escaped: one line, and no terminal escape sequences
         print(f"pyrad {command}: error: {printable(str(exc))}", file=sys.stderr)
         return exc.exit_status
+    except MemoryError:
+        print(f"pyrad {command}: error: out of memory", file=sys.stderr)
+        return 1
     except RecursionError:
         # a last resort: the readers and the .cal compiler name their own limits first
         print(f"pyrad {command}: error: input nested too deeply (recursion limit)",

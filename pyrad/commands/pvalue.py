@@ -7,6 +7,8 @@ after the exposure change (-e) and, with -o, with the picture's EXPOSURE/COLORCO
 
 from __future__ import annotations
 
+import contextlib
+import math
 import sys
 
 import numpy as np
@@ -230,6 +232,16 @@ def _positions(res: Resolution) -> tuple[np.ndarray, np.ndarray]:
     return x.reshape(-1), y.reshape(-1)
 
 
+def _header_number(text: str) -> float:
+    """A header variable's number as C's atof reads it, "nan" and "inf" included (the
+    leading-number rule alone would read them as 0)."""
+    words = text.split()
+    if words:
+        with contextlib.suppress(ValueError):
+            return float(words[0])
+    return leading_float(text)
+
+
 def _exposure_color(s: Settings, header: Header) -> np.ndarray:
     """Radiance keeps the exposure as a float COLOR, scaled option by option."""
     color = np.ones(3, dtype=np.float32)
@@ -237,9 +249,10 @@ def _exposure_color(s: Settings, header: Header) -> np.ndarray:
     if s.original:
         for line in header.lines:
             if line.startswith("EXPOSURE="):
-                ev = leading_float(line[9:])
-                if ev == 0:
-                    raise PyradError("picture header has EXPOSURE=0, cannot undo it")
+                ev = _header_number(line[9:])
+                if ev == 0 or not math.isfinite(ev):
+                    shown = line[9:].strip()[:40]
+                    raise PyradError(f"picture header has EXPOSURE={shown}, cannot undo it")
                 color = (color.astype(np.float64) * (1.0 / ev)).astype(np.float32)
             elif line.startswith("COLORCORR="):
                 cc = leading_floats(line[10:], 3)

@@ -147,6 +147,7 @@ class PictureFile:
         if resolution is None:
             text = data[offset:end].decode("latin-1", "replace")[:40]
             raise PyradError(f"{name}: bad resolution line '{text}'")
+        _check_plausible_size(resolution, len(data) - (end + 1), name)
         self.resolution = resolution
         self.header.resolution = resolution
         self.header.orientation = resolution.orientation
@@ -177,6 +178,27 @@ class PictureFile:
         if self.flags != PIXSTANDARD:
             rgb = np.ascontiguousarray(file_to_display(rgb, self.flags))
         return rgb
+
+
+def least_scanline_bytes(scanlen: int) -> int:
+    """The fewest bytes any encoding Radiance reads can give a scanline of ``scanlen``
+    pixels: old-style run lengths, each 4-byte record multiplying the reach of the previous
+    one by 256, repeating the last pixel of the scanline before."""
+    records, reach = 1, 255
+    while reach < scanlen:
+        records += 1
+        reach = reach * 256 + 255
+    return 4 * records
+
+
+def _check_plausible_size(resolution, available: int, name: str) -> None:
+    """Refuse a resolution the pixel data cannot hold before anything is allocated for it
+    (a 100-byte file declaring -Y 999999 +X 999999 asked for 3.6 TiB)."""
+    needed = resolution.nscans * least_scanline_bytes(resolution.scanlen)
+    if needed > available:
+        raise PyradError(f"{name}: truncated or damaged picture: {resolution.xres} x "
+                         f"{resolution.yres} pixels need at least {needed} bytes of data, "
+                         f"the file has {max(available, 0)}")
 
 
 def open_picture(source) -> PictureFile:

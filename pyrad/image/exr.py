@@ -8,8 +8,11 @@ into the Header, so EXPOSURE, VIEW and the history survive a round trip through 
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
+import sys
+import tempfile
 
 import numpy as np
 
@@ -22,8 +25,9 @@ HEADER_ATTRIBUTE = "radianceHeader"
 def _load(source, name: str):
     import OpenEXR
 
+    said: list[str] = []
     try:
-        with OpenEXR.File(source, separate_channels=True) as exr:
+        with _library_output(said), OpenEXR.File(source, separate_channels=True) as exr:
             # copy out: the binding's header and pixel buffers do not outlive the file
             header = dict(exr.header())
             channels = {k: np.array(v.pixels) for k, v in exr.channels().items()}
@@ -32,7 +36,40 @@ def _load(source, name: str):
         raise
     except Exception as exc:  # the OpenEXR binding raises plain exceptions for bad files
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if said and "0 parts" in reason:     # the library's own words say what is wrong
+            reason = said[0]
         raise PyradError(f"{name}: cannot read OpenEXR file ({reason})") from None
+
+
+@contextlib.contextmanager
+def _library_output(said: list[str]):
+    """Catch what the OpenEXR library prints on standard output and error (a truncated
+    file printed a warning into ra_exr's output) and put its lines into ``said``."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    with tempfile.TemporaryFile() as capture:
+        os.dup2(capture.fileno(), 1)
+        os.dup2(capture.fileno(), 2)
+        try:
+            with contextlib.redirect_stdout(io.StringIO()) as python_out:
+                yield
+        finally:
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            for fd in saved:
+                os.close(fd)
+            capture.seek(0)
+            text = capture.read().decode("utf-8", "replace") + python_out.getvalue()
+            said.extend(_library_reason(line) for line in text.splitlines() if line.strip())
+
+
+def _library_reason(line: str) -> str:
+    """'<python_buffer>: (EXR_ERR_...) what' -> 'what' (the buffer name means nothing)."""
+    line = line.strip()
+    if line.startswith("<python_buffer>:"):
+        line = line[len("<python_buffer>:"):].strip()
+    return line
 
 
 def _rgb_from_channels(channels: dict, name: str) -> np.ndarray:

@@ -85,6 +85,7 @@ import fcntl
 import hashlib
 import json
 import os
+import stat
 import time
 from dataclasses import dataclass
 
@@ -487,6 +488,9 @@ class AmbientFile:
             except OSError as exc:
                 raise PyradError(f'cannot open ambient file "{path}": '
                                  f'{exc.strerror}') from None
+        if not stat.S_ISREG(os.fstat(fd).st_mode):     # a directory opens read-only
+            os.close(fd)
+            raise PyradError(f'cannot open ambient file "{path}": not a regular file')
         try:
             _lock(fd, shared=readonly)
             data = _read_all(fd)
