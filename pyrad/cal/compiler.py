@@ -31,7 +31,7 @@ import numpy as np
 
 from pyrad.cal import library
 from pyrad.cal.parser import Bin, Call, Chan, Definition, Neg, Num, Var, iter_nodes
-from pyrad.errors import SceneError
+from pyrad.errors import SceneError, format_location
 
 # Ray variables: $1..$27 in Radiance's func.c order, and the ones materials set by name.
 RAY_CHANNELS = ("Dx", "Dy", "Dz", "Nx", "Ny", "Nz", "Px", "Py", "Pz", "T", "Rdot", "S",
@@ -180,12 +180,17 @@ class Linker:
     def __init__(self, lookup):
         self.lookup = lookup
         self.namespace = {
-            "np": np, "_div": library.divide, "_pow": library.power,
+            "np": np, "_pow": library.power,
             "_fin": library.finite_or_zero, "_lazy": lazy_choice, "_if_choice": if_choice,
             "_select_choice": select_choice, "_inf": math.inf,
         }
         for name, builtin in library.BUILTINS.items():
             self.namespace[self._builtin_name(name)] = builtin.impl
+        # _div(a, b, site): site indexes self.sites (a generated number, never input text)
+        self.namespace["_div"] = self._divide_at
+        self.sites: list[Definition] = []
+        self._site_index: dict[int, int] = {}
+        self._warned_sites: set[int] = set()
         self.names = {}          # id(definition) -> generated function name
         self.origins = {}        # generated function name -> its Definition (for debugging)
         self.done = set()        # ids whose code has been executed
@@ -226,6 +231,27 @@ class Linker:
             self.in_progress.discard(key)
         self.done.add(key)
         return pyname
+
+    # -- run-time warnings ----------------------------------------------------------------------
+
+    def _site(self, definition: Definition) -> int:
+        key = id(definition)
+        if key not in self._site_index:
+            self._site_index[key] = len(self.sites)
+            self.sites.append(definition)
+        return self._site_index[key]
+
+    def _divide_at(self, a, b, site: int):
+        """library.divide, warning once per definition where a ray divides by zero (calcomp
+        warns "Division by zero" at each one; the result is 0 in both)."""
+        result = library.divide(a, b)
+        if site not in self._warned_sites and np.any(np.equal(b, 0.0)):
+            self._warned_sites.add(site)
+            definition = self.sites[site]
+            from pyrad.diagnostics import warn
+            warn(f"{format_location(definition.file, definition.line)}{definition.name}: "
+                 f"division by zero (the value is 0, as in Radiance)")
+        return result
 
     # -- constant folding (calexpr.c's E_RCONST rules) ----------------------------------------
 
@@ -322,8 +348,8 @@ class Linker:
         try:
             with np.errstate(all="ignore"), library.strict_errors():
                 value = compute()
-        except library.ConstantError:
-            raise SceneError("bad constant expression", scope.file, line) from None
+        except library.ConstantError as err:      # e.g. "bad constant expression: division by zero"
+            raise SceneError(f"bad constant expression: {err}", scope.file, line) from None
         except RayInConstant as err:
             raise SceneError(f"ray parameter {err.args[0]} used in constant expression",
                              scope.file, line) from None
@@ -353,7 +379,7 @@ class Linker:
         if isinstance(node, Bin):
             left, right = self._expr(node.left, scope), self._expr(node.right, scope)
             if node.op == "/":
-                return f"_div({left}, {right})"
+                return f"_div({left}, {right}, {self._site(scope)})"
             if node.op == "^":
                 return f"_pow({left}, {right})"
             return f"({left} {node.op} {right})"

@@ -20,7 +20,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from pyrad.cal import library
-from pyrad.cal.compiler import RAY_VARIABLES, EvalEnv, Linker
+from pyrad.cal.compiler import GENERATED_FILENAME, RAY_VARIABLES, EvalEnv, Linker
 from pyrad.cal.parser import Definition, parse_text
 from pyrad.errors import SceneError
 from pyrad.searchpath import find_file
@@ -164,12 +164,15 @@ class CalContext:
         self._add(_parse_cached(text, str(path) if name != RAYINIT else RAYINIT))
         self._files_loaded.append(str(path))
 
-    def load_text(self, text: str, filename: str = "<string>") -> None:
+    def load_text(self, text: str, filename: str = "<string>", *,
+                  warn_redefinitions: bool = True) -> None:
         """Load definitions given as text (e.g. a generator's -e expressions)."""
-        self._add(_parse_cached(text, filename))
+        self._add(_parse_cached(text, filename), warn_redefinitions)
 
-    def _add(self, definitions) -> None:
+    def _add(self, definitions, warn_redefinitions: bool = True) -> None:
         for definition in definitions:
+            if warn_redefinitions:
+                _warn_redefinition(self._definitions.get(definition.name), definition)
             self._definitions[definition.name] = definition
         self._linker = None        # recompile on next use: any name may have changed meaning
 
@@ -256,6 +259,21 @@ class CalContext:
         """The function ``name`` applied to ``args`` (arrays or numbers, broadcast)."""
         return self.compile_function(name)(list(args), env)
 
+    def _recursing_definition(self, err: RecursionError) -> Definition | None:
+        """The definition whose generated function fills the traceback of ``err``."""
+        if self._linker is None:
+            return None
+        counts: dict[str, int] = {}
+        frame = err.__traceback__
+        while frame is not None:
+            code = frame.tb_frame.f_code
+            if code.co_filename == GENERATED_FILENAME:
+                counts[code.co_name] = counts.get(code.co_name, 0) + 1
+            frame = frame.tb_next
+        if not counts:
+            return None
+        return self._linker.origins.get(max(counts, key=counts.get))
+
     def _evaluate(self, function, env, definition=None, call_args=()) -> np.ndarray:
         if isinstance(env, RayEnv):
             shape, flat_vars, flat_args, flat_call = _with_call_args(env, call_args)
@@ -268,8 +286,36 @@ class CalContext:
         try:
             with np.errstate(all="ignore"):
                 result = function(eval_env, *flat_call)
-        except RecursionError:
-            where = "" if definition is None else f" in {definition.name}"
-            raise SceneError(f"recursion too deep{where}",
-                             source, None if definition is None else definition.line) from None
+        except RecursionError as err:
+            culprit = self._recursing_definition(err) or definition
+            if culprit is None:
+                raise SceneError("recursion too deep") from None
+            kind = "function" if culprit.is_function else "variable"
+            raise SceneError(f"recursion too deep in {kind} {culprit.name}", culprit.file,
+                             culprit.line) from None
         return _shape_result(result, shape)
+
+
+def _warn_redefinition(old: Definition | None, new: Definition) -> None:
+    """calcomp's E_REDEFW warnings (Radiance's renderers have it on): a name given another
+    definition, or a function definition hiding a library function."""
+    from pyrad.diagnostics import warn
+    where = f"{new.file}:{new.line}: " if new.file else ""
+    if old is not None:
+        if (old.params, old.constant) != (new.params, new.constant) or \
+                _shape(old.body) != _shape(new.body):
+            what = "redefined constant expression" if old.constant else "redefined"
+            warn(f"{where}{new.name}: {what}")
+    elif new.is_function and new.name in library.BUILTINS:
+        warn(f"{where}{new.name}: definition hides library function")
+
+
+def _shape(node):
+    """An expression tree without its line numbers (calcomp's epcmp compares structure)."""
+    if isinstance(node, (tuple, list)):
+        return tuple(_shape(n) for n in node)
+    fields = getattr(node, "__dataclass_fields__", None)
+    if fields is None:
+        return node
+    return (type(node).__name__,) + tuple(_shape(getattr(node, f)) for f in fields
+                                          if f != "line")

@@ -37,7 +37,8 @@ def make_context(exprs: Sequence[tuple[str, str]] = ()):
     from pyrad.searchpath import find_file
 
     ctx = CalContext()
-    ctx.load_text(_SPLINES, filename="<genworm>")
+    # genworm's own curves replace rayinit.cal's (Radiance's genworm has no rayinit.cal)
+    ctx.load_text(_SPLINES, filename="<genworm>", warn_redefinitions=False)
     for kind, value in exprs:
         if kind == "-e":
             ctx.load_text(value, filename="<genworm -e>")
@@ -67,8 +68,8 @@ def genworm(material: str, name: str, x: str, y: str, z: str, r: str, nseg: str,
             exprs: Sequence[tuple[str, str]] = ()) -> list[Primitive]:
     """The primitives of ``genworm material name x(t) y(t) z(t) r(t) nseg [-e expr] [-f file]``."""
     ctx = make_context(exprs)
-    for func, body in zip(_FUNCS, (x, y, z, r)):
-        ctx.load_text(f"{func}(t)={body};", filename="<genworm>")
+    for func, label, body in zip(_FUNCS, ("x(t)", "y(t)", "z(t)", "r(t)"), (x, y, z, r)):
+        ctx.load_text(f"{func}(t)={body};", filename=f"<genworm {label}>")
     n = count_segments(ctx, nseg)
     t = np.arange(n + 1) / n
     points = np.stack([_evaluate(ctx, f, t) for f in _FUNCS[:3]], axis=1)

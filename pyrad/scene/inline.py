@@ -213,8 +213,11 @@ def run_inline_command(command: str, file: str | None, line: int | None, *,
             data = _read_output(data, shown, file, line)
         try:
             data = list(generate(_stage_argv(words), data))
-        except SceneError:
-            raise
+        except SceneError as exc:
+            if exc.file is not None and not exc.file.startswith("<"):
+                raise                # names a real file and line already (an included file)
+            # a generator's own text (genworm's "<genworm x(t)>"): the scene line says where
+            raise SceneError(f"inline command '!{shown}': {name}: {exc}", file, line) from None
         except PyradError as exc:
             raise SceneError(f"inline command '!{shown}': {name}: {exc}", file, line) from None
     if isinstance(data, str):
