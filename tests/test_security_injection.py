@@ -150,7 +150,7 @@ TAMPERED_METADATA = {
     "negative offset": lambda meta: meta["arrays"]["sphere_radius"].__setitem__("offset", -8),
     "modifiers not a list": lambda meta: meta.__setitem__("modifiers", {"a": 1}),
     "metadata not a mapping": lambda meta: (meta.clear(), meta.setdefault("arrays", 3)),
-    "infinite bounds": lambda meta: meta.__setitem__("bounds", [[0, 0, 0], [1e999, 1, 1]]),
+    "nan bounds": lambda meta: meta.__setitem__("bounds", [[0, 0, 0], [float("nan"), 1, 1]]),
 }
 
 TAMPERED_ARRAYS = {
@@ -197,6 +197,16 @@ def test_tampered_scene_is_refused_by_rpict_too(tmp_path, good_scene):
                        "1", "s.oct", cwd=tmp_path)
     assert_safe(tmp_path, result)
     assert result.returncode == 1 and not result.stdout
+
+
+def test_huge_geometry_compiles_and_loads(tmp_path):
+    """Bounds may overflow to infinity (a sphere of radius 1e308): that is no damage."""
+    (tmp_path / "big.rad").write_text("void plastic p\n0\n0\n5 .5 .5 .5 0 0\n"
+                                      "p sphere big\n0\n0\n4 0 0 -1e308 1e308\n")
+    result = run_pyrad("oconv", "big.rad", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    (tmp_path / "s.oct").write_bytes(result.stdout)
+    assert trace(tmp_path).returncode == 0
 
 
 def test_untampered_copy_loads(tmp_path, good_scene):

@@ -151,7 +151,10 @@ def check_bounds(bounds) -> None:
         raise InvalidScene("bounds are not two points")
     for corner in bounds:
         for value in corner:
-            _finite(value, "a bounds coordinate")
+            # infinite is possible (a sphere of radius 1e308 reaches past the float range)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                    math.isnan(value):
+                raise InvalidScene("a bounds coordinate is not a number")
 
 
 # Arrays ------------------------------------------------------------------------------------------
