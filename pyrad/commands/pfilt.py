@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 
+from pyrad.diagnostics import warn
 from pyrad.errors import PyradError, UsageError
 from pyrad.image import (
     XYZE_FORMAT,
@@ -60,12 +61,24 @@ def _resolution(text: str, option: str) -> tuple[int, float | None]:
     return size, None
 
 
+_KNOWN_LETTERS = "xycpe12nsahrmb"
+
+
 def _exposure(text: str, option: str) -> float:
     value = parse_float(text, option)
     factor = math.pow(2.0, value) if text[:1] in "+-" else value
     if not 1e-20 <= factor <= 1e20:
         raise UsageError(f"option {option}: exposure out of range ({text})")
     return factor
+
+
+def _warn_suffix(word: str) -> None:
+    """Radiance's pfilt looks only at an option's first letter (-xfoo is -x, -1x is -1),
+    and so does pyrad; the rest is probably a typing error, so it is named."""
+    if len(word) > 2 and not (word[1] == "e" and word[2:] in ("r", "g", "b")) and \
+            word[1] in _KNOWN_LETTERS:
+        warn(f"option '{word}' read as '-{word[1]}' (pfilt looks only at the first letter; "
+             f"'{word[2:]}' ignored)")
 
 
 def parse_args(argv: list[str]) -> tuple[PfiltSettings, list[str], str | None]:
@@ -76,6 +89,7 @@ def parse_args(argv: list[str]) -> tuple[PfiltSettings, list[str], str | None]:
     while i < len(words) and words[i].startswith("-") and words[i] != "-":
         word = words[i]
         letter = word[1]
+        _warn_suffix(word)
         if letter in _VALUE_OPTIONS:
             if i + 1 >= len(words):
                 raise UsageError(f"option {word} needs a value")

@@ -268,8 +268,11 @@ def write_bytes(target, data: bytes) -> None:
     try:
         with atomic_output(target) as out:
             out.write(data)
+    except BrokenPipeError:
+        raise                        # the reader went away (`| head`): the CLI is quiet
     except OSError as exc:
-        raise PyradError(f"cannot write '{target}': {exc.strerror}") from None
+        name = "standard output" if target is None or str(target) == "-" else target
+        raise PyradError(f"cannot write '{name}': {exc.strerror}") from None
 
 
 def write_picture(target, rgb, header: Header | None = None) -> None:
