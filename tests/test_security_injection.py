@@ -215,3 +215,19 @@ def test_untampered_copy_loads(tmp_path, good_scene):
     tamper(good_scene, tmp_path / "s.oct", lambda meta: None)
     result = trace(tmp_path)
     assert result.returncode == 0, result.stderr
+
+
+# Item 22: names are printed escaped ---------------------------------------------------------------
+
+
+def test_terminal_escapes_in_names_are_printed_escaped(tmp_path):
+    evil = "\x1b]0;owned\x07\x1b[2J"
+    (tmp_path / "e.rad").write_text(f"{evil} sphere ball\n0\n0\n4 0 0 0 1\n")
+    error = run_pyrad("oconv", "e.rad", cwd=tmp_path)
+    (tmp_path / "w.rad").write_text(f"void plastic p\n0\n0\n5 1 1 1 0 0\n"
+                                    f"p polygon {evil}\n0\n0\n9 0 0 0 1 1 1 2 2 2\n")
+    warning = run_pyrad("oconv", "w.rad", cwd=tmp_path)
+    for result in (error, warning):
+        assert b"\x1b" not in result.stderr and b"\x07" not in result.stderr
+    assert b"\\x1b]0;owned\\x07\\x1b[2J" in error.stderr
+    assert error.stderr.count(b"\n") == 1
