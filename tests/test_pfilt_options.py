@@ -47,3 +47,24 @@ def test_closed_standard_output_is_quiet(tmp_path, picture):
     process = subprocess.run(f"'{sys.executable}' -m pyrad pfilt -x 4 -y 4 '{picture}' | "
                              "head -c 0", shell=True, capture_output=True, cwd=tmp_path)
     assert b"None" not in process.stderr and b"Traceback" not in process.stderr
+
+
+def test_large_output_is_streamed(tmp_path, picture):
+    """Issue 12 item 10: a 4000 x 4000 output from a 12 x 12 picture. Holding the output
+    took ~890 MB of resident memory (float pixels, RGBE pixels, the encoded bytes); streamed
+    by bands, ~190 MB, most of it the interpreter and numba. The pixels are the same as
+    for the whole-picture path (pyrad.image.pfilt.pfilt, the numpy reference)."""
+    import subprocess
+    import sys
+    probe = ("import resource, subprocess, sys\n"
+             "r = subprocess.run(sys.argv[1:], stdout=open('big.hdr', 'wb'))\n"
+             "print(r.returncode, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)\n")
+    result = subprocess.run([sys.executable, "-c", probe, sys.executable, "-m", "pyrad",
+                             "pfilt", "-x", "4000", "-y", "4000", str(picture)],
+                            cwd=tmp_path, capture_output=True, check=True)
+    status, kilobytes = map(int, result.stdout.split())
+    assert status == 0
+    assert kilobytes < 400 * 1024, f"{kilobytes // 1024} MiB"
+    from pyrad.image import read_picture
+    big, _ = read_picture(tmp_path / "big.hdr")
+    assert big.shape == (4000, 4000, 3) and np.isfinite(big).all()

@@ -9,14 +9,9 @@ import numpy as np
 
 from pyrad.diagnostics import warn
 from pyrad.errors import PyradError, UsageError
-from pyrad.image import (
-    XYZE_FORMAT,
-    YMAJOR,
-    PIXSTANDARD,
-    file_to_display,
-    open_picture,
-    write_picture,
-)
+from pyrad.image import XYZE_FORMAT, YMAJOR, open_picture
+from pyrad.image.header import RGBE_FORMAT, Resolution
+from pyrad.image.rgbe import encode_scanlines, float_to_rgbe
 from pyrad.image.pfilt import PfiltSettings, PictureInfo, pfilt_colrs
 from pyrad.options import expand_option_files, parse_float, parse_int
 
@@ -170,6 +165,32 @@ def _view_wraps(view: str | None, ymajor: bool) -> bool:
     return vtype == "c" and horiz >= 360.0 - 1e-6
 
 
+class _StreamingWriter:
+    """Writes pfilt's output to standard output band by band as the filter finishes them
+    (rows in file order), so the output picture is never held whole."""
+
+    def __init__(self, header, command: list[str], flags: int):
+        self.header, self.command, self.flags = header, command, flags
+        self.stream = sys.stdout.buffer
+
+    def begin(self, lines: list[str], ncols: int, nrows: int) -> None:
+        out_header = self.header.copy()
+        out_header.format_in_place = True  # pfilt copies its input's header lines as they are
+        out_header.add_command(self.command)
+        for line in lines:
+            out_header.add_line(line)
+        out_header.set_format(XYZE_FORMAT if self.header.format == XYZE_FORMAT else RGBE_FORMAT)
+        ymajor = bool(self.flags & YMAJOR)
+        resolution = Resolution(self.flags, ncols if ymajor else nrows,
+                                nrows if ymajor else ncols)
+        self.stream.write(out_header.to_bytes() + resolution.line().encode())
+
+    def band(self, first_row: int, pixels) -> None:
+        if not np.all(np.isfinite(pixels)):
+            raise PyradError("filtering produced non-finite values (picture values overflow)")
+        self.stream.write(encode_scanlines(float_to_rgbe(pixels)))
+
+
 def main(argv: list[str]) -> int:
     settings, command, source = parse_args(argv)
     pic = open_picture(source)
@@ -180,15 +201,7 @@ def main(argv: list[str]) -> int:
         xres=pic.scanlen, yres=pic.nscans, ymajor=ymajor, pixaspect=header.pixaspect,
         exposure=header.exposure, xyz=header.format == XYZE_FORMAT,
         wrap=_view_wraps(header.view, ymajor))
-    result = pfilt_colrs(pic.read_colrs(), settings, info)
-    if not np.all(np.isfinite(result.pixels)):
-        raise PyradError("filtering produced non-finite values (picture values overflow)")
-    out_header = header.copy()
-    out_header.format_in_place = True  # pfilt copies its input's header lines as they are
-    out_header.add_command(command)
-    for line in result.header_lines:
-        out_header.add_line(line)
-    image = result.pixels if flags == PIXSTANDARD else file_to_display(result.pixels, flags)
-    write_picture(None, image, out_header)
+    writer = _StreamingWriter(header, command, flags)
+    pfilt_colrs(pic.read_colrs(), settings, info, writer)
     sys.stdout.flush()
     return 0

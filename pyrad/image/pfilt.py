@@ -253,7 +253,8 @@ def needs_whole_picture(settings: PfiltSettings) -> bool:
     return settings.threshold > FTINY or (not settings.single_pass and settings.star_points > 0)
 
 
-def pfilt_colrs(colrs: np.ndarray, settings: PfiltSettings, info: PictureInfo) -> PfiltResult:
+def pfilt_colrs(colrs: np.ndarray, settings: PfiltSettings, info: PictureInfo,
+                writer=None) -> PfiltResult:
     """:func:`pfilt` for the raw pixels of a picture (uint8 (yres, xres, 4), file order).
 
     Box and Gaussian filters run compiled (pfilt_jit.py), converting to exposed float rows only
@@ -264,7 +265,11 @@ def pfilt_colrs(colrs: np.ndarray, settings: PfiltSettings, info: PictureInfo) -
     from pyrad.image.rgbe import rgbe_to_float
 
     if needs_whole_picture(settings):
-        return pfilt(rgbe_to_float(colrs), settings, info)
+        result = pfilt(rgbe_to_float(colrs), settings, info)
+        if writer is not None:          # stars and -m: the whole picture, then written
+            writer.begin(result.header_lines, result.pixels.shape[1], result.pixels.shape[0])
+            writer.band(0, result.pixels)
+        return result
     colrs = np.ascontiguousarray(colrs, dtype=np.uint8)
     yres, xres = colrs.shape[:2]
     ncols, nrows = output_size(settings, info)
@@ -285,8 +290,13 @@ def pfilt_colrs(colrs: np.ndarray, settings: PfiltSettings, info: PictureInfo) -
         return band
 
     radius = filter_radius(settings, geometry)
+    lines = header_lines(geometry, exposure, settings, info.ymajor)
+    sink = None
+    if writer is not None:    # ``writer.begin(lines, ncols, nrows)``, then ``.band(r0, rows)``
+        writer.begin(lines, ncols, nrows)
+        sink = writer.band
     if radius > FTINY:
-        out = pfilt_filters.compiled_gaussian_filter(rows, geometry, radius)
+        out = pfilt_filters.compiled_gaussian_filter(rows, geometry, radius, sink)
     else:
-        out = pfilt_filters.compiled_box_filter(rows, geometry)
-    return PfiltResult(out, exposure, header_lines(geometry, exposure, settings, info.ymajor))
+        out = pfilt_filters.compiled_box_filter(rows, geometry, sink)
+    return PfiltResult(out, exposure, lines)

@@ -236,28 +236,41 @@ def _gauss_general(planes, ys, xs, ky, kx, dy2, dx2, yin, xvalid, table) -> np.n
 STREAM_BAND_BYTES = 6 << 20  # float input rows per band
 
 
-def _stream_bands(g: Geometry, rows, kernel, first_row, last_row) -> np.ndarray:
+def _stream_bands(g: Geometry, rows, kernel, first_row, last_row, sink=None):
     """Run ``kernel(band_rows, row0, r0, r1, out_band)`` over bands of output rows.
 
     ``first_row(r)`` / ``last_row(r)``: the input rows output row r reads (inclusive range).
+    Without ``sink`` the whole output is returned; with it, ``sink(r0, out_band)`` gets the
+    bands in order as they are done and only a few bands are ever held (issue 12: a
+    20000 x 20000 output took 8 GB).
     """
-    out = np.empty((g.nrows, g.ncols, 3), dtype=np.float32)
     in_rows_per_out = max(1.0, g.yres / g.nrows)
-    row_bytes = g.xres * 3 * 4
+    row_bytes = max(g.xres, g.ncols) * 3 * 4
     rows_per_band = max(1, int(STREAM_BAND_BYTES / (row_bytes * in_rows_per_out)))
     bands = _bands(g.nrows, rows_per_band)
+    out = np.empty((g.nrows, g.ncols, 3), dtype=np.float32) if sink is None else None
 
-    def band(rng: tuple[int, int]) -> None:
+    def band(rng: tuple[int, int]) -> np.ndarray:
         r0, r1 = rng
         lo = max(0, first_row(r0))
         hi = min(g.yres, max(lo, last_row(r1 - 1) + 1))
-        kernel(rows(lo, hi), lo, r0, r1, out[r0:r1])
+        target = out[r0:r1] if out is not None else \
+            np.empty((r1 - r0, g.ncols, 3), dtype=np.float32)
+        kernel(rows(lo, hi), lo, r0, r1, target)
+        return target
 
-    _run_bands(band, bands)
-    return out
+    if sink is None:
+        _run_bands(band, bands)
+        return out
+    step = _workers()
+    for first in range(0, len(bands), step):
+        group = bands[first:first + step]
+        for (r0, _), done in zip(group, _run_bands(band, group)):
+            sink(r0, done)
+    return None
 
 
-def compiled_box_filter(rows, g: Geometry) -> np.ndarray:
+def compiled_box_filter(rows, g: Geometry, sink=None):
     """box_filter with pfilt_jit's kernel, summing in Radiance's order."""
     from pyrad.image import pfilt_jit
 
@@ -270,10 +283,10 @@ def compiled_box_filter(rows, g: Geometry) -> np.ndarray:
         pfilt_jit.box_band(band_rows, row0, ylo[r0:r1], ycount[r0:r1], xlo, xcount, out_band)
 
     return _stream_bands(g, rows, kernel, lambda r: int(ylo[r]),
-                         lambda r: int(ylo[r] + max(ycount[r], 1) - 1))
+                         lambda r: int(ylo[r] + max(ycount[r], 1) - 1), sink)
 
 
-def compiled_gaussian_filter(rows, g: Geometry, radius: float) -> np.ndarray:
+def compiled_gaussian_filter(rows, g: Geometry, radius: float, sink=None):
     """gaussian_filter with pfilt_jit's kernel: per-pixel table weights, any size ratio."""
     from pyrad.image import pfilt_jit
 
@@ -290,4 +303,4 @@ def compiled_gaussian_filter(rows, g: Geometry, radius: float) -> np.ndarray:
                              xcent, kx, dx2, xvalid, table, out_band)
 
     return _stream_bands(g, rows, kernel, lambda r: int(ycent[r] - yrad),
-                         lambda r: int(ycent[r] + yrad))
+                         lambda r: int(ycent[r] + yrad), sink)
