@@ -109,3 +109,18 @@ def test_truncated_exr_is_one_error_line_and_nothing_on_stdout(tmp_path, monkeyp
         out, err = capfd.readouterr()
         assert status == 1 and out == "", (size, out)
         assert err.count("\n") == 1 and "0 parts" not in err, (size, err)
+
+
+def test_many_spheres_reaching_past_the_float_range_compile_and_render(tmp_path):
+    """Their boxes reach infinity, so every split cost of the quadric tree is NaN (found by
+    tests/test_fuzz_end_to_end.py): the tree splits at the median instead of failing."""
+    spheres = "".join(f"p sphere s{i}\n0\n0\n4 {i} 0 -1e308 1e308\n" for i in range(12))
+    (tmp_path / "s.rad").write_text("void plastic p\n0\n0\n5 .5 .5 .5 0 0\n" + spheres)
+    (tmp_path / "s.oct").write_bytes(run_pyrad("oconv", "s.rad", cwd=tmp_path,
+                                               check=True).stdout)
+    result = run_pyrad("rpict", "-x", "4", "-y", "4", "-av", "1", "1", "1", "-vp", "0", "0",
+                       "1", "-vd", "0", "0", "-1", "-vu", "0", "1", "0", "-o", "p.hdr", "s.oct",
+                       cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    from pyrad.image import read_picture
+    assert np.isfinite(read_picture(tmp_path / "p.hdr")[0]).all()

@@ -231,6 +231,10 @@ def _split(idx, lo, hi, centroid, depth):
         k = int(np.argmin(cost))
         if cost[k] < best[0]:
             best = (cost[k], axis, k + 1, by_axis)
+    if best[3] is None:
+        # every cost is NaN: boxes reaching infinity (radii near 1e308); split at the median
+        axis = int(np.nanargmax(np.nan_to_num(c.max(axis=0) - c.min(axis=0), nan=np.inf)))
+        return idx[np.argsort(c[:, axis], kind="stable")], n // 2
     split_cost = TRAVERSE_COST + INTERSECT_COST * best[0] / max(parent_area, 1e-300)
     if n <= MAX_LEAF_SIZE and INTERSECT_COST * n <= split_cost:
         return None

@@ -186,7 +186,7 @@ def write_scene(scene: Scene, stream: BinaryIO) -> None:
     """Write ``scene`` to a binary stream (a file or standard output: no seeking needed).
     It is checked as a loaded scene is, so pyrad never writes a scene it would refuse."""
     try:
-        validate.check_scene(scene, len(SURFACE_TYPES))
+        validate.check_scene(scene, SURFACE_TYPES)
     except validate.InvalidScene as err:
         raise PyradError(f"cannot compile the scene: {err}") from None
     meta, chunks = _metadata(scene)
@@ -251,7 +251,7 @@ def scene_from_buffer(buffer, source: str = "scene") -> Scene:
     try:
         validate.check_metadata(meta, ARRAYS)
         scene = _scene_from_metadata(buffer, meta, meta_start + meta_len, source)
-        validate.check_scene(scene, len(SURFACE_TYPES))
+        validate.check_scene(scene, SURFACE_TYPES)
     except validate.InvalidScene as err:
         raise PyradError(f"{printable(source)}: damaged compiled scene: {err}") from None
     return scene

@@ -201,11 +201,32 @@ def check_surface_names(blob: np.ndarray, surface_count: int, where) -> None:
                                f"a control character")
 
 
+_FAMILY_TYPES = {"sphere": ("sphere", "bubble"), "cone": ("cone", "cup", "cylinder", "tube"),
+                 "ring": ("ring",), "source": ("source",)}
+
+
+def check_families(arrays: dict, surface_types: tuple[str, ...]) -> None:
+    """Each quadric surface is listed once in its family's table and each table lists only
+    its own kinds; triangles belong to polygons (the renderer looks surfaces up both ways)."""
+    types = arrays["surface_type"]
+    for family, names in _FAMILY_TYPES.items():
+        codes = [surface_types.index(n) for n in names]
+        rows = arrays[f"{family}_surface"]
+        if not np.isin(types[rows], codes).all():
+            raise InvalidScene(f"{family}_surface lists a surface of another kind")
+        if len(np.unique(rows)) != len(rows) or \
+                int(np.count_nonzero(np.isin(types, codes))) != len(rows):
+            raise InvalidScene(f"the {family} table does not list each {family} surface once")
+    polygon = surface_types.index("polygon")
+    if (types[arrays["triangle_surface"]] != polygon).any():
+        raise InvalidScene("triangle_surface lists a surface that is not a polygon")
+
+
 def check_arrays(arrays: dict, modifier_count: int, file_count: int,
-                 surface_type_count: int, where) -> None:
+                 surface_types: tuple[str, ...], where) -> None:
     surfaces = _same_length(arrays, ("surface_type", "surface_modifier", "surface_file",
                                      "surface_line"))
-    _indices_in(arrays["surface_type"], "surface_type", 0, surface_type_count)
+    _indices_in(arrays["surface_type"], "surface_type", 0, len(surface_types))
     _indices_in(arrays["surface_modifier"], "surface_modifier", -1, modifier_count)
     _indices_in(arrays["surface_file"], "surface_file", -1, file_count)
     _indices_in(arrays["surface_line"], "surface_line", -1, 2**31 - 1)
@@ -229,9 +250,10 @@ def check_arrays(arrays: dict, modifier_count: int, file_count: int,
         _indices_in(arrays[name], name, 0, surfaces)
     if (arrays["ring_r0"] > arrays["ring_r1"]).any():
         raise InvalidScene("ring_r0 exceeds ring_r1")
+    check_families(arrays, surface_types)
 
 
-def check_scene(scene, surface_type_count: int) -> None:
+def check_scene(scene, surface_types: tuple[str, ...]) -> None:
     """Every field of a Scene (pyrad.scene.compiled), or InvalidScene."""
     if not isinstance(scene.files, list):
         raise InvalidScene("files is not a list")
@@ -240,12 +262,14 @@ def check_scene(scene, surface_type_count: int) -> None:
     count = len(scene.modifiers)
     for index, record in enumerate(scene.modifiers):
         check_modifier(vars(record), index, count)
-    check_arrays(scene.arrays, count, len(scene.files), surface_type_count,
-                 scene.surface_where)
+    check_arrays(scene.arrays, count, len(scene.files), surface_types, scene.surface_where)
     if not isinstance(scene.volumes, list):
         raise InvalidScene("volumes is not a list")
     for index, volume in enumerate(scene.volumes):
         check_volume(volume, index, count, scene.surface_count)
+        if surface_types[int(scene.arrays["surface_type"][volume["surface"]])] != \
+                volume["type"]:
+            raise InvalidScene(f"volume {index}'s surface is not an {volume['type']}")
     check_bounds(scene.bounds)
     check_info(scene.info)
 
