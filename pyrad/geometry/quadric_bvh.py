@@ -26,6 +26,11 @@ SAH_MAX_DEPTH = 48   # deeper nodes split at the median: the tree depth stays bo
 TRAVERSE_COST = 1.0  # surface area heuristic: a box test ...
 INTERSECT_COST = 2.0  # ... against an exact quadric test (measured ratio, compiled kernels)
 BOX_PAD = 1e-5   # relative padding: box tests run in float32, and must never lose a hit
+# Beyond this many quadrics the tree is built from the Morton order of the centroids (a few
+# numpy passes) instead of a SAH sweep per node (Python per node): 200k spheres took 24 s
+# to build that way, 1.86M spheres over 300 s (issue 12). The nearest hit does not depend
+# on the tree (ties go to the first primitive listed), only the time to find it.
+SAH_BUILD_LIMIT = 50_000
 
 
 @dataclass(frozen=True)
@@ -59,6 +64,10 @@ class QuadricIndex:
 
     # ---- construction -------------------------------------------------------------------
     def _build(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        if len(lo) > SAH_BUILD_LIMIT:
+            *tree, self.depth = _morton_build(lo, hi)
+            self._store(*tree)
+            return
         node_lo, node_hi, left, right, first, count = [], [], [], [], [], []
         order = np.arange(len(lo))
         self.depth = 0
@@ -82,6 +91,9 @@ class QuadricIndex:
                 count[node] = 0   # interior
                 stack.append((mid, end, node, True, depth + 1))
                 stack.append((start, mid, node, False, depth + 1))
+        self._store(node_lo, node_hi, left, right, first, count, order)
+
+    def _store(self, node_lo, node_hi, left, right, first, count, order) -> None:
         # Boxes are tested in float32 (half the memory traffic of the traversal's gathers);
         # the padding above dwarfs float32 rounding, so the test stays conservative.
         self.node_lo = np.array(node_lo, np.float32).reshape(-1, 3)
@@ -202,6 +214,61 @@ class QuadricIndex:
         better = (t < best_t[r]) | ((t == best_t[r]) & (p < best_prim[r]))
         r, t, p = r[better], t[better], p[better]
         best_t[r], best_prim[r], limit[r] = t, p, t
+
+
+def _part1by2(v: np.ndarray) -> np.ndarray:
+    """The low 21 bits of v spread out to every third bit (Morton interleaving)."""
+    v = v.astype(np.uint64) & np.uint64(0x1FFFFF)
+    for shift, mask in ((32, 0x1F00000000FFFF), (16, 0x1F0000FF0000FF),
+                        (8, 0x100F00F00F00F00F), (4, 0x10C30C30C30C30C3),
+                        (2, 0x1249249249249249)):
+        v = (v | (v << np.uint64(shift))) & np.uint64(mask)
+    return v
+
+
+def _morton_order(centroid: np.ndarray) -> np.ndarray:
+    """Primitives in the Morton order of their centroids' ranks along each axis (ranks, not
+    coordinates: robust to infinite boxes and to clustered scenes)."""
+    n = len(centroid)
+    code = np.zeros(n, np.uint64)
+    for axis in range(3):
+        rank = np.empty(n, np.int64)
+        rank[np.argsort(np.nan_to_num(centroid[:, axis]), kind="stable")] = np.arange(n)
+        quantized = (rank * ((1 << 21) - 1)) // max(n - 1, 1)
+        code |= _part1by2(quantized) << np.uint64(2 - axis)
+    return np.argsort(code, kind="stable")
+
+
+def _morton_build(lo: np.ndarray, hi: np.ndarray):
+    """(node_lo, node_hi, left, right, first, count, order, depth) of a tree whose nodes halve
+    ranges of the Morton order, built a level at a time: every step is one numpy pass over
+    the level's nodes."""
+    order = _morton_order(0.5 * (lo + hi))
+    sorted_lo = np.vstack([lo[order], np.zeros((1, 3))])     # a last row for reduceat
+    sorted_hi = np.vstack([hi[order], np.zeros((1, 3))])
+    starts, ends = np.array([0]), np.array([len(lo)])
+    node_lo, node_hi, left, right, first, count = [], [], [], [], [], []
+    next_id, depth = 1, 0
+    while len(starts):
+        depth += 1
+        bounds = np.empty(2 * len(starts), np.int64)
+        bounds[0::2], bounds[1::2] = starts, ends
+        node_lo.append(np.minimum.reduceat(sorted_lo, bounds, axis=0)[0::2])
+        node_hi.append(np.maximum.reduceat(sorted_hi, bounds, axis=0)[0::2])
+        sizes = ends - starts
+        split = sizes > LEAF_SIZE
+        children = np.full(len(starts), -1, np.int64)
+        children[split] = next_id + 2 * np.arange(int(split.sum()))
+        next_id += 2 * int(split.sum())
+        left.append(children)
+        right.append(np.where(split, children + 1, -1))
+        first.append(starts)
+        count.append(np.where(split, 0, sizes))
+        mids = starts[split] + sizes[split] // 2
+        starts = np.stack([starts[split], mids], axis=1).reshape(-1)
+        ends = np.stack([mids, ends[split]], axis=1).reshape(-1)
+    return (np.concatenate(node_lo), np.concatenate(node_hi), np.concatenate(left),
+            np.concatenate(right), np.concatenate(first), np.concatenate(count), order, depth)
 
 
 def _split(idx, lo, hi, centroid, depth):
