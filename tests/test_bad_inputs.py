@@ -124,3 +124,23 @@ def test_many_spheres_reaching_past_the_float_range_compile_and_render(tmp_path)
     assert result.returncode == 0, result.stderr
     from pyrad.image import read_picture
     assert np.isfinite(read_picture(tmp_path / "p.hdr")[0]).all()
+
+
+@pytest.mark.parametrize("material", ["glow g\n0\n0\n4 1 1 1 0",
+                                      "plastic g\n0\n0\n5 .5 .5 .5 0 0"])
+@pytest.mark.parametrize("centre", ["0 0 0", "0 0 -1e308"])
+def test_spheres_of_radius_1e308_trace_as_in_radiance(tmp_path, radiance, material, centre):
+    """Issue 12 item 25 said Radiance renders such spheres where pyrad loses them; Radiance
+    6's rtrace gives 0 for these rays (inside, and just above the top of one centred at
+    -1e308), and so does pyrad: the test pins the agreement and that nothing fails."""
+    (tmp_path / "b.rad").write_text(f"void {material}\ng sphere big\n0\n0\n4 {centre} 1e308\n")
+    (tmp_path / "b.oct").write_bytes(run_pyrad("oconv", "b.rad", cwd=tmp_path,
+                                               check=True).stdout)
+    radiance_octree = radiance.run("oconv", "b.rad", cwd=tmp_path).stdout
+    (tmp_path / "r.oct").write_bytes(radiance_octree)
+    rays = b"0 0 1 0 0 -1\n0 0 1 0 0 1\n0 0 0 1 0 0\n"
+    ours = run_pyrad("rtrace", "-h", "-w", "-av", "1", "1", "1", "-ov", "b.oct", input=rays,
+                     cwd=tmp_path, check=True).stdout.split()
+    theirs = radiance.run("rtrace", "-h", "-w", "-av", "1", "1", "1", "-ov", "r.oct",
+                          input=rays, cwd=tmp_path).stdout.split()
+    assert [float(v) for v in ours] == [float(v) for v in theirs]

@@ -5,12 +5,13 @@ rpict samples them (pyrad.render.picture_sampler) and traced through the integra
 scanlines at a time, so memory stays bounded whatever the resolution. Finished scanlines are
 written as they come.
 
-Output and recovery follow Radiance: -o refuses to overwrite an existing picture; -r FILE
+Output and recovery follow Radiance: -o refuses to overwrite an existing picture, and claims
+its name (O_EXCL) before the first scanline, so a second render to the same name fails; -r FILE
 copies the complete scanlines of an interrupted render (and its view and size) and renders the
-rest; -ro FILE does that in place. A named output is written to a temporary file beside it and
-renamed when complete, so a failed run never leaves a broken picture under the name. An
-interrupted run (Ctrl-C, SIGTERM, SIGHUP) is different: its complete scanlines are exactly what
--r/-ro recover, so they are put in place under the output name, as Radiance leaves them.
+rest; -ro FILE does that in place. Scanlines are written into the -o picture as they are
+finished, as Radiance writes them, so a run stopped by any signal (SIGKILL and the OOM killer
+included) leaves exactly what -r/-ro recover; only a failed run (an error) removes the picture.
+The -z file is written beside its name and renamed (pyrad.streams.SafeOutput).
 """
 
 from __future__ import annotations
