@@ -285,7 +285,7 @@ class Recovery:
 
     def _read(self) -> None:
         try:
-            picture = open_picture(self.path)
+            picture = open_picture(self.path, truncated_ok=True)
         except PyradError as exc:
             warn(f"bad recover file '{self.path}' - not removed ({exc})")
             self.remove_after = False

@@ -137,7 +137,7 @@ def read_header(data: bytes, name: str) -> tuple[Header, int]:
 class PictureFile:
     """A Radiance picture whose header is read and whose scanlines are read on demand."""
 
-    def __init__(self, data: bytes, name: str):
+    def __init__(self, data: bytes, name: str, truncated_ok: bool = False):
         self.name = name
         self.header, offset = read_header(data, name)
         end = data.find(b"\n", offset, offset + 256)
@@ -147,7 +147,8 @@ class PictureFile:
         if resolution is None:
             text = data[offset:end].decode("latin-1", "replace")[:40]
             raise PyradError(f"{name}: bad resolution line '{text}'")
-        _check_plausible_size(resolution, len(data) - (end + 1), name)
+        if not truncated_ok:     # a picture to recover is truncated: its rows are read one by one
+            _check_plausible_size(resolution, len(data) - (end + 1), name)
         self.resolution = resolution
         self.header.resolution = resolution
         self.header.orientation = resolution.orientation
@@ -201,10 +202,13 @@ def _check_plausible_size(resolution, available: int, name: str) -> None:
                          f"the file has {max(available, 0)}")
 
 
-def open_picture(source) -> PictureFile:
-    """Open a Radiance picture (path, stream, or None/'-' for stdin); reads the header."""
+def open_picture(source, truncated_ok: bool = False) -> PictureFile:
+    """Open a Radiance picture (path, stream, or None/'-' for stdin); reads the header.
+    ``truncated_ok``: the pixel data may end early (rpict -r reads what an interrupted
+    render wrote, scanline by scanline); otherwise a resolution the data cannot hold is
+    refused before anything is allocated."""
     data, name = _read_all(source)
-    return PictureFile(data, name)
+    return PictureFile(data, name, truncated_ok)
 
 
 def read_picture_stream(stream: BinaryIO, name: str = "<stdin>") -> tuple[np.ndarray, Header]:
