@@ -243,7 +243,8 @@ def _morton_build(lo: np.ndarray, hi: np.ndarray):
     """(node_lo, node_hi, left, right, first, count, order, depth) of a tree whose nodes halve
     ranges of the Morton order, built a level at a time: every step is one numpy pass over
     the level's nodes."""
-    order = _morton_order(0.5 * (lo + hi))
+    with np.errstate(invalid="ignore"):         # -inf + inf: a box spanning everything
+        order = _morton_order(0.5 * (lo + hi))
     sorted_lo = np.vstack([lo[order], np.zeros((1, 3))])     # a last row for reduceat
     sorted_hi = np.vstack([hi[order], np.zeros((1, 3))])
     starts, ends = np.array([0]), np.array([len(lo)])
