@@ -13,7 +13,7 @@ import importlib.util
 import os
 import sys
 
-from pyrad.errors import PyradError
+from pyrad.errors import PyradError, printable
 
 # name -> one-line summary; the module is pyrad.commands.<name>.
 COMMANDS: dict[str, str] = {
@@ -73,8 +73,17 @@ def run_command(command: str, argv: list[str]) -> int:
         sys.stdout.flush()      # inside the guard: a closed pipe shows here, not at exit
         return status
     except PyradError as exc:
-        print(f"pyrad {command}: error: {exc}", file=sys.stderr)
+        # names from the input are escaped: one line, and no terminal escape sequences
+        print(f"pyrad {command}: error: {printable(str(exc))}", file=sys.stderr)
         return exc.exit_status
+    except MemoryError:
+        print(f"pyrad {command}: error: out of memory", file=sys.stderr)
+        return 1
+    except RecursionError:
+        # a last resort: the readers and the .cal compiler name their own limits first
+        print(f"pyrad {command}: error: input nested too deeply (recursion limit)",
+              file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"pyrad {command}: interrupted", file=sys.stderr)
         return 130

@@ -7,15 +7,11 @@ import sys
 
 import numpy as np
 
+from pyrad.diagnostics import warn
 from pyrad.errors import PyradError, UsageError
-from pyrad.image import (
-    XYZE_FORMAT,
-    YMAJOR,
-    PIXSTANDARD,
-    file_to_display,
-    open_picture,
-    write_picture,
-)
+from pyrad.image import XYZE_FORMAT, YMAJOR, open_picture
+from pyrad.image.header import RGBE_FORMAT, Resolution
+from pyrad.image.rgbe import encode_scanlines, float_to_rgbe
 from pyrad.image.pfilt import PfiltSettings, PictureInfo, pfilt_colrs, view_wraps
 from pyrad.options import expand_option_files, parse_float, parse_int
 
@@ -60,12 +56,24 @@ def _resolution(text: str, option: str) -> tuple[int, float | None]:
     return size, None
 
 
+_KNOWN_LETTERS = "xycpe12nsahrmb"
+
+
 def _exposure(text: str, option: str) -> float:
     value = parse_float(text, option)
     factor = math.pow(2.0, value) if text[:1] in "+-" else value
     if not 1e-20 <= factor <= 1e20:
         raise UsageError(f"option {option}: exposure out of range ({text})")
     return factor
+
+
+def _warn_suffix(word: str) -> None:
+    """Radiance's pfilt looks only at an option's first letter (-xfoo is -x, -1x is -1),
+    and so does pyrad; the rest is probably a typing error, so it is named."""
+    if len(word) > 2 and not (word[1] == "e" and word[2:] in ("r", "g", "b")) and \
+            word[1] in _KNOWN_LETTERS:
+        warn(f"option '{word}' read as '-{word[1]}' (pfilt looks only at the first letter; "
+             f"'{word[2:]}' ignored)")
 
 
 def parse_args(argv: list[str]) -> tuple[PfiltSettings, list[str], str | None]:
@@ -76,6 +84,7 @@ def parse_args(argv: list[str]) -> tuple[PfiltSettings, list[str], str | None]:
     while i < len(words) and words[i].startswith("-") and words[i] != "-":
         word = words[i]
         letter = word[1]
+        _warn_suffix(word)
         if letter in _VALUE_OPTIONS:
             if i + 1 >= len(words):
                 raise UsageError(f"option {word} needs a value")
@@ -139,6 +148,32 @@ def parse_args(argv: list[str]) -> tuple[PfiltSettings, list[str], str | None]:
     return s, command, (files[0] if files else None)
 
 
+class _StreamingWriter:
+    """Writes pfilt's output to standard output band by band as the filter finishes them
+    (rows in file order), so the output picture is never held whole."""
+
+    def __init__(self, header, command: list[str], flags: int):
+        self.header, self.command, self.flags = header, command, flags
+        self.stream = sys.stdout.buffer
+
+    def begin(self, lines: list[str], ncols: int, nrows: int) -> None:
+        out_header = self.header.copy()
+        out_header.format_in_place = True  # pfilt copies its input's header lines as they are
+        out_header.add_command(self.command)
+        for line in lines:
+            out_header.add_line(line)
+        out_header.set_format(XYZE_FORMAT if self.header.format == XYZE_FORMAT else RGBE_FORMAT)
+        ymajor = bool(self.flags & YMAJOR)
+        resolution = Resolution(self.flags, ncols if ymajor else nrows,
+                                nrows if ymajor else ncols)
+        self.stream.write(out_header.to_bytes() + resolution.line().encode())
+
+    def band(self, first_row: int, pixels) -> None:
+        if not np.all(np.isfinite(pixels)):
+            raise PyradError("filtering produced non-finite values (picture values overflow)")
+        self.stream.write(encode_scanlines(float_to_rgbe(pixels)))
+
+
 def main(argv: list[str]) -> int:
     settings, command, source = parse_args(argv)
     pic = open_picture(source)
@@ -149,15 +184,7 @@ def main(argv: list[str]) -> int:
         xres=pic.scanlen, yres=pic.nscans, ymajor=ymajor, pixaspect=header.pixaspect,
         exposure=header.exposure, xyz=header.format == XYZE_FORMAT,
         wrap=view_wraps(header.view, ymajor))
-    result = pfilt_colrs(pic.read_colrs(), settings, info)
-    if not np.all(np.isfinite(result.pixels)):
-        raise PyradError("filtering produced non-finite values (picture values overflow)")
-    out_header = header.copy()
-    out_header.format_in_place = True  # pfilt copies its input's header lines as they are
-    out_header.add_command(command)
-    for line in result.header_lines:
-        out_header.add_line(line)
-    image = result.pixels if flags == PIXSTANDARD else file_to_display(result.pixels, flags)
-    write_picture(None, image, out_header)
+    writer = _StreamingWriter(header, command, flags)
+    pfilt_colrs(pic.read_colrs(), settings, info, writer)
     sys.stdout.flush()
     return 0

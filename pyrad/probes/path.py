@@ -25,7 +25,9 @@ reprojection (3.1.5, eq. 3.4)
     -o(d). Directions behind the sphere (theta near pi) are limited to MAX_SHIFT R.
 
 The searches run in compiled kernels (path_kernels.py) over blocks of segments, each block
-bounded by a sphere: a block whose sphere lies farther than the best segment found is skipped.
+bounded by a capsule (the points within a radius of the segment from the block's first vertex
+to its last): a block whose capsule lies farther than the best segment found is skipped. On a
+straight stretch the capsule is the stretch itself, so a ray visits one or two blocks.
 """
 
 from __future__ import annotations
@@ -45,8 +47,9 @@ class ProbePath:
     """The polyline through the probe positions, with its blocks of segments."""
 
     vertices: np.ndarray          # (n, 3)
-    block_centre: np.ndarray      # (B, 3)
-    block_radius: np.ndarray      # (B,)
+    block_start: np.ndarray       # (B, 3) each block's first vertex
+    block_end: np.ndarray         # (B, 3) and last
+    block_radius: np.ndarray      # (B,) how far its vertices stray from start..end
 
     @classmethod
     def through(cls, positions) -> "ProbePath":
@@ -54,13 +57,13 @@ class ProbePath:
         if len(vertices) < 2:
             raise ValueError("a probe path needs at least 2 positions")
         segments = len(vertices) - 1
-        centres, radii = [], []
+        starts, ends, radii = [], [], []
         for first in range(0, segments, BLOCK):
             points = vertices[first:min(first + BLOCK, segments) + 1]
-            centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
-            centres.append(centre)
-            radii.append(float(np.linalg.norm(points - centre, axis=1).max()))
-        return cls(vertices, np.array(centres), np.array(radii))
+            starts.append(points[0])
+            ends.append(points[-1])
+            radii.append(_stray(points, points[0], points[-1]))
+        return cls(vertices, np.array(starts), np.array(ends), np.array(radii))
 
     @property
     def segments(self) -> int:
@@ -69,16 +72,17 @@ class ProbePath:
     def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(segment (N,), t (N,)) of the path's point closest to each point."""
         from pyrad.probes import path_kernels
-        return path_kernels.nearest(self.vertices, self.block_centre, self.block_radius,
-                                    BLOCK, _rows(points))
+        return path_kernels.nearest(self.vertices, self.block_start, self.block_end,
+                                    self.block_radius, BLOCK, _rows(points))
 
     def projection(self, origins: np.ndarray, directions: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray]:
         """(segment, t) of the path's point closest to each line origin + s direction
         (unit directions)."""
         from pyrad.probes import path_kernels
-        return path_kernels.projection(self.vertices, self.block_centre, self.block_radius,
-                                       BLOCK, _rows(origins), _rows(directions))
+        return path_kernels.projection(self.vertices, self.block_start, self.block_end,
+                                       self.block_radius, BLOCK, _rows(origins),
+                                       _rows(directions))
 
     def reprojection(self, origins, directions, radius: float, camera: np.ndarray):
         """projection() for probes captured as mirror-sphere pictures (see the module text)."""
@@ -97,6 +101,17 @@ def reprojection_shift(directions: np.ndarray, radius: float, camera: np.ndarray
     cos_half = np.sqrt(np.clip(0.5 * (1.0 + cos_theta), 0.0, 1.0))
     distance = radius / (2.0 * np.maximum(cos_half, 1.0 / (2.0 * MAX_SHIFT)))
     return distance[:, None] * camera[None, :]
+
+
+def _stray(points: np.ndarray, start: np.ndarray, end: np.ndarray) -> float:
+    """The largest distance of ``points`` from the segment start..end (a little more, for
+    rounding)."""
+    axis = end - start
+    length2 = float(axis @ axis)
+    t = np.clip((points - start) @ axis / length2, 0.0, 1.0) if length2 > 0 else \
+        np.zeros(len(points))
+    gap = np.linalg.norm(points - (start + t[:, None] * axis), axis=1).max()
+    return float(gap) * (1.0 + 1e-9) + 1e-12 * (1.0 + float(np.abs(points).max()))
 
 
 def _rows(array) -> np.ndarray:

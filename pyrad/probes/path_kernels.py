@@ -1,11 +1,11 @@
 """Compiled (numba) searches of pyrad.probes.path: the point of a polyline closest to each
-point (nearest) and to each line (projection), over blocks of segments bounded by spheres.
+point (nearest) and to each line (projection), over blocks of segments bounded by capsules.
 
 Per row, the blocks are visited in order of their lower bound (the distance to the block's
-sphere) until the next bound exceeds the best distance found. Equal distances are decided the
+capsule) until the next bound exceeds the best distance found. Equal distances are decided the
 same way whatever the order: by |s| (projection: the crossing nearer the line's origin), then
-by the lower segment. tests/test_probe_path.py compares both with a numpy reference and with a
-brute-force search.
+by the lower segment. tests/test_probe_sequence.py compares both with brute-force searches
+over densely sampled paths (numpy).
 
 Imported on first use; compiled on first call (cached on disk).
 """
@@ -78,18 +78,19 @@ def _next_block(bound, visited):
 
 
 @njit(**JIT)
-def nearest(vertices, centre, radius, block, points):
+def nearest(vertices, start, end, radius, block, points):
     n, segments = points.shape[0], vertices.shape[0] - 1
     out_segment = np.zeros(n, np.int64)
     out_t = np.zeros(n)
+    bound = np.empty(start.shape[0])
+    visited = np.zeros(start.shape[0], np.bool_)
     for k in range(n):
         p0, p1, p2 = points[k, 0], points[k, 1], points[k, 2]
-        bound = np.empty(centre.shape[0])
-        for j in range(centre.shape[0]):
-            c0, c1, c2 = p0 - centre[j, 0], p1 - centre[j, 1], p2 - centre[j, 2]
-            gap = max(np.sqrt(c0 * c0 + c1 * c1 + c2 * c2) - radius[j], 0.0)
+        for j in range(start.shape[0]):
+            _, d2 = _point_on_segment(p0, p1, p2, start[j], end[j])
+            gap = max(np.sqrt(d2) - radius[j], 0.0)
             bound[j] = gap * gap
-        visited = np.zeros(centre.shape[0], np.bool_)
+            visited[j] = False
         best_d2, best_segment, best_t = np.inf, 0, 0.0
         while True:
             j = _next_block(bound, visited)
@@ -105,20 +106,19 @@ def nearest(vertices, centre, radius, block, points):
 
 
 @njit(**JIT)
-def projection(vertices, centre, radius, block, origins, directions):
+def projection(vertices, start, end, radius, block, origins, directions):
     n, segments = origins.shape[0], vertices.shape[0] - 1
     out_segment = np.zeros(n, np.int64)
     out_t = np.zeros(n)
+    bound = np.empty(start.shape[0])
+    visited = np.zeros(start.shape[0], np.bool_)
     for k in range(n):
         p, d = origins[k], directions[k]
-        bound = np.empty(centre.shape[0])
-        for j in range(centre.shape[0]):
-            c0, c1, c2 = centre[j, 0] - p[0], centre[j, 1] - p[1], centre[j, 2] - p[2]
-            along = c0 * d[0] + c1 * d[1] + c2 * d[2]
-            e0, e1, e2 = c0 - along * d[0], c1 - along * d[1], c2 - along * d[2]
-            gap = max(np.sqrt(e0 * e0 + e1 * e1 + e2 * e2) - radius[j], 0.0)
+        for j in range(start.shape[0]):
+            _, d2, _ = _line_and_segment(p, d, start[j], end[j])
+            gap = max(np.sqrt(d2) - radius[j], 0.0)
             bound[j] = gap * gap
-        visited = np.zeros(centre.shape[0], np.bool_)
+            visited[j] = False
         best_d2, best_s, best_segment, best_t = np.inf, np.inf, 0, 0.0
         while True:
             j = _next_block(bound, visited)

@@ -47,6 +47,7 @@ then the raw little-endian arrays at the offsets the directory gives.
 from __future__ import annotations
 
 import json
+import math
 import mmap
 import os
 from dataclasses import asdict, dataclass, field
@@ -54,7 +55,8 @@ from typing import BinaryIO
 
 import numpy as np
 
-from pyrad.errors import PyradError
+from pyrad.errors import PyradError, printable
+from pyrad.scene import validate
 
 MAGIC = b"#?RADIANCE\n"
 FORMAT_LINE = b"FORMAT=pyrad_scene\n"
@@ -189,7 +191,12 @@ def _metadata(scene: Scene) -> tuple[dict, list[tuple[int, np.ndarray]]]:
 
 
 def write_scene(scene: Scene, stream: BinaryIO) -> None:
-    """Write ``scene`` to a binary stream (a file or standard output: no seeking needed)."""
+    """Write ``scene`` to a binary stream (a file or standard output: no seeking needed).
+    It is checked as a loaded scene is, so pyrad never writes a scene it would refuse."""
+    try:
+        validate.check_scene(scene, SURFACE_TYPES)
+    except validate.InvalidScene as err:
+        raise PyradError(f"cannot compile the scene: {err}") from None
     meta, chunks = _metadata(scene)
     meta_bytes = json.dumps(meta, separators=(",", ":")).encode()
     head = _information_header(scene) + b"\x01\x00" + _cube_strings(scene.bounds)
@@ -232,17 +239,17 @@ def _cube_strings(bounds) -> bytes:
 
 def _reject_foreign(head: bytes, header_end: int, source: str) -> None:
     if head.startswith(OLD_MAGIC):
-        raise PyradError(f"{source}: compiled by an older pyrad (scene format 1, this pyrad "
+        raise PyradError(f"{printable(source)}: compiled by an older pyrad (scene format 1, this pyrad "
                          f"reads {FORMAT_VERSION}); run pyrad oconv on it again")
     if head.startswith(MAGIC) and header_end >= 0:
         header = head[:header_end + 1]
         if b"\n" + FORMAT_LINE in header:
             return
         if b"FORMAT=Radiance_octree" in header:
-            raise PyradError(f"{source}: this is a Radiance octree; make it with pyrad oconv")
-        raise PyradError(f"{source}: this is a Radiance file (a picture?), not a compiled "
+            raise PyradError(f"{printable(source)}: this is a Radiance octree; make it with pyrad oconv")
+        raise PyradError(f"{printable(source)}: this is a Radiance file (a picture?), not a compiled "
                          f"scene; make one with pyrad oconv")
-    raise PyradError(f"{source}: not a compiled scene (make one with pyrad oconv)")
+    raise PyradError(f"{printable(source)}: not a compiled scene (make one with pyrad oconv)")
 
 
 def _parse_header(buffer, source: str) -> tuple[int, int]:
@@ -259,34 +266,45 @@ def _parse_header(buffer, source: str) -> tuple[int, int]:
                       bytes(buffer[start + len(SCENE_LINE):line_end]).decode("ascii").split())
         version, meta_len = int(fields["FORMAT_VERSION"]), int(fields["META_BYTES"])
     except (ValueError, KeyError, UnicodeDecodeError):
-        raise PyradError(f"{source}: damaged compiled scene header") from None
+        raise PyradError(f"{printable(source)}: damaged compiled scene header") from None
     if version < FORMAT_VERSION:
-        raise PyradError(f"{source}: compiled by an older pyrad (scene format {version}, this "
+        raise PyradError(f"{printable(source)}: compiled by an older pyrad (scene format {version}, this "
                          f"pyrad reads {FORMAT_VERSION}); run pyrad oconv on it again")
     if version > FORMAT_VERSION:
-        raise PyradError(f"{source}: compiled by a newer pyrad (scene format {version}, this "
+        raise PyradError(f"{printable(source)}: compiled by a newer pyrad (scene format {version}, this "
                          f"pyrad reads {FORMAT_VERSION}); update pyrad or run oconv again")
     return line_end + 1, meta_len
 
 
 def scene_from_buffer(buffer, source: str = "scene") -> Scene:
-    """A Scene viewing ``buffer`` (bytes or an mmap) without copying its arrays."""
+    """A Scene viewing ``buffer`` (bytes or an mmap) without copying its arrays; every field
+    is checked first (pyrad.scene.validate): a compiled scene is untrusted input."""
     meta_start, meta_len = _parse_header(buffer, source)
     try:
         meta = json.loads(bytes(buffer[meta_start:meta_start + meta_len]))
-    except (ValueError, UnicodeDecodeError):
-        raise PyradError(f"{source}: damaged compiled scene metadata") from None
-    data_start = -(-(meta_start + meta_len) // _ALIGN) * _ALIGN
+    except (ValueError, UnicodeDecodeError, RecursionError):
+        raise PyradError(f"{printable(source)}: damaged compiled scene metadata") from None
+    try:
+        validate.check_metadata(meta, ARRAYS)
+        scene = _scene_from_metadata(buffer, meta, meta_start + meta_len, source)
+        validate.check_scene(scene, SURFACE_TYPES)
+    except validate.InvalidScene as err:
+        raise PyradError(f"{printable(source)}: damaged compiled scene: {err}") from None
+    return scene
+
+
+def _scene_from_metadata(buffer, meta: dict, meta_end: int, source: str) -> Scene:
+    data_start = -(-meta_end // _ALIGN) * _ALIGN
     arrays = {}
     for name, (dtype, _) in ARRAYS.items():
         entry = meta["arrays"].get(name)
         if entry is None:
             continue
         shape = tuple(entry["shape"])
-        count = int(np.prod(shape)) if shape else 0
+        count = math.prod(shape) if shape else 0   # Python ints: no overflow
         offset = data_start + entry["offset"]
         if offset + count * np.dtype(dtype).itemsize > len(buffer):
-            raise PyradError(f"{source}: compiled scene is truncated")
+            raise PyradError(f"{printable(source)}: compiled scene is truncated")
         arrays[name] = np.frombuffer(buffer, dtype=dtype, count=count,
                                      offset=offset).reshape(shape)
     bounds = meta.get("bounds")

@@ -190,30 +190,48 @@ def run_inline_command(command: str, file: str | None, line: int | None, reader:
         warn(f"{where}running external program '{unknown[0]}' of inline command '!{shown}' "
              "(--allow-commands)")
 
-    data: list[Primitive] | None = None
+    # Between stages flows what a pipe carries: a program's output goes to the next stage
+    # as it is (text, not necessarily a scene: `!echo ... | sh`), and is read as scene text
+    # only where a pyrad generator or the scene itself takes it.
+    data: list[Primitive] | str | None = None
     for words, name, generate in stages:
         if generate is None:
-            data = _run_external(words, data, shown, file, line, reader)
+            data = _run_program(words, data, shown, file, line)
             continue
+        if isinstance(data, str):
+            data = _read_output(data, shown, file, line, reader)
         try:
             data = list(generate(_stage_argv(words), data, reader))
         except SceneError as exc:
             if exc.line is not None and exc.file is not None and not exc.file.startswith("<"):
                 raise           # a line of a file the generator read: that file and line
-            # an expression on the command line (genworm's), a file it cannot open: the
-            # scene's line, with what the generator said
-            where = "" if exc.file is None or exc.file.startswith("<") else f"{exc.file}: "
-            raise SceneError(f"inline command '!{shown}': {name}: {where}{exc.bare_message}",
-                             file, line) from None
+            # a generator's own text (genworm's "<genworm x(t)>"), a file it cannot open:
+            # the scene line says where, the message what
+            raise SceneError(f"inline command '!{shown}': {name}: {exc}", file, line) from None
         except PyradError as exc:
             raise SceneError(f"inline command '!{shown}': {name}: {exc}", file, line) from None
+    if isinstance(data, str):
+        data = _read_output(data, shown, file, line, reader)
     return _relocate(data or [], file, line)
 
 
 def _run_external(argv: list[str], data: list[Primitive] | None, shown: str,
                   file: str | None, line: int | None, reader: SceneReader) -> list[Primitive]:
-    stdin = None
-    if data is not None:
+    return _read_output(_run_program(argv, data, shown, file, line), shown, file, line, reader)
+
+
+def _read_output(text: str, shown: str, file: str | None, line: int | None,
+                 reader: SceneReader) -> list[Primitive]:
+    origin = f"{format_location(file, line)}output of '!{shown}'"
+    return reader.read_text(text, origin, allow_commands=True)
+
+
+def _run_program(argv: list[str], data: list[Primitive] | str | None, shown: str,
+                 file: str | None, line: int | None) -> str:
+    """Run one program with ``data`` (primitives, or the previous program's text) as its
+    standard input; its standard output."""
+    stdin = data if isinstance(data, str) else None
+    if isinstance(data, list):
         buffer = io.StringIO()
         write_primitives(data, buffer)
         stdin = buffer.getvalue()
@@ -228,8 +246,7 @@ def _run_external(argv: list[str], data: list[Primitive] | None, shown: str,
         reason = f": {detail[-1]}" if detail else ""
         raise SceneError(f"inline command '!{shown}': '{argv[0]}' failed with status "
                          f"{result.returncode}{reason}", file, line)
-    origin = f"{format_location(file, line)}output of '!{shown}'"
-    return reader.read_text(result.stdout, origin, allow_commands=True)
+    return result.stdout
 
 
 def _relocate(primitives: list[Primitive], file: str | None, line: int | None) -> list[Primitive]:

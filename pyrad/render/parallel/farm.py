@@ -50,6 +50,7 @@ from pyrad.render.ambient.new_records import hemispheres_leave_cache_alone
 from pyrad.render.chunks import chunk_bounds
 from pyrad.render.parallel.deferred import shares_ambient_cache
 from pyrad.render.parallel.tasks import PIXELS, ChunkTracer
+from pyrad.render.parent_watch import die_with_parent
 # Chunks sent to a worker at a time. One: a second one sent while the worker is sending its
 # answer would fill both directions of the pipe and block both processes.
 IN_FLIGHT = 1
@@ -241,7 +242,8 @@ def _raise_worker_error(error, text: str):
 
 def _worker_main(connection, others, make_chunk_tracer) -> None:
     """A worker: build the integrator, then do the tasks it is sent until told to stop
-    (None) or until this process's parent is gone (end of file)."""
+    (None) or until this process's parent is gone (end of file, or killed with it)."""
+    die_with_parent()
     for other in others:               # the parent's ends of earlier workers' pipes
         other.close()
     # Ctrl-C reaches the whole process group: the parent decides what stops; a TERM or
