@@ -121,8 +121,10 @@ def test_errors_against_the_ground_truth_come_in_order(probes):
     deterministic): projection < nearest < single probe on both paths, projection at least
     2x lower than the single probe, and on the mirror-ball captures (R = 0.15 m, three times
     the 0.05 m spacing) reprojection below projection. Measured (2026-12-19): straight
-    0.92 / 0.50 / 0.16, bent 0.91 / 0.49 / 0.18, mirror projection 0.33, reprojection 0.19;
-    two seeds of one render differ by 0.02-0.04, so every gap is many times the noise."""
+    0.92 / 0.50 / 0.16, bent 0.91 / 0.49 / 0.18, mirror projection 0.33, reprojection 0.19.
+    Two seeds of the projection render differ by 0.08; the smallest gap, reprojection against
+    projection, is 0.14, and the same order held at three other sizes and sample counts
+    (README, "Probe sequences: the ground truth")."""
     results = {name: rms for name, (rms, _) in md.measure(probes, md.QUICK, log=lambda _: None)
                .items()}
     for path in ("straight", "bent"):

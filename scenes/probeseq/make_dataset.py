@@ -92,9 +92,10 @@ class Settings:
     """How big and how converged: the full dataset or a quick one (tests, --quick)."""
     probes: int = 81              # per path, over 4 m: 0.05 m apart (a bar of sun is 0.6 m
     probe_size: int = 256         # of the path, its soft edges 0.1-0.2 m)
-    size: int = 512               # reference and lit renders, reduced to 128 to be measured:
-    divisions: int = 256          # -ad (-as half of it); 16 pixels of 384 samples each
-                                  # to a measured pixel
+    size: int = 256               # reference and lit renders, reduced to 128 to be measured
+    divisions: int = 512          # -ad (-as half of it): the sun, reached only by these
+                                  # samples in the lit renders, needs many a hemisphere
+                                  # (512x512 at -ad 256, the same rays: 0.20 for projection)
 
     @property
     def render_options(self) -> dict:

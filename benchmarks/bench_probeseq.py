@@ -1,0 +1,233 @@
+"""Benchmark: virtual objects lit by probe sequences against the ground truth (a script, not a
+test).
+
+    python benchmarks/bench_probeseq.py [--size 512] [--ad 256] [--probes 81]
+                                        [--probe-size 256] [--skip-probes] [--memory-only]
+
+The probe-sequence ground truth (scenes/probeseq/make_dataset.py: a yard whose slatted fence
+throws oblique bars of sun across the probe path) rendered at --size by separate processes,
+each under GNU time: the reference (the objects in the real yard) and the objects lit by one
+central probe (colorpict), by the straight path's sequence with nearest and projection, and by
+the mirror-ball captures with projection and reprojection (probeseq methods 0, 1, 2). Radiance
+renders what it can render: the reference and the single probe. For each: wall seconds, peak
+resident memory and the RMS relative error over object pixels against pyrad's reference
+(radcompare's measure after the 128x128 reduction; Radiance's reference is itself compared
+with pyrad's, the conformance of the ground truth).
+
+Then the 500-probe memory case: a sequence of 500 probes of 512x512 (five distinct probe
+pictures named in turn: each line is decoded on its own, so memory is that of 500 pictures)
+lights a small render (64x64, -ab 1 -aa 0 -ad 64); its peak resident memory must stay under
+2 GiB (issue 15 item 4; pyrad.probes.sequence keeps such a stack in half floats).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib.util
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "benchmarks"))
+
+import timing                      # noqa: E402  (benchmarks/timing.py)
+
+SCRIPT = REPO / "scenes" / "probeseq" / "make_dataset.py"
+MEMORY_LIMIT_MIB = 2048.0
+
+
+def load_dataset_module():
+    spec = importlib.util.spec_from_file_location("probeseq_make_dataset", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+md = load_dataset_module()
+
+
+class Oracle:
+    """Radiance's binaries from pyradiance, as tests/conftest.py runs them."""
+
+    def __init__(self):
+        spec = importlib.util.find_spec("pyradiance")
+        if spec is None or spec.origin is None:
+            sys.exit("pyradiance is not installed: no Radiance to compare with")
+        base = Path(spec.origin).parent
+        self.bindir, self.libdir = base / "bin", base / "lib"
+
+    def env(self) -> dict[str, str]:
+        env = dict(os.environ)
+        env["RAYPATH"] = os.pathsep.join([".", str(self.libdir), str(REPO / "cal")])
+        env["PATH"] = f"{self.bindir}{os.pathsep}{env.get('PATH', '')}"
+        return env
+
+    def oconv(self, files, octree: Path) -> Path:
+        result = subprocess.run([str(self.bindir / "oconv"), *map(str, files)],
+                                capture_output=True, env=self.env(), cwd=octree.parent)
+        if result.returncode != 0:
+            sys.exit(f"Radiance oconv failed: {result.stderr.decode(errors='replace')}")
+        octree.write_bytes(result.stdout)
+        return octree
+
+
+def pyrad_env() -> dict[str, str]:
+    return dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO),
+                                                        os.environ.get("PYTHONPATH", "")]))
+
+
+def rpict_words(settings) -> list[str]:
+    """The dataset's render options as rpict words (make_dataset.Settings.render_options)."""
+    import pyrad.api
+    return pyrad.api.option_words(settings.render_options) + ["-vf", str(md.HERE / "camera.vp")]
+
+
+def timed(command: list[str], output: Path, cwd: Path, env) -> dict:
+    seconds, peak, _ = timing.timed_render(command, output, cwd, env)
+    return {"seconds": seconds, "peak": peak, "picture": output}
+
+
+def pyrad_render(work: Path, name: str, scene_files: list[Path], words: list[str]) -> dict:
+    octree = md.oconv(scene_files, work / f"{name}.oct")
+    return timed([sys.executable, "-m", "pyrad", "rpict", *words, octree.name],
+                 work / f"{name}.hdr", work, pyrad_env())
+
+
+def radiance_render(oracle: Oracle, work: Path, name: str, scene_files: list[Path],
+                    words: list[str]) -> dict:
+    octree = oracle.oconv(scene_files, work / f"radiance_{name}.oct")
+    return timed([str(oracle.bindir / "rpict"), *words, octree.name],
+                 work / f"radiance_{name}.hdr", work, oracle.env())
+
+
+def light_file(work: Path, variant, probes: int) -> Path:
+    light = work / f"{variant.name}_light.rad"
+    light.write_text(variant.light(work, probes) + md.ENVIRONMENT)
+    return light
+
+
+def error_of(picture: Path, reference, mask) -> float:
+    from pyrad.image import read_picture
+    rgb, header = read_picture(picture)
+    return md.object_rms(reference, md.reduce(rgb, header), mask)
+
+
+BENCH_VARIANTS = [md.Variant("straight_single", "straight", "single"),
+                  md.Variant("straight_nearest", "straight", "nearest"),
+                  md.Variant("straight_projection", "straight", "projection"),
+                  md.Variant("mirror_projection", "mirror", "projection"),
+                  md.Variant("mirror_reprojection", "mirror", "reprojection")]
+
+
+def compare_engines(work: Path, settings, oracle: Oracle) -> list[tuple]:
+    """(label, pyrad result, Radiance result or None) for the reference and each variant."""
+    from pyrad.image import read_picture
+    excluded = work / "excluded.txt"
+    excluded.write_text("\n".join(md.EXCLUDED) + "\n")
+    words = rpict_words(settings)
+    real = [md.HERE / "yard.rad", md.HERE / "objects.rad"]
+    rows = [("reference (real yard)",
+             pyrad_render(work, "reference", real, [*words, "-aE", excluded.name]),
+             radiance_render(oracle, work, "reference", real, [*words, "-aE", excluded.name]))]
+    for variant in BENCH_VARIANTS:
+        light = light_file(work, variant, settings.probes)
+        scene = [light, md.HERE / "objects.rad"]
+        mine = pyrad_render(work, variant.name, scene, words)
+        theirs = radiance_render(oracle, work, variant.name, scene, words) \
+            if variant.method == "single" and variant.path != "mirror" else None
+        rows.append((f"{variant.path} {variant.method}", mine, theirs))
+    reference = md.reduce(*read_picture(rows[0][1]["picture"]))
+    mask = md.object_mask(work, settings)
+    for _, mine, theirs in rows:
+        for result in (mine, theirs):
+            if result is not None:
+                result["rms"] = error_of(result["picture"], reference, mask)
+    return rows
+
+
+def print_table(rows, settings) -> None:
+    print(f"\nobjects lit by probes, {settings.size}x{settings.size}, -ab 1 -aa 0 "
+          f"-ad {settings.divisions} -as {settings.divisions // 2}, {settings.probes} probes "
+          f"of {settings.probe_size}x{settings.probe_size} a path; RMS relative error over "
+          "object pixels against pyrad's reference:")
+    print(f"{'render':24s} {'pyrad s':>8s} {'MiB':>6s} {'rms':>7s}   {'Radiance s':>10s} "
+          f"{'MiB':>6s} {'rms':>7s} {'ratio':>6s}")
+    for label, mine, theirs in rows:
+        line = f"{label:24s} {mine['seconds']:8.1f} {mine['peak']:6.0f} {mine['rms']:7.4f}"
+        if theirs is not None:
+            line += (f"   {theirs['seconds']:10.1f} {theirs['peak']:6.0f} {theirs['rms']:7.4f} "
+                     f"{mine['seconds'] / theirs['seconds']:5.2f}x")
+        print(line)
+
+
+# ---------------------------------------------------------------------------------------------
+def memory_case(work: Path, count: int = 500, size: int = 512, distinct: int = 5) -> dict:
+    """Peak memory of a 64x64 render lit by ``count`` probes of size x size."""
+    import pyrad
+    from pyrad.image import write_picture
+    folder = work / "memory"
+    folder.mkdir(parents=True, exist_ok=True)
+    md.oconv([md.HERE / "yard.rad"], work / "yard.oct")
+    scene = pyrad.load_scene([md.HERE / "yard.rad"])
+    positions = np.column_stack([np.linspace(-2, 2, count), np.zeros(count),
+                                 np.full(count, md.PATH_HEIGHT)])
+    names = []
+    for k, position in enumerate(positions[np.linspace(0, count - 1, distinct).astype(int)]):
+        names.append(f"memory/probe_{k}.hdr")
+        write_picture(work / names[-1], md.angular_probe(scene, position, size))
+    pictures = [names[k * distinct // count] for k in range(count)]
+    md.write_sequence(work / "memory.seq", positions, pictures,
+                      [f"{count} probes of {size}x{size} (memory case)"])
+    light = work / "memory_light.rad"
+    light.write_text(md.PROBESEQ_LIGHT.format(sequence="memory.seq", cal="angmap.cal",
+                                              method=1) + md.ENVIRONMENT)
+    settings = dataclasses.replace(md.QUICK, size=64, divisions=64)
+    result = pyrad_render(work, "memory", [light, md.HERE / "objects.rad"],
+                          rpict_words(settings))
+    result["stack_mib"] = count * size * size * 3 * 2 / 2 ** 20
+    return result
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--size", type=int, default=512)
+    parser.add_argument("--ad", type=int, default=256)
+    parser.add_argument("--probes", type=int, default=md.FULL.probes)
+    parser.add_argument("--probe-size", type=int, default=md.FULL.probe_size)
+    parser.add_argument("--out", type=Path, default=REPO / "benchmarks" / "out" / "probeseq")
+    parser.add_argument("--skip-probes", action="store_true",
+                        help="reuse the probes already in --out")
+    parser.add_argument("--memory-only", action="store_true")
+    parser.add_argument("--skip-memory", action="store_true")
+    args = parser.parse_args()
+    if shutil.which(timing.TIME) is None:
+        sys.exit(f"{timing.TIME} (GNU time) is needed for peak memory")
+    work = args.out.resolve()
+    work.mkdir(parents=True, exist_ok=True)
+    settings = md.Settings(probes=args.probes, probe_size=args.probe_size, size=args.size,
+                           divisions=args.ad)
+    if not args.memory_only:
+        md.oconv([md.HERE / "yard.rad"], work / "yard.oct")
+        if not args.skip_probes:
+            md.make_probes(work, settings)
+        print_table(compare_engines(work, settings, Oracle()), settings)
+    if args.skip_memory:
+        return 0
+    memory = memory_case(work)
+    verdict = "under" if memory["peak"] < MEMORY_LIMIT_MIB else "OVER"
+    print(f"\n500 probes of 512x512 (stack {memory['stack_mib']:.0f} MiB in half floats), "
+          f"64x64 render: {memory['seconds']:.1f} s, peak {memory['peak']:.0f} MiB "
+          f"({verdict} {MEMORY_LIMIT_MIB:.0f} MiB)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
