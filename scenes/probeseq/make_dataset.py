@@ -483,7 +483,8 @@ def check_irradiance(out: Path, settings: Settings, positions: np.ndarray) -> li
     from pyrad.image import read_picture
     scene = pyrad.load_scene([HERE / "yard.rad"])
     normals = np.array([[0, 0, 1.0], [0, -1.0, 0], SUN_DIRECTION])
-    picks = sorted({0, len(positions) // 4, len(positions) // 2, len(positions) - 1})
+    picks = sorted({0, lit_probe_index(out, positions), len(positions) // 4,
+                    len(positions) // 2, len(positions) - 1})
     points = np.repeat(positions[picks], len(normals), axis=0)
     truth = rtrace_irradiance(out / "yard.oct", points, np.tile(normals, (len(picks), 1)),
                               settings).reshape(len(picks), len(normals), 3)
