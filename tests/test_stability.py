@@ -1,0 +1,313 @@
+"""Stability where rendering methods fail (issue 16, item 4): each case checks that nothing is
+NaN or Inf, that nothing crashes, and a stated bound on error or noise, derived from an
+analytic value, from Radiance's own output at the same settings, or from an invariant.
+
+The scenes are built so that the truth is known exactly:
+
+- the furnace: a closed diffuse sphere (radius 10, reflectance rho = 0.5) with a small light
+  sphere at its centre. The direct irradiance E_d = pi L_s (r/R)^2 is the same everywhere on
+  the wall, so by symmetry the wall's radiance is uniform after every bounce, and a point of
+  the wall sees that uniform radiance over its whole hemisphere: bounce k adds rho^k E_d, and
+  with -ab N the wall's radiance is rho/pi E_d (1 + rho + ... + rho^N) whatever the sampling
+  (the ambient integrand is constant, so even one ambient ray is exact);
+- the open plane under a uniform sky of radiance L: irradiance pi L, a diffuse plane's
+  radiance rho L, again exact for any number of ambient rays;
+- the same plane beside an unbounded black wall: the wall fills exactly the half of the
+  hemisphere facing it, whatever the distance, so the irradiance is pi L / 2.
+
+Rays are traced by `pyrad rtrace` / `pyrad rpict` as a user runs them; pyrad's sampling is
+seeded, so every number below is the same on every run.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import run_pyrad
+from pyrad.image import read_picture
+from seed_statistics import compare_means
+
+# ---------------------------------------------------------------------------------------------
+# the furnace
+RHO = 0.5
+WALL_RADIUS = 10.0
+BULB_RADIUS = 0.1
+BULB_RADIANCE = 1000.0
+DIRECT_IRRADIANCE = math.pi * BULB_RADIANCE * (BULB_RADIUS / WALL_RADIUS) ** 2
+
+FURNACE = f"""
+void plastic grey 0 0 5 {RHO} {RHO} {RHO} 0 0
+grey sphere wall 0 0 4 0 0 0 {WALL_RADIUS}
+void light lamp 0 0 3 {BULB_RADIANCE} {BULB_RADIANCE} {BULB_RADIANCE}
+lamp sphere bulb 0 0 4 0 0 0 {BULB_RADIUS}
+"""
+
+
+def furnace_radiance(bounces: int) -> float:
+    """The wall's radiance with -ab bounces (see the module text)."""
+    return RHO / math.pi * DIRECT_IRRADIANCE * sum(RHO ** k for k in range(bounces + 1))
+
+
+def write_octree(work: Path, text: str, name: str = "scene") -> Path:
+    (work / f"{name}.rad").write_text(text)
+    result = run_pyrad("oconv", f"{name}.rad", cwd=work)
+    assert result.returncode == 0, result.stderr.decode()
+    octree = work / f"{name}.oct"
+    octree.write_bytes(result.stdout)
+    return octree
+
+
+def rtrace_values(octree: Path, rays: np.ndarray, *options) -> np.ndarray:
+    """pyrad rtrace -h -ov OPTIONS: the grey value (green channel) of each ray (origin,
+    direction rows); the run must succeed and give one finite value per ray."""
+    text = "\n".join(" ".join(f"{v:.17g}" for v in row) for row in rays) + "\n"
+    result = run_pyrad("rtrace", "-h", "-ov", *options, octree.name, input=text.encode(),
+                       cwd=octree.parent)
+    assert result.returncode == 0, result.stderr.decode()
+    values = np.array(result.stdout.split(), dtype=np.float64).reshape(-1, 3)
+    assert values.shape == (len(rays), 3)
+    assert np.isfinite(values).all()
+    return values[:, 1]
+
+
+def radiance_rtrace_values(radiance, work: Path, rad: str, rays: np.ndarray, *options):
+    """The same through Radiance's oconv and rtrace (the oracle)."""
+    (work / "oracle.rad").write_text(rad)
+    octree = work / "oracle.oct"
+    octree.write_bytes(radiance.run("oconv", "oracle.rad", cwd=work).stdout)
+    text = "\n".join(" ".join(f"{v:.17g}" for v in row) for row in rays) + "\n"
+    out = radiance.run("rtrace", "-h", "-ov", *options, octree.name, input=text.encode(),
+                       cwd=work).stdout
+    return np.array(out.split(), dtype=np.float64).reshape(-1, 3)[:, 1]
+
+
+def random_directions(count: int, seed: int) -> np.ndarray:
+    d = np.random.default_rng(seed).normal(size=(count, 3))
+    return d / np.linalg.norm(d, axis=1)[:, None]
+
+
+def furnace_rays(count: int, seed: int = 1) -> np.ndarray:
+    """Rays from inside the furnace (off the bulb) in random directions: each hits the wall
+    (a ray toward the bulb would see it: none of these points are in line with it)."""
+    directions = random_directions(count, seed)
+    origins = np.broadcast_to([2.0, 1.0, 0.0], directions.shape)
+    toward_bulb = np.cross(-origins, directions)
+    keep = (np.linalg.norm(toward_bulb, axis=1) > 2 * BULB_RADIUS) | \
+        (np.einsum("ij,ij->i", -origins, directions) < 0)
+    return np.hstack([origins, directions])[keep]
+
+
+@pytest.fixture(scope="module")
+def furnace(tmp_path_factory) -> Path:
+    return write_octree(tmp_path_factory.mktemp("furnace"), FURNACE)
+
+
+# ---------------------------------------------------------------------------------------------
+# -ab 8, -lr 0, -lw 1
+CACHE = ("-aa", "0.3", "-ad", "64", "-as", "0", "-ar", "4")
+
+
+def test_ab8_furnace_takes_exactly_eight_bounces(furnace):
+    """-ab 8 without the cache (-aa 0): the integrand is constant, so each value is the
+    analytic eight-bounce radiance except where an ambient ray happens to hit the bulb (light
+    sources are hidden from ambient rays: a lost bounce, never a gain). So no value exceeds
+    the analytic one by more than rounding (1e-5), and the mean is within 5e-4 of it: five
+    times the bulb's cosine-weighted share of a wall point's hemisphere, (r/R)^2 = 1e-4.
+    -ab 7 and -ab 9 differ from -ab 8 by -0.2 % and +0.1 %: the bound proves the count.
+    (Measured: pyrad -8e-8, Radiance -1.7e-4.)"""
+    values = rtrace_values(furnace, furnace_rays(200), "-ab", "8", "-lr", "10", "-aa", "0",
+                           "-ad", "16", "-as", "0")
+    expected = furnace_radiance(8)
+    assert values.max() <= expected * (1 + 1e-5)
+    assert abs(values.mean() / expected - 1) <= 5e-4
+
+
+@pytest.mark.parametrize("limit", ["10", "0"])
+def test_ab8_with_the_cache_no_worse_than_radiance(furnace, radiance, limit):
+    """-ab 8 with the irradiance cache (-aa 0.3 -ad 64 -ar 4): interpolation between records
+    made at eight levels; with -lr 10, and with -lr 0, which lifts the reflection limit and
+    leaves only -lw (Radiance's rayorigin: Russian roulette below -lw): at -lw 1e-4 no ray of
+    the furnace falls below it (the cache's ambient rays carry weight 0.5^k, 0.004 after eight
+    bounces), so -lr 0 must converge to the same eight-bounce value. The mean over 200 wall points is the analytic value to 0.5 %
+    (Radiance's own bias at these settings is +0.33 %; measured pyrad +0.13 %), and the
+    spread of the values about it is no larger than Radiance's (seed-statistics rule;
+    measured RMS: pyrad 0.05 %, Radiance 1.2 %)."""
+    rays = furnace_rays(200)
+    settings = ("-ab", "8", "-lr", limit, "-lw", "1e-4", *CACHE)
+    values = rtrace_values(furnace, rays, *settings)
+    expected = furnace_radiance(8)
+    assert abs(values.mean() / expected - 1) <= 5e-3
+    theirs = radiance_rtrace_values(radiance, furnace.parent, FURNACE, rays, *settings)
+    spread = compare_means(np.abs(values / expected - 1), np.abs(theirs / expected - 1))
+    assert spread.passes, str(spread)
+
+
+def test_lw1_with_a_depth_limit_ends_every_reflected_ray(furnace):
+    """-lw 1 with a positive -lr: every spawned ray's weight is below 1 (rayorigin multiplies
+    the parent's weight by the ray's coefficient, 0.5 for the cache's ambient rays), so no
+    ambient ray starts and the ambient value is -av (0): the wall shows its direct light
+    alone, rho/pi E_d, exactly (bound 1e-6 relative: float rounding only)."""
+    values = rtrace_values(furnace, furnace_rays(50), "-ab", "8", "-lr", "8", "-lw", "1")
+    assert np.allclose(values, furnace_radiance(0), rtol=1e-6, atol=0)
+
+
+RR_RAYS = 2000
+ROULETTE = ("-ab", "8", "-lr", "0", "-lw", "1", "-aa", "0", "-ad", "64")
+
+
+def test_lw1_russian_roulette_is_unbiased_and_no_noisier_than_radiance(furnace, radiance):
+    """-lr 0 -lw 1: Russian roulette on every spawned ray (survival = weight / 1, survivors
+    promoted to weight 1), which is unbiased: the mean over 2000 rays is the analytic
+    eight-bounce value within 4 standard errors of the mean (taken from the values' own
+    spread; 4 sigma: a correct renderer fails about once in 30000 seeds, and the seed is
+    fixed). The spread itself must be no larger than Radiance's at the same settings (the
+    seed-statistics rule; measured std: pyrad 0.074, Radiance 0.065)."""
+    rays = furnace_rays(RR_RAYS, seed=3)
+    values = rtrace_values(furnace, rays, *ROULETTE)
+    expected = furnace_radiance(8)
+    error_of_mean = values.std(ddof=1) / math.sqrt(len(values))
+    assert abs(values.mean() - expected) <= 4 * error_of_mean
+    theirs = radiance_rtrace_values(radiance, furnace.parent, FURNACE, rays, *ROULETTE)
+    spread = compare_means(np.abs(values - expected), np.abs(theirs - expected))
+    assert spread.passes, str(spread)
+
+
+# ---------------------------------------------------------------------------------------------
+# the open plane under a uniform sky, and beside an unbounded black wall
+SKY = """
+void glow sky_glow 0 0 4 1 1 1 0
+sky_glow source sky 0 0 4 0 0 1 180
+void plastic ground_mat 0 0 5 .5 .5 .5 0 0
+ground_mat polygon ground 0 0 12 -1e6 -1e6 0  1e6 -1e6 0  1e6 1e6 0  -1e6 1e6 0
+"""
+WALL = """
+void plastic black 0 0 5 0 0 0 0 0
+black polygon wall 0 0 12 0 -1e6 0  0 1e6 0  0 1e6 1e6  0 -1e6 1e6
+"""
+SKY_RADIANCE, GROUND_RHO = 1.0, 0.5
+
+
+@pytest.fixture(scope="module")
+def open_plane(tmp_path_factory) -> Path:
+    return write_octree(tmp_path_factory.mktemp("plane"), SKY)
+
+
+@pytest.fixture(scope="module")
+def walled_plane(tmp_path_factory) -> Path:
+    return write_octree(tmp_path_factory.mktemp("wall"), SKY + WALL)
+
+
+def irradiance_rays(points) -> np.ndarray:
+    points = np.asarray(points, np.float64)
+    return np.hstack([points, np.broadcast_to([0.0, 0.0, 1.0], points.shape)])
+
+
+@pytest.mark.parametrize("accuracy", ["0", "0.1"])
+def test_ad1_on_the_open_plane_is_exactly_pi_l(open_plane, accuracy):
+    """-ad 1, with and without the cache: every ambient ray from the open plane sees the sky
+    L, so any number of rays gives E = pi L; bound 1e-6 relative (rounding). One division
+    must neither divide by zero in the gradients nor leave the value undefined."""
+    points = np.column_stack([np.linspace(-50, 50, 40), np.linspace(3, -7, 40),
+                              np.zeros(40)])
+    values = rtrace_values(open_plane, irradiance_rays(points), "-I", "-ab", "1", "-ad", "1",
+                           "-as", "0", "-aa", accuracy)
+    assert np.allclose(values, math.pi * SKY_RADIANCE, rtol=1e-6, atol=0)
+
+
+def test_ad1_beside_an_unbounded_wall_is_unbiased(walled_plane):
+    """-ad 1 -aa 0: each irradiance is ONE cosine-weighted ray, pi L if it finds the sky, 0
+    if it finds the black wall. The wall fills half the hemisphere at any distance, so the
+    values are pi L with probability 1/2: standard deviation pi L / 2 exactly. Over 2000
+    points from 1 mm to 100 m from the wall, the mean is within 4 standard errors of pi L / 2
+    (4 sigma: a correct renderer fails about once in 30000 seeds; the seed is fixed), and
+    every value is 0 or pi L to 1e-6."""
+    distances = np.logspace(-3, 2, 2000)
+    points = np.column_stack([-distances, np.zeros_like(distances), np.zeros_like(distances)])
+    values = rtrace_values(walled_plane, irradiance_rays(points), "-I", "-ab", "1", "-ad", "1",
+                           "-as", "0", "-aa", "0")
+    full = math.pi * SKY_RADIANCE
+    assert np.all(np.isclose(values, 0, atol=1e-6 * full) | np.isclose(values, full, rtol=1e-6))
+    assert abs(values.mean() - full / 2) <= 4 * (full / 2) / math.sqrt(len(values))
+
+
+GRAZING = ("-ab", "1", "-aa", "0", "-ad", "16", "-as", "0")
+
+
+def test_grazing_rays_on_a_large_polygon_see_rho_l(open_plane):
+    """Rays 1 mm above a 2000 km square polygon, 1e-8 to 1e-1 radians below the horizon,
+    hit it from 1 cm to 100 km away. Each hit's ambient rays must start above the plane (an
+    origin pushed below it by rounding would see the polygon's back or nothing): the value is
+    the diffuse plane's rho L under the uniform sky, exactly (1e-6)."""
+    angles = np.logspace(-8, -1, 300)
+    height = 1e-3
+    directions = np.column_stack([np.cos(angles), np.zeros_like(angles), -np.sin(angles)])
+    origins = np.broadcast_to([-5e4, 0.0, height], directions.shape)
+    values = rtrace_values(open_plane, np.hstack([origins, directions]), *GRAZING)
+    assert np.allclose(values, GROUND_RHO * SKY_RADIANCE, rtol=1e-6, atol=0)
+
+
+def test_grazing_irradiance_beside_the_wall_is_half(walled_plane):
+    """Irradiance at points 1 mm to 100 m from the unbounded wall, by the cache's full
+    hemisphere (-ad 1024 -aa 0): the wall's half of the hemisphere is found exactly at every
+    distance (the rays toward it graze the ground when the point is far away). Bound: 3 %
+    of pi L / 2, ten times the stratified estimate's relative noise at 1024 rays (measured
+    about 0.3 % RMS)."""
+    distances = np.logspace(-3, 2, 12)
+    points = np.column_stack([-distances, np.zeros_like(distances), np.zeros_like(distances)])
+    values = rtrace_values(walled_plane, irradiance_rays(points), "-I", "-ab", "1",
+                           "-ad", "1024", "-as", "0", "-aa", "0")
+    assert np.allclose(values, math.pi * SKY_RADIANCE / 2, rtol=0.03, atol=0)
+
+
+# ---------------------------------------------------------------------------------------------
+# 1x1 and 10000x1 pictures
+def rpict_picture(octree: Path, *options) -> np.ndarray:
+    result = run_pyrad("rpict", *options, octree.name, cwd=octree.parent)
+    assert result.returncode == 0, result.stderr.decode()
+    (octree.parent / "picture.hdr").write_bytes(result.stdout)
+    rgb, _ = read_picture(octree.parent / "picture.hdr")
+    assert np.isfinite(rgb).all()
+    return rgb
+
+
+DOWNWARD = ("-vp", "0", "0", "1", "-vd", "0", "1", "-1", "-vu", "0", "0", "1")
+
+
+@pytest.mark.parametrize("width, height, view", [
+    (1, 1, ("-vh", "45", "-vv", "45")),
+    (10000, 1, ("-vh", "150", "-vv", "0.01")),
+])
+def test_extreme_picture_shapes(open_plane, radiance, width, height, view):
+    """A 1x1 and a 10000x1 picture (-pa 0: the size asked for) of the ground under the
+    uniform sky: every pixel sees the ground, so every value is rho L in RGBE's precision
+    (1/128 relative: 8-bit mantissas). The picture's size must be Radiance's for the same
+    options."""
+    options = (*DOWNWARD, *view, "-x", str(width), "-y", str(height), "-pa", "0", *GRAZING)
+    rgb = rpict_picture(open_plane, *options)
+    assert rgb.shape == (height, width, 3)
+    assert np.allclose(rgb, GROUND_RHO * SKY_RADIANCE, rtol=1 / 128, atol=0)
+    work = open_plane.parent
+    (work / "oracle.rad").write_text(SKY)
+    (work / "oracle.oct").write_bytes(radiance.run("oconv", "oracle.rad", cwd=work).stdout)
+    picture = work / "oracle.hdr"
+    picture.write_bytes(radiance.run("rpict", *options, "oracle.oct", cwd=work).stdout)
+    assert radiance.run("getinfo", "-d", picture).stdout.split()[-4:] == \
+        [b"-Y", str(height).encode(), b"+X", str(width).encode()]
+
+
+def test_aspect_fit_of_a_10000x1_request_matches_radiance(open_plane, radiance):
+    """-x 10000 -y 1 with the default -pa 1 on a square view: rpict fits the picture in the
+    bounds at the view's aspect, which leaves 1x1; pyrad's size must be Radiance's."""
+    options = (*DOWNWARD, "-vh", "45", "-vv", "45", "-x", "10000", "-y", "1", "-ab", "0")
+    rgb = rpict_picture(open_plane, *options)
+    work = open_plane.parent
+    (work / "oracle.rad").write_text(SKY)
+    (work / "oracle.oct").write_bytes(radiance.run("oconv", "oracle.rad", cwd=work).stdout)
+    picture = work / "oracle.hdr"
+    picture.write_bytes(radiance.run("rpict", *options, "oracle.oct", cwd=work).stdout)
+    size = radiance.run("getinfo", "-d", picture).stdout.split()[-4:]
+    assert rgb.shape[:2] == (int(size[1]), int(size[3]))
