@@ -311,3 +311,127 @@ def test_aspect_fit_of_a_10000x1_request_matches_radiance(open_plane, radiance):
     picture.write_bytes(radiance.run("rpict", *options, "oracle.oct", cwd=work).stdout)
     size = radiance.run("getinfo", "-d", picture).stdout.split()[-4:]
     assert rgb.shape[:2] == (int(size[1]), int(size[3]))
+
+
+# ---------------------------------------------------------------------------------------------
+# rays exactly parallel to a probe path
+PROBE_A, PROBE_B = (1.0, 0.5, 0.25), (0.25, 0.5, 1.0)
+PROBESEQ = """
+void probeseq env
+7 red green blue path.seq angmap.cal u v
+0
+1 1
+env glow env_glow 0 0 4 1 1 1 0
+env_glow source sky 0 0 4 0 1 0 360
+"""
+
+
+def probe_values(directory: Path, origins, directions) -> np.ndarray:
+    """The environment's value (N,3) for each ray, through the renderer's own trace."""
+    from pyrad.render.integrator import RenderContext
+    from pyrad.render.params import RenderParams
+    from pyrad.render.rays import RayBatch
+    from pyrad.scene.compile import compile_scene
+    from pyrad.scene.reader import read_scene_text
+
+    scene = compile_scene(read_scene_text(PROBESEQ, str(directory / "env.rad")))
+    ctx = RenderContext(scene, RenderParams.for_rtrace())
+    origins = np.ascontiguousarray(origins, np.float64)
+    values = ctx.trace(RayBatch.primary(origins, np.asarray(directions, np.float64)),
+                       slots=len(origins))
+    assert np.isfinite(values).all()
+    return np.asarray(values, np.float64)
+
+
+@pytest.fixture
+def probe_path(tmp_path, monkeypatch) -> Path:
+    """Constant probes A at x = 0, B at x = 10, A again at x = 20: a straight path, so a ray
+    along x is parallel to every segment."""
+    from pyrad.image import write_picture
+    monkeypatch.chdir(tmp_path)
+    for name, colour in (("a.hdr", PROBE_A), ("b.hdr", PROBE_B)):
+        write_picture(tmp_path / name, np.broadcast_to(np.float32(colour), (8, 8, 3)))
+    (tmp_path / "path.seq").write_text("0 0 0 a.hdr\n10 0 0 b.hdr\n20 0 0 a.hdr\n")
+    return tmp_path
+
+
+def weight_of_b(values: np.ndarray, directory: Path) -> np.ndarray:
+    """The weight w of probe B in (1 - w) A + w B, from the red and blue channels (each
+    gives it; they must agree). A and B as the pictures hold them (RGBE's values)."""
+    a, b = (read_picture(directory / name)[0][0, 0].astype(np.float64)
+            for name in ("a.hdr", "b.hdr"))
+    from_red = (values[:, 0] - a[0]) / (b[0] - a[0])
+    from_blue = (values[:, 2] - a[2]) / (b[2] - a[2])
+    assert np.allclose(from_red, from_blue, atol=1e-6)
+    return from_red
+
+
+def test_rays_exactly_parallel_to_the_path_take_the_nearest_point(probe_path):
+    """Rays along +-x, on the path's own line and 1 m off it: the ray's line is parallel to
+    every segment, so projection has no single closest point and takes the path point nearest
+    the ray's origin (pyrad.probes.path). The value is then (1 - w) A + w B with w the
+    origin's position between the probes, to 1e-6 (float32 probes)."""
+    x = np.linspace(-5, 25, 61)
+    origins = np.concatenate([np.column_stack([x, 0 * x, 0 * x]),
+                              np.column_stack([x, 0 * x + 1, 0 * x])] * 2)
+    along = np.repeat([[1.0, 0, 0], [-1.0, 0, 0]], 2 * len(x), axis=0)
+    w = weight_of_b(probe_values(probe_path, origins, along), probe_path)
+    position = np.tile(x, 4)
+    expected = np.interp(position, [0, 10, 20], [0, 1, 0])
+    assert np.allclose(w, expected, atol=1e-6)
+
+
+def test_rays_nearly_parallel_to_the_path_stay_between_the_probes(probe_path):
+    """Rays 1e-16 to 1e-1 radians off the path's direction (where the closest-pair formula
+    divides by the squared sine of that angle): the value must still be a blend of the two
+    probes around the chosen point: w in [0, 1] (to 1e-6), the same w from every channel."""
+    angles = np.concatenate([-np.logspace(-16, -1, 40), np.logspace(-16, -1, 40)])
+    directions = np.column_stack([np.cos(angles), np.sin(angles), 0 * angles])
+    origins = np.broadcast_to([3.0, 1.0, 0.0], directions.shape)
+    w = weight_of_b(probe_values(probe_path, origins, directions), probe_path)
+    assert np.all((w >= -1e-6) & (w <= 1 + 1e-6))
+
+
+# ---------------------------------------------------------------------------------------------
+# coincident and degenerate geometry
+SUN_RADIANCE, SUN_DIAMETER = 1000.0, 0.5         # degrees
+LIT = f"""
+void light sun_mat 0 0 3 {SUN_RADIANCE} {SUN_RADIANCE} {SUN_RADIANCE}
+sun_mat source sun 0 0 4 0 0 1 {SUN_DIAMETER}
+void plastic dark 0 0 5 .2 .2 .2 0 0
+void plastic pale 0 0 5 .6 .6 .6 0 0
+"""
+COINCIDENT = """
+dark polygon first 0 0 12 -1 -1 0  1 -1 0  1 1 0  -1 1 0
+pale polygon second 0 0 12 -1 -1 0  1 -1 0  1 1 0  -1 1 0
+pale polygon reversed 0 0 12 -1 1 0  1 1 0  1 -1 0  -1 -1 0
+"""
+DEGENERATE = """
+pale polygon collinear 0 0 9 0 0 1  0.5 0 1  1 0 1
+pale polygon point 0 0 9 0.2 0.2 1  0.2 0.2 1  0.2 0.2 1
+pale polygon repeated 0 0 12 0 0 1.5  0 0 1.5  0.3 0 1.5  0.6 0 1.5
+pale sphere dot 0 0 4 0.3 0.3 1 0
+pale ring flat 0 0 8 -0.3 0.3 1  0 0 1  0.2 0.2
+pale cone stub 0 0 8 0.3 -0.3 1  0.3 -0.3 1  0.2 0.1
+pale cylinder thin 0 0 7 -0.5 -0.5 1  0.5 0.5 1  0
+pale tube thin_tube 0 0 7 -0.5 0.5 1  0.5 -0.5 1  0
+"""
+TOP_VIEW = ("-vp", "0", "0", "5", "-vd", "0", "0", "-1", "-vu", "0", "1", "0", "-vh", "20",
+            "-vv", "20", "-x", "48", "-y", "48", "-ps", "1", "-pj", "0", "-ab", "0", "-dj", "0")
+
+
+def lambertian_under_the_sun(rho: float) -> float:
+    """A plastic plane's radiance under the zenith sun: rho/pi L_s Omega (Omega the disc's
+    solid angle; the cosine over a 0.25-degree radius is 1 to 1e-5)."""
+    omega = 2 * math.pi * (1 - math.cos(math.radians(SUN_DIAMETER / 2)))
+    return rho / math.pi * SUN_RADIANCE * omega
+
+
+def test_coincident_polygons_show_one_of_them(tmp_path):
+    """Three coincident squares (two materials, both orientations): no pixel may blend or
+    lose them; each pixel on the square is one material's analytic value, rho/pi L_s Omega
+    for rho 0.2 or 0.6, to RGBE's 1/128 (the square fills the view)."""
+    rgb = rpict_picture(write_octree(tmp_path, LIT + COINCIDENT), *TOP_VIEW)[..., 1]
+    choices = [lambertian_under_the_sun(0.2), lambertian_under_the_sun(0.6)]
+    near_one = [np.isclose(rgb, c, rtol=1 / 128, atol=0) for c in choices]
+    assert np.all(near_one[0] | near_one[1])
