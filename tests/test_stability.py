@@ -435,3 +435,25 @@ def test_coincident_polygons_show_one_of_them(tmp_path):
     choices = [lambertian_under_the_sun(0.2), lambertian_under_the_sun(0.6)]
     near_one = [np.isclose(rgb, c, rtol=1 / 128, atol=0) for c in choices]
     assert np.all(near_one[0] | near_one[1])
+
+
+def test_degenerate_primitives_are_dropped_as_radiance_drops_them(tmp_path, radiance):
+    """Zero-area polygons (collinear, one point, repeated vertices), a zero-radius sphere, a
+    zero-width ring, a zero-length cone, zero-radius cylinder and tube over the squares:
+    Radiance's oconv drops each one with a warning. pyrad must name every one Radiance
+    names, and the picture must be bit for bit the picture without them (deterministic:
+    -ab 0 -ps 1 -pj 0 -dj 0)."""
+    without = rpict_picture(write_octree(tmp_path, LIT + COINCIDENT, "plain"), *TOP_VIEW)
+    (tmp_path / "degenerate.rad").write_text(LIT + COINCIDENT + DEGENERATE)
+    result = run_pyrad("oconv", "degenerate.rad", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr.decode()
+    (tmp_path / "degenerate.oct").write_bytes(result.stdout)
+    ours = result.stderr.decode()
+    theirs = radiance.run("oconv", "degenerate.rad", cwd=tmp_path).stderr.decode()
+    named = set(line.split('"')[1] for line in theirs.splitlines() if '"' in line)
+    assert named == {"collinear", "point", "repeated", "dot", "flat", "stub", "thin",
+                     "thin_tube"}
+    missing = [name for name in named if f"({name})" not in ours]
+    assert not missing, ours
+    rgb = rpict_picture(tmp_path / "degenerate.oct", *TOP_VIEW)
+    assert np.array_equal(rgb, without)

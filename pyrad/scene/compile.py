@@ -355,7 +355,8 @@ def _normal_ring(b: _Builder, prim: Primitive, a: list[float]):
     r0, r1 = a[6], a[7]
     s0 = (r0 > FTINY) - (r0 < -FTINY)
     s1 = (r1 > FTINY) - (r1 < -FTINY)
-    if s0 + s1 == 0 or s0 < 0 or s1 < 0:
+    # Radiance's getcone: a ring whose radii differ by FTINY or less has no area (raderr)
+    if s0 + s1 == 0 or s0 < 0 or s1 < 0 or abs(r1 - r0) <= FTINY:
         b.warnings.add("illegal radii, dropped", prim.where(), prim.name)
         return None
     r0, r1 = abs(r0) * abs(s0), abs(r1) * abs(s1)
