@@ -457,3 +457,31 @@ def test_degenerate_primitives_are_dropped_as_radiance_drops_them(tmp_path, radi
     assert not missing, ours
     rgb = rpict_picture(tmp_path / "degenerate.oct", *TOP_VIEW)
     assert np.array_equal(rgb, without)
+
+
+# ---------------------------------------------------------------------------------------------
+# 1e-6 to 1e8 in one picture
+RANGE = (1e-6, 1e-2, 1e3, 1e8)
+QUADRANTS = "\n".join(
+    f"void glow g{k} 0 0 4 {v:g} {v:g} {v:g} 0\n"
+    f"g{k} polygon q{k} 0 0 12 {x0} {y0} 0  {x0 + 1} {y0} 0  {x0 + 1} {y0 + 1} 0  {x0} {y0 + 1} 0"
+    for k, (v, (x0, y0)) in enumerate(zip(RANGE, [(-1, 0), (0, 0), (-1, -1), (0, -1)])))
+
+
+def test_fourteen_decades_in_one_picture(tmp_path):
+    """Four glowing quadrants of 1e-6, 1e-2, 1e3 and 1e8 seen at once: every pixel is its
+    quadrant's radiance to RGBE's precision (1/128 relative), none is 0, Inf or NaN; and
+    pfilt's 4x box reduction keeps each quadrant's value to the same precision (a mean of
+    equal values), however far the other quadrants are in magnitude."""
+    octree = write_octree(tmp_path, QUADRANTS)
+    view = (*TOP_VIEW[:16], "-x", "64", "-y", "64", "-ps", "1", "-pj", "0", "-ab", "0")
+    rgb = rpict_picture(octree, *view)
+    expected = np.empty((64, 64))
+    expected[:32, :32], expected[:32, 32:], expected[32:, :32], expected[32:, 32:] = RANGE
+    assert np.allclose(rgb, expected[..., None], rtol=1 / 128, atol=0)
+    result = run_pyrad("pfilt", "-1", "-x", "/4", "-y", "/4", "picture.hdr", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr.decode()
+    (tmp_path / "small.hdr").write_bytes(result.stdout)
+    small, _ = read_picture(tmp_path / "small.hdr")
+    assert np.isfinite(small).all()
+    assert np.allclose(small, expected[::4, ::4, None], rtol=2 / 128, atol=0)
