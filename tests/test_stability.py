@@ -62,10 +62,11 @@ def write_octree(work: Path, text: str, name: str = "scene") -> Path:
 
 
 def rtrace_values(octree: Path, rays: np.ndarray, *options) -> np.ndarray:
-    """pyrad rtrace -h -ov OPTIONS: the grey value (green channel) of each ray (origin,
-    direction rows); the run must succeed and give one finite value per ray."""
+    """pyrad rtrace -u- -h -ov OPTIONS: the grey value (green channel) of each ray (origin,
+    direction rows); the run must succeed and give one finite value per ray. -u-: rtrace's
+    default -u+ draws a fresh seed per run (as Radiance's does); -u- keeps the numbers fixed."""
     text = "\n".join(" ".join(f"{v:.17g}" for v in row) for row in rays) + "\n"
-    result = run_pyrad("rtrace", "-h", "-ov", *options, octree.name, input=text.encode(),
+    result = run_pyrad("rtrace", "-u-", "-h", "-ov", *options, octree.name, input=text.encode(),
                        cwd=octree.parent)
     assert result.returncode == 0, result.stderr.decode()
     values = np.array(result.stdout.split(), dtype=np.float64).reshape(-1, 3)
@@ -75,12 +76,12 @@ def rtrace_values(octree: Path, rays: np.ndarray, *options) -> np.ndarray:
 
 
 def radiance_rtrace_values(radiance, work: Path, rad: str, rays: np.ndarray, *options):
-    """The same through Radiance's oconv and rtrace (the oracle)."""
+    """The same through Radiance's oconv and rtrace (the oracle), also -u-."""
     (work / "oracle.rad").write_text(rad)
     octree = work / "oracle.oct"
     octree.write_bytes(radiance.run("oconv", "oracle.rad", cwd=work).stdout)
     text = "\n".join(" ".join(f"{v:.17g}" for v in row) for row in rays) + "\n"
-    out = radiance.run("rtrace", "-h", "-ov", *options, octree.name, input=text.encode(),
+    out = radiance.run("rtrace", "-u-", "-h", "-ov", *options, octree.name, input=text.encode(),
                        cwd=work).stdout
     return np.array(out.split(), dtype=np.float64).reshape(-1, 3)[:, 1]
 
@@ -118,7 +119,7 @@ def test_ab8_furnace_takes_exactly_eight_bounces(furnace):
     the analytic one by more than rounding (1e-5), and the mean is within 5e-4 of it: five
     times the bulb's cosine-weighted share of a wall point's hemisphere, (r/R)^2 = 1e-4.
     -ab 7 and -ab 9 differ from -ab 8 by -0.2 % and +0.1 %: the bound proves the count.
-    (Measured: pyrad -8e-8, Radiance -1.7e-4.)"""
+    (Measured: pyrad -1.5e-5, Radiance -1.7e-4.)"""
     values = rtrace_values(furnace, furnace_rays(200), "-ab", "8", "-lr", "10", "-aa", "0",
                            "-ad", "16", "-as", "0")
     expected = furnace_radiance(8)
@@ -134,8 +135,9 @@ def test_ab8_with_the_cache_no_worse_than_radiance(furnace, radiance, limit):
     the furnace falls below it (the cache's ambient rays carry weight 0.5^k, 0.004 after eight
     bounces), so -lr 0 must converge to the same eight-bounce value. The mean over 200 wall points is the analytic value to 0.5 %
     (Radiance's own bias at these settings is +0.33 %; measured pyrad +0.13 %), and the
-    spread of the values about it is no larger than Radiance's (seed-statistics rule;
-    measured RMS: pyrad 0.05 %, Radiance 1.2 %)."""
+    spread of the values about it is no larger than Radiance's (seed-statistics rule).
+    Measured: bias pyrad +0.14 % (both -lr), Radiance +0.16 % / +0.19 %; RMS pyrad 0.63 %,
+    Radiance 0.74 % / 0.57 %."""
     rays = furnace_rays(200)
     settings = ("-ab", "8", "-lr", limit, "-lw", "1e-4", *CACHE)
     values = rtrace_values(furnace, rays, *settings)
@@ -165,7 +167,8 @@ def test_lw1_russian_roulette_is_unbiased_and_no_noisier_than_radiance(furnace, 
     eight-bounce value within 4 standard errors of the mean (taken from the values' own
     spread; 4 sigma: a correct renderer fails about once in 30000 seeds, and the seed is
     fixed). The spread itself must be no larger than Radiance's at the same settings (the
-    seed-statistics rule; measured std: pyrad 0.074, Radiance 0.065)."""
+    seed-statistics rule). Measured: mean +0.27 % against a 6.2 % bound; std pyrad 0.069,
+    Radiance 0.068."""
     rays = furnace_rays(RR_RAYS, seed=3)
     values = rtrace_values(furnace, rays, *ROULETTE)
     expected = furnace_radiance(8)
@@ -266,7 +269,7 @@ def test_grazing_irradiance_beside_the_wall_is_half(walled_plane):
 # ---------------------------------------------------------------------------------------------
 # 1x1 and 10000x1 pictures
 def rpict_picture(octree: Path, *options) -> np.ndarray:
-    result = run_pyrad("rpict", *options, octree.name, cwd=octree.parent)
+    result = run_pyrad("rpict", "-u-", *options, octree.name, cwd=octree.parent)
     assert result.returncode == 0, result.stderr.decode()
     (octree.parent / "picture.hdr").write_bytes(result.stdout)
     rgb, _ = read_picture(octree.parent / "picture.hdr")
@@ -485,3 +488,57 @@ def test_fourteen_decades_in_one_picture(tmp_path):
     small, _ = read_picture(tmp_path / "small.hdr")
     assert np.isfinite(small).all()
     assert np.allclose(small, expected[::4, ::4, None], rtol=2 / 128, atol=0)
+
+
+# ---------------------------------------------------------------------------------------------
+# a probe with a concentrated source at the tutorial's settings
+TUTORIAL_AMBIENT = ("-ab", "1", "-ar", "5000", "-aa", "0.08", "-ad", "128", "-as", "64",
+                    "-lw", "0", "-lr", "8")
+CONVERGED_IRRADIANCE = ("-ab", "1", "-aa", "0", "-ad", "16384", "-as", "0", "-lw", "0",
+                        "-lr", "8")
+SUNNY_PROBE = """
+void colorpict env 7 red green blue probe.hdr angmap.cal u v 0 0
+env glow env_glow 0 0 4 1 1 1 0
+env_glow source sky 0 0 4 0 1 0 360
+"""
+PROBE_POINTS = 300
+
+
+def sunny_probe(work: Path) -> None:
+    """A 64x64 angular map: sky of 1 and one pixel of 2000 (about 0.004 sr): the sun gives
+    a facing point about as much irradiance as the whole sky, from 1/800 of the sphere, so an
+    ambient ray finds it about once in 800 tries (128 + 64 rays per value: speckles)."""
+    from pyrad.image import write_picture
+    probe = np.ones((64, 64, 3), np.float32)
+    probe[20, 40] = 2000.0
+    write_picture(work / "probe.hdr", probe)
+
+
+def test_sunny_probe_at_the_tutorial_settings_no_noisier_than_radiance(tmp_path, radiance):
+    """Irradiance at 300 points with random normals (each its own cache record) lit by the
+    sunny probe, at the tutorial's ambient settings, against Radiance's converged value for
+    each point (16384 rays, no cache: its noise is under 1 % where the tutorial settings'
+    is tens of percent). Bounds: every value finite and non-negative; pyrad's mean absolute
+    relative error no larger than Radiance's at the same settings (seed-statistics rule);
+    pyrad's mean signed error no farther below or above zero than Radiance's (which is -13 %
+    here: the cache's super-samples go where the first samples differ, and a sun found by
+    none of the first 128 is never looked for) by more than 3 standard errors of the
+    difference (Welch, as in seed_statistics). Measured: mean |error| pyrad 0.21, Radiance
+    0.20 (limit 0.28); mean error pyrad -0.15, Radiance -0.14 (standard error 0.027)."""
+    sunny_probe(tmp_path)
+    rng = np.random.default_rng(4)
+    points = rng.uniform(-100, 100, (PROBE_POINTS, 3))
+    rays = np.hstack([points, random_directions(PROBE_POINTS, 5)])
+    octree = write_octree(tmp_path, SUNNY_PROBE)
+    ours = rtrace_values(octree, rays, "-I", *TUTORIAL_AMBIENT)
+    truth = radiance_rtrace_values(radiance, tmp_path, SUNNY_PROBE, rays, "-I",
+                                   *CONVERGED_IRRADIANCE)
+    theirs = radiance_rtrace_values(radiance, tmp_path, SUNNY_PROBE, rays, "-I",
+                                    *TUTORIAL_AMBIENT)
+    assert np.all(ours >= 0)
+    error = ours / truth - 1
+    spread = compare_means(np.abs(error), np.abs(theirs / truth - 1))
+    assert spread.passes, str(spread)
+    signed_error = compare_means(error, theirs / truth - 1)
+    assert abs(error.mean()) <= abs(signed_error.theirs) + 3 * signed_error.standard_error, \
+        str(signed_error)
