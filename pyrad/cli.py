@@ -37,6 +37,7 @@ COMMANDS: dict[str, str] = {
     "demo": "first run: a sunset light probe and the tutorial's IBL scene (README)",
     "shims": "write 'rpict', 'oconv', ... scripts into a directory (opt-in, for PATH)",
     "probeseq": "probe sequences: build, check, precompute diffuse data, simplify",
+    "mksource": "distant light sources pulled out of a light probe, and the rest of it",
 }
 
 

@@ -105,6 +105,7 @@ SUPPORTED = {
     "demo": [("--size", ["--size", "0"]), ("--ab", ["--ab", "-1"]),
              ("--probe-size", ["--probe-size", "0"]), ("--dir", ["--dir", "d", "--size", "0"])],
     "shims": [("--list", ["--list"]), ("--force", ["--force", "--list"])],
+    "mksource": [("-t", ["-t", "100", "-a", "10", "-o", "r.hdr", MISSING])],
     "probeseq": [("build", ["build", "-p", MISSING, "-radius", "0.1", "-camera", "0", "0", "1",
                             "-o", "out.seq", "a.hdr"]),
                  ("check", ["check", MISSING]),
