@@ -13,29 +13,13 @@ import numpy as np
 import pytest
 
 from conftest import run_pyrad
+from sunny_probe import add_sun
 from pyrad.image import read_picture, write_picture
 from pyrad.probes.extract import AXES, brightness, extract_sources, irradiance, pixel_grid
-from pyrad.probes.mappings import direction_to_angular
 from pyrad.scene.reader import read_scene_text
 
 SIZE = 128
 SUN = np.array([-0.6, 0.55, 0.58]) / np.linalg.norm([-0.6, 0.55, 0.58])
-
-
-def add_sun(picture: np.ndarray, direction, energy: float) -> None:
-    """Put a point sun's energy (radiance x solid angle) into the four pixels around its
-    direction, in proportion to the bilinear weights (pixel k at k / (n - 1), rows from the
-    bottom: colorpict's positions)."""
-    n = picture.shape[0]
-    u, v = direction_to_angular(np.asarray(direction, float)[None])
-    cu, cv = float(u[0]) * (n - 1), float(v[0]) * (n - 1)
-    _, omega = pixel_grid(n, n)
-    c0, r0 = int(cu), int(cv)
-    for dc in (0, 1):
-        for dr in (0, 1):
-            weight = (1 - abs(cu - c0 - dc)) * (1 - abs(cv - r0 - dr))
-            row = n - 1 - (r0 + dr)
-            picture[row, c0 + dc] += weight * energy / omega[row, c0 + dc]
 
 
 def sunny_probe(sky=1.0, suns=((SUN, 50.0),), size=SIZE) -> np.ndarray:
@@ -208,3 +192,56 @@ def test_radiance_and_pyrad_light_alike_with_the_sources(radiance, staged):
     pyrad_sources = rtrace_irradiance(pyrad, staged, scene, ambient)
     assert np.allclose(with_sources, truth, rtol=0.01)
     assert np.allclose(pyrad_sources, with_sources, rtol=0.01)
+
+
+# --- the issue's measure: the tutorial's IBL scene lit by a sunny probe ----------------------
+SUNNY_SIZE = 128                 # final pictures 128x81 (camera.vp's 60x40 view)
+SUNNY_RMS_LIMIT = 0.1           # the issue's bound
+TUTORIAL = ["-ab", "1", "-ar", "5000", "-aa", "0.08", "-ad", "128", "-as", "64", "-st", "0",
+            "-ss", "1", "-lw", "0", "-lr", "8", "-vf", "camera.vp",
+            "-x", str(SUNNY_SIZE), "-y", str(SUNNY_SIZE)]
+# The original's converged reference: no cache, 4096 + 2048 ambient rays a pixel (the sun,
+# four probe pixels of 2.8 degrees, falls in several of the hemisphere's 4096 strata and the
+# super-samples go to those), 3x supersampled and filtered as tests/ibl_probe.py's are.
+SUNNY_CONVERGED = ["-ab", "1", "-aa", "0", "-ad", "4096", "-as", "2048", "-lw", "1e-5",
+                   "-ss", "8", "-st", "0", "-lr", "8", "-vf", "camera.vp",
+                   "-x", str(3 * SUNNY_SIZE), "-y", str(3 * SUNNY_SIZE), "-ps", "1"]
+
+
+def timed(run, *args, **kwargs):
+    import time
+    started = time.perf_counter()
+    result = run(*args, **kwargs)
+    return result, time.perf_counter() - started
+
+
+@pytest.mark.slow
+def test_sunny_probe_at_the_tutorials_settings(radiance, tmp_path):
+    """pyrad with mksource against the original scene's converged render (Radiance's), and
+    Radiance's own tutorial-settings render of the original for comparison. Printed: both
+    errors and wall times (the issue's numbers)."""
+    import sunny_probe
+    import picture_compare as pc
+
+    work = tmp_path
+    scene = sunny_probe.stage_scene(radiance, work)
+    original = pc.radiance_oconv(radiance, work, scene.name, name="original.oct")
+    big = radiance.run("rpict", *SUNNY_CONVERGED, original.name, cwd=work).stdout
+    (work / "big.hdr").write_bytes(big)
+    (work / "reference.hdr").write_bytes(radiance.run(
+        "pfilt", "-1", "-x", "/3", "-y", "/3", "-r", "0.6", "big.hdr", cwd=work).stdout)
+    theirs, radiance_time = timed(radiance.run, "rpict", *TUTORIAL, original.name, cwd=work)
+    (work / "radiance.hdr").write_bytes(theirs.stdout)
+
+    written = run_pyrad("mksource", scene.name, cwd=work, check=True).stdout
+    (work / "with_sources.rad").write_bytes(written)
+    octree = pc.pyrad_oconv(work, "with_sources.rad")
+    ours, pyrad_time = timed(run_pyrad, "rpict", *TUTORIAL, octree.name, cwd=work, check=True)
+    (work / "pyrad.hdr").write_bytes(ours.stdout)
+
+    radiance_error = pc.compare_pictures(radiance, work / "reference.hdr", work / "radiance.hdr")
+    pyrad_error = pc.compare_pictures(radiance, work / "reference.hdr", work / "pyrad.hdr")
+    print(f"\nsunny probe, tutorial settings, {SUNNY_SIZE}px: Radiance original {radiance_error}"
+          f" in {radiance_time:.1f} s; pyrad with mksource {pyrad_error} in {pyrad_time:.1f} s")
+    assert pyrad_error.rms <= SUNNY_RMS_LIMIT
+    assert pyrad_error.rms < radiance_error.rms
