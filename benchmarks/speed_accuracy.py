@@ -1,0 +1,688 @@
+"""Benchmark: speed against accuracy, pyrad rpict and Radiance's rpict side by side (a script,
+not a test; issue 16 item 3).
+
+    python benchmarks/speed_accuracy.py [--quick] [--repeat N] [--size N] [--cache DIR]
+                                        [--out DIR] [--scenes a,b]
+
+For each scene and each method and setting, both engines render the same picture in fresh
+processes, alternately, --repeat times with a fresh random seed each time (-u+); each render's
+wall time (the whole command, pyrad's start-up included) and its RMS relative error against a
+converged reference after the 128x128 reduction (radcompare's measure, tests/picture_compare.py;
+the render reduced to exactly the reference's reduced size, as benchmarks/bench_ambient.py
+does). A point of the chart is the median time and median error of its repeats; the spread of
+the errors over the seeds (min-max) is its error bar and a column of the table.
+
+Scenes (SCENES):
+  traditional  the tutorial with its light source (scenes/scene.rad), -ab 1
+  overcast     the tutorial's IBL scene lit by Radiance's overcast probe (tests/ibl_probe.py)
+  sunny        the same lit by a clear sky with its sun inside the probe (gensky +s, SUNNY_SKY)
+  probeseq     the probe-sequence ground truth: HOOK, not on main yet (probeseq_hook below)
+
+Methods (METHODS), the tutorial's other settings (-ab 1 -ar 5000 -st 0 -ss 1 -lw 0 -lr 8):
+  cache        the irradiance cache at a ladder of -aa/-ad/-as (the tutorial's among them)
+  no cache     -aa 0 at a ladder of -ad
+  mksource     HOOK: the same with the probe's sun pulled out (mksource_hook below)
+
+The reference: Radiance, no cache (-aa 0 -ad 1024 -as 0 -lw 1e-4 -ss 8, 3x supersampled,
+pfilt -1 -x /3 -y /3 -r 0.6, tests/ibl_probe.py's CONVERGED_*), made once and kept in --cache
+(default ~/.cache/pyrad-speed-accuracy) keyed by the scene files' contents and the settings;
+pyrad's own converged render at the same settings is made once too and its difference from
+the reference reported. For the sunny scene neither engine converges with the sun in the
+probe (a 1024-ray hemisphere finds a 1e-4 sr spot about once in ten), so the reference is the
+same sky split the way a renderer can converge it: the probe without the sun (-dv-) plus the
+sun as a distant light source; see sunny_reference_scene for what that leaves out.
+
+Outputs in --out (default benchmarks/results/): speed_accuracy.png (one panel per scene, log
+time against log error, one curve per engine and method), speed_accuracy.md (the tables,
+the machine, the summary) and speed_accuracy.json (every render). --quick: small pictures,
+two points a curve, two repeats (about 5 minutes once the references are cached).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import os
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO / "tests"))
+sys.path.insert(0, str(REPO / "benchmarks"))
+
+import ibl_probe as ibl                          # noqa: E402  (tests/: probe, settings)
+import picture_compare as pc                     # noqa: E402
+import timing                                    # noqa: E402
+from bench_ambient import Oracle, reduce_like    # noqa: E402
+from pyrad.commands.demo import PROBE_FLIP, PROBE_VIEW, scene_with_probe  # noqa: E402
+
+SCENES_DIR = REPO / "scenes"
+DEFAULT_CACHE = Path.home() / ".cache" / "pyrad-speed-accuracy"
+DEFAULT_OUT = REPO / "benchmarks" / "results"
+
+# Everything but the ambient accuracy settings is the tutorial's (scenes/commands.sh).
+COMMON = ["-ab", "1", "-ar", "5000", "-st", "0", "-ss", "1", "-lw", "0", "-lr", "8"]
+REF_SIZE = 128              # the reference's final size: 3x that is rendered (384x256)
+
+
+@dataclass(frozen=True)
+class Ladder:
+    """One method's settings, cheapest first: each entry is a list of rpict words."""
+
+    family: str
+    full: tuple
+    quick: tuple
+
+
+def cache_point(aa: float, ad: int, as_: int) -> list[str]:
+    return ["-aa", str(aa), "-ad", str(ad), "-as", str(as_)]
+
+
+def no_cache_point(ad: int) -> list[str]:
+    return ["-aa", "0", "-ad", str(ad), "-as", "0"]
+
+
+TUTORIAL_POINT = cache_point(0.08, 128, 64)
+METHODS = (
+    Ladder("cache",
+           full=(cache_point(0.2, 32, 16), cache_point(0.12, 64, 32), TUTORIAL_POINT,
+                 cache_point(0.05, 256, 128)),
+           quick=(cache_point(0.15, 64, 32), TUTORIAL_POINT)),
+    Ladder("no cache",
+           full=tuple(no_cache_point(ad) for ad in (16, 32, 64, 128)),
+           quick=(no_cache_point(16), no_cache_point(64))),
+)
+
+# The sunny probe's sky: gensky's clear sky with its sun (+s), sun 35 degrees up in the
+# south-east, behind the tutorial camera's left shoulder (the camera looks west), so the balls'
+# lit sides and shadows are in view. gensky's axes: x east, y north, z up.
+SUNNY_GENSKY = ["-ang", "35", "-45", "+s"]
+SKY_GLOWS = """
+skyfunc glow sky_glow
+0
+0
+4 1 1 1 0
+
+sky_glow source sky
+0
+0
+4 0 0 1 180
+
+sky_glow source ground
+0
+0
+4 0 0 -1 180
+"""
+SUN_SAMPLES = 4096           # directions over the sun's disc to spread its energy
+
+
+# ---------------------------------------------------------------------------------------------
+# scenes
+@dataclass
+class Staged:
+    """A scene ready to render: a directory with everything a render reads; the octrees the
+    methods render (pyrad's and Radiance's) and the reference's scene (the same file except
+    for the sunny scene)."""
+
+    name: str
+    title: str
+    work: Path
+    scene_file: str
+    reference_file: str
+    notes: list = field(default_factory=list)
+
+
+def stage_traditional(oracle, work: Path) -> Staged:
+    for name in ("scene.rad", "camera.vp"):
+        shutil.copyfile(SCENES_DIR / name, work / name)
+    return Staged("traditional", "tutorial, light source (scene.rad)", work, "scene.rad",
+                  "scene.rad")
+
+
+def stage_overcast(oracle, work: Path) -> Staged:
+    scene = ibl.stage_ibl_scene(oracle, work)
+    return Staged("overcast", "tutorial IBL, overcast probe", work, scene.name, scene.name)
+
+
+def stage_sunny(oracle, work: Path) -> Staged:
+    """The sunny probe (sun inside) and its split reference scene; see make_sunny_probe."""
+    shutil.copyfile(SCENES_DIR / "camera.vp", work / "camera.vp")
+    sun = make_sunny_probe(oracle, work)
+    ibl_text = (SCENES_DIR / "scene_ibl.rad").read_text()
+    (work / "scene_sunny.rad").write_text(scene_with_probe(ibl_text, "sunny_probe.hdr"))
+    (work / "scene_sunny_split.rad").write_text(sunny_reference_scene(ibl_text, sun))
+    staged = Staged("sunny", "tutorial IBL, sunny probe (sun inside)", work, "scene_sunny.rad",
+                    "scene_sunny_split.rad")
+    staged.notes.append(
+        f"sun: gensky {' '.join(SUNNY_GENSKY)}, radiance {sun.radiance:.4g}, "
+        f"{sun.solid_angle:.3g} sr, spread over {sun.pixels} probe pixels of 512x512")
+    return staged
+
+
+@dataclass(frozen=True)
+class Sun:
+    direction: tuple         # tutorial world (y up)
+    radiance: float          # gensky's `light solar` value (grey)
+    solid_angle: float
+    pixels: int = 0
+
+
+def gensky_sun(oracle, work: Path) -> Sun:
+    """gensky's sun for SUNNY_GENSKY: its radiance and direction, turned into the tutorial's
+    world (pyrad demo's probe frame: sky = (x, -z, y) of the tutorial, so tutorial =
+    (sky x, sky z, -sky y))."""
+    text = oracle.run("gensky", *SUNNY_GENSKY).stdout.decode()
+    words = text.split("solar source sun")[1].split()
+    sx, sy, sz, angle = map(float, words[3:7])
+    radiance = float(text.split("void light solar")[1].split()[3])
+    omega = 2 * math.pi * (1 - math.cos(math.radians(angle / 2)))
+    return Sun((sx, sz, -sy), radiance, omega)
+
+
+def make_sunny_probe(oracle, work: Path, size: int = ibl.PROBE_SIZE) -> Sun:
+    """sunny_probe.hdr: the sky rendered as pyrad demo renders its sunset probe, but with the
+    sun invisible (-dv-: a 0.5-degree sun is a fraction of a 0.7-degree pixel, which one ray
+    a pixel hits or misses by chance), then the sun's energy L * omega put back: SUN_SAMPLES
+    directions spread over its disc, each adding L * omega / SUN_SAMPLES over the solid angle
+    of the pixel it falls in, so each pixel holds its mean radiance. Also residual_probe.hdr,
+    the probe without the sun (for the reference)."""
+    sun = gensky_sun(oracle, work)
+    (work / "sunny_sky.rad").write_text(
+        f"!gensky {' '.join(SUNNY_GENSKY)}\n{SKY_GLOWS}")
+    (work / "sunny_sky.oct").write_bytes(oracle.run("oconv", "sunny_sky.rad", cwd=work).stdout)
+    raw = oracle.run("rpict", "-w", "-dv-", *PROBE_VIEW.split(), "-x", size, "-y", size,
+                     "-ps", 1, "sunny_sky.oct", cwd=work).stdout
+    (work / "residual_unflipped.hdr").write_bytes(raw)
+    (work / "residual_probe.hdr").write_bytes(
+        oracle.run("pflip", *PROBE_FLIP.split(), "residual_unflipped.hdr", cwd=work).stdout)
+    residual = pc.picture_values(oracle, work / "residual_probe.hdr").astype(np.float64)
+    probe, pixels = add_sun(residual, sun)
+    write_picture(oracle, probe, work / "sunny_probe.hdr")
+    return Sun(sun.direction, sun.radiance, sun.solid_angle, pixels)
+
+
+def sun_disc(sun: Sun, count: int) -> np.ndarray:
+    """``count`` unit directions spread evenly (equal solid angle, a Fibonacci spiral) over the
+    sun's disc."""
+    axis = np.asarray(sun.direction) / np.linalg.norm(sun.direction)
+    helper = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    e1 = np.cross(axis, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    k = np.arange(count) + 0.5
+    cos_max = 1 - sun.solid_angle / (2 * math.pi)
+    cos_t = 1 - (1 - cos_max) * k / count
+    sin_t = np.sqrt(1 - cos_t ** 2)
+    phi = k * math.pi * (3 - math.sqrt(5))
+    return (cos_t[:, None] * axis + sin_t[:, None] * (np.cos(phi)[:, None] * e1
+                                                       + np.sin(phi)[:, None] * e2))
+
+
+def add_sun(residual: np.ndarray, sun: Sun) -> tuple[np.ndarray, int]:
+    """The probe with the sun's energy added where angmap.cal looks up the disc's directions
+    (u = .5 + Dx r, v = .5 + Dy r, r = acos(Dz) / (2 pi d); which is where rpict -vta and
+    pflip -h put them). A pixel of an n x n angular map covers (1/n)^2 of (u, v), whose solid
+    angle is 4 pi^2 sinc(theta/pi) per unit area (sin(theta) dtheta dphi with theta = pi r)."""
+    n = residual.shape[0]
+    d = sun_disc(sun, SUN_SAMPLES)
+    theta = np.arccos(np.clip(d[:, 2], -1, 1))
+    r = theta / (2 * math.pi * np.hypot(d[:, 0], d[:, 1]))
+    u, v = 0.5 + d[:, 0] * r, 0.5 + d[:, 1] * r
+    column = np.minimum((u * n).astype(int), n - 1)
+    row = np.minimum(((1 - v) * n).astype(int), n - 1)          # top row first
+    pixel_omega = 4 * math.pi ** 2 * np.sinc(theta / math.pi) / n ** 2
+    added = np.zeros(residual.shape[:2])
+    np.add.at(added, (row, column), sun.radiance * sun.solid_angle / SUN_SAMPLES / pixel_omega)
+    probe = residual + added[..., None]
+    return probe, int(np.count_nonzero(added))
+
+
+def write_picture(oracle, values: np.ndarray, path: Path) -> None:
+    """A float (H, W, 3) array as a Radiance picture, by Radiance's pvalue -r."""
+    height, width = values.shape[:2]
+    data = np.ascontiguousarray(values, dtype=np.float32).tobytes()
+    path.write_bytes(oracle.run("pvalue", "-r", "-h", "-df", "-y", height, "+x", width,
+                                input=data).stdout)
+
+
+def sunny_reference_scene(ibl_text: str, sun: Sun) -> str:
+    """The sunny scene as a renderer converges it: the residual probe for the ambient rays and
+    the sun as a distant light source (gensky's, turned into the tutorial's world) for shadow
+    rays. This is what Radiance's mksource makes of the probe, and it is not quite the probe's
+    own limit: Radiance hides a light source from rays that come from ambient rays, so sun
+    reaching diffuse surfaces only by way of the metal and glass balls and the pedestal's
+    specular top is left out, and Radiance gives source light on the pure-specular pedestal top
+    a Fresnel factor ambient light does not get (issue 16 item 1 measured 0.125 and 0.063 RMS
+    for the two on the tutorial scene). Errors near that level on this panel are the
+    reference's, not the method's."""
+    x, y, z = sun.direction
+    return (scene_with_probe(ibl_text, "residual_probe.hdr")
+            + f"\n# the sun pulled out of the probe (speed_accuracy.py)\n"
+            f"void light solar\n0\n0\n3 {sun.radiance:.6g} {sun.radiance:.6g} "
+            f"{sun.radiance:.6g}\n\nsolar source sun\n0\n0\n4 {x:.6f} {y:.6f} {z:.6f} 0.5\n")
+
+
+def probeseq_hook(oracle, work: Path):
+    """HOOK(probeseq): the probe-sequence ground truth (scenes/probeseq/, branch `groundtruth`)
+    is not on main yet. When it lands: stage its yard and probes (make_dataset.py), take its
+    reference render as the reference, and add the methods of a scene with a sequence:
+    probeseq's method argument 0, 1 and 2 at the cache and no-cache ladders, and
+    `--diffuse-preview sh|voronoi` (after `pyrad probeseq precompute`), pyrad only (Radiance
+    has no probeseq pattern). Returns None while the dataset is missing."""
+    if not (SCENES_DIR / "probeseq" / "make_dataset.py").exists():
+        return None
+    raise NotImplementedError("scenes/probeseq/ is on main: fill in probeseq_hook")
+
+
+def mksource_hook(staged: Staged):
+    """HOOK(mksource): `pyrad mksource` (branch `mksource`) is not on main yet. When it lands:
+    for the IBL scenes, run it on the probe scene, and add a "mksource" method (the cache and
+    no-cache ladders on its output scene) for both engines, which must render it alike.
+    Returns None while the command is missing."""
+    if not (REPO / "pyrad" / "commands" / "mksource.py").exists():
+        return None
+    raise NotImplementedError("pyrad mksource is on main: fill in mksource_hook")
+
+
+SCENES = {"traditional": stage_traditional, "overcast": stage_overcast, "sunny": stage_sunny}
+
+
+# ---------------------------------------------------------------------------------------------
+# octrees and references
+class Engines:
+    """The two rpicts, run the same way: a fresh process, wall clock of the whole command."""
+
+    def __init__(self, oracle):
+        self.oracle = oracle
+        self.last_seed_second = -1
+
+    def command(self, engine: str) -> tuple[list[str], dict | None]:
+        if engine == "pyrad":
+            return [sys.executable, "-m", "pyrad", "rpict"], None
+        return [str(self.oracle.bindir / "rpict")], self.oracle.env()
+
+    def octree(self, staged: Staged, engine: str, scene_file: str) -> str:
+        """The engine's octree of ``scene_file`` (made once per run; Radiance's rpict rereads
+        the scene files, so both stay in the staged directory)."""
+        name = f"{engine}_{Path(scene_file).stem}.oct"
+        if engine == "Radiance":
+            pc.radiance_oconv(self.oracle, staged.work, scene_file, name=name)
+        else:
+            with open(staged.work / name, "wb") as out:
+                subprocess.run([sys.executable, "-m", "pyrad", "oconv", scene_file],
+                               cwd=staged.work, stdout=out, check=True)
+        return name
+
+    def render(self, engine: str, words: list[str], octree: str, work: Path,
+               output: Path) -> dict:
+        """One timed render: seconds, peak MiB, rays."""
+        command, env = self.command(engine)
+        if engine == "Radiance" and "-u+" in words:
+            self._new_seed_second()
+        seconds, peak, rays = timing.timed_render([*command, *words, octree], output, work,
+                                                  env)
+        return {"seconds": seconds, "peak": peak, "rays": rays}
+
+    def _new_seed_second(self) -> None:
+        """Radiance seeds -u+ from the clock in whole seconds: never two renders in one."""
+        while int(time.time()) == self.last_seed_second:
+            time.sleep(0.05)
+        self.last_seed_second = int(time.time())
+
+
+def reference_words() -> list[str]:
+    return ["-ab", "1", *ibl.CONVERGED_AMBIENT, *ibl.converged_view(REF_SIZE)]
+
+
+def scene_files(staged: Staged, scene_file: str) -> list[str]:
+    """The files a render of ``scene_file`` reads (for the cache key)."""
+    names = [scene_file, "camera.vp"]
+    names += sorted(p.name for p in staged.work.glob("*_probe.hdr"))
+    return names
+
+
+def converged(engines: Engines, staged: Staged, engine: str, log) -> tuple[Path, float]:
+    """The engine's converged render of the reference scene, filtered to REF_SIZE, kept in the
+    cache under a key of the scene's contents and the settings: (picture, seconds to make it,
+    0 when cached)."""
+    words = [str(w) for w in reference_words()]
+    key = hashlib.sha256((ibl.scene_digest(staged.work, scene_files(staged, staged.reference_file))
+                          + engine + " ".join(words)).encode()).hexdigest()[:16]
+    picture = staged.work / f"converged_{engine}_{key}.hdr"
+    if picture.exists():
+        return picture, 0.0
+    log(f"  {staged.name}: {engine}'s converged render (rpict {' '.join(words)}), once")
+    octree = engines.octree(staged, engine, staged.reference_file)
+    big = staged.work / f"converged_{engine}_big.hdr"
+    r = engines.render(engine, words, octree, staged.work, big)
+    pc.radiance_pfilt(engines.oracle, big, ibl.CONVERGED_FILTER, picture.with_suffix(".part"))
+    picture.with_suffix(".part").replace(picture)
+    return picture, r["seconds"]
+
+
+# ---------------------------------------------------------------------------------------------
+# the measurements
+@dataclass
+class Point:
+    scene: str
+    engine: str
+    family: str
+    settings: list
+    renders: list = field(default_factory=list)
+
+    @property
+    def label(self) -> str:
+        return " ".join(self.settings)
+
+    def summary(self) -> dict:
+        rms = [r["rms"] for r in self.renders]
+        seconds = [r["seconds"] for r in self.renders]
+        return {"seconds": statistics.median(seconds), "rms": statistics.median(rms),
+                "rms_min": min(rms), "rms_max": max(rms),
+                "rms_spread": max(rms) - min(rms),
+                "rms_std": statistics.stdev(rms) if len(rms) > 1 else 0.0}
+
+
+def measure_scene(engines: Engines, staged: Staged, ref_values, args, log) -> list[Point]:
+    """Every method and setting of the scene, both engines alternately at each setting and
+    repeat (a shared machine drifts in speed within minutes: alternation spreads it evenly)."""
+    octrees = {e: engines.octree(staged, e, staged.scene_file) for e in ("pyrad", "Radiance")}
+    points = []
+    size = ["-x", str(args.size), "-y", str(args.size), "-vf", "camera.vp"]
+    for ladder in METHODS:
+        for settings in (ladder.quick if args.quick else ladder.full):
+            pair = [Point(staged.name, e, ladder.family, settings) for e in octrees]
+            for repeat in range(args.repeat):
+                for point in pair:
+                    words = [*COMMON, *settings, *size, "-u+", "-t", "100000"]
+                    out = staged.work / f"render_{point.engine}.hdr"
+                    r = engines.render(point.engine, words, octrees[point.engine],
+                                       staged.work, out)
+                    reduced = reduce_like(engines.oracle, out, ref_values, staged.work)
+                    error = pc.compare_arrays(ref_values, reduced)
+                    r.update(rms=error.rms, max=error.max)
+                    point.renders.append(r)
+            log(side_by_side(pair))
+            points += pair
+    return points
+
+
+def side_by_side(pair: list[Point]) -> str:
+    ours, theirs = (p.summary() for p in pair)
+    return (f"  {pair[0].family:9} {pair[0].label:32} pyrad {ours['seconds']:6.2f} s "
+            f"RMS {ours['rms']:.4f} ({ours['rms_min']:.4f}-{ours['rms_max']:.4f}) | Radiance "
+            f"{theirs['seconds']:6.2f} s RMS {theirs['rms']:.4f} ({theirs['rms_min']:.4f}-"
+            f"{theirs['rms_max']:.4f}) | time x{ours['seconds'] / theirs['seconds']:.2f} "
+            f"error x{ours['rms'] / theirs['rms']:.2f}")
+
+
+# ---------------------------------------------------------------------------------------------
+# comparing curves
+def front(points: list[Point]) -> list[tuple[float, float]]:
+    """The lower envelope of (seconds, rms) over points: what the engine reaches at best in a
+    given time, whatever the method."""
+    pairs = sorted((p.summary()["seconds"], p.summary()["rms"]) for p in points)
+    best, out = math.inf, []
+    for seconds, rms in pairs:
+        if rms < best:
+            best = rms
+            out.append((seconds, rms))
+    return out
+
+
+def error_at(curve: list[tuple[float, float]], seconds: float) -> float | None:
+    """The curve's error at ``seconds``, interpolated in log-log (a step after its last point:
+    more time never makes a front worse); None before its first point."""
+    if not curve or seconds < curve[0][0]:
+        return None
+    for (t0, e0), (t1, e1) in zip(curve, curve[1:]):
+        if t0 <= seconds <= t1:
+            w = math.log(seconds / t0) / math.log(t1 / t0) if t1 > t0 else 0.0
+            return math.exp((1 - w) * math.log(e0) + w * math.log(e1))
+    return curve[-1][1]
+
+
+def equal_time_ratios(ours: list[Point], theirs: list[Point]) -> list[tuple[float, float]]:
+    """At each of pyrad's front points, pyrad's error over Radiance's front's at that time:
+    (seconds, ratio); below 1 pyrad is ahead."""
+    theirs_front = front(theirs)
+    out = []
+    for seconds, rms in front(ours):
+        other = error_at(theirs_front, seconds)
+        if other is not None:
+            out.append((seconds, rms / other))
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# reports
+def machine() -> dict:
+    cpu = "unknown"
+    if Path("/proc/cpuinfo").exists():
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "numpy": np.__version__, "platform": platform.platform(),
+            "PYRAD_PROCESSES": os.environ.get("PYRAD_PROCESSES", "default (one per CPU)")}
+
+
+def radiance_version(oracle) -> str:
+    out = oracle.run("rpict", "-version")
+    return (out.stdout or out.stderr).decode().strip()
+
+
+def write_json(path: Path, meta: dict, points: list[Point]) -> None:
+    rows = [{"scene": p.scene, "engine": p.engine, "method": p.family, "settings": p.label,
+             **p.summary(), "renders": p.renders} for p in points]
+    path.write_text(json.dumps({**meta, "points": rows}, indent=1) + "\n")
+
+
+def scene_table(scene: str, points: list[Point]) -> list[str]:
+    lines = [f"| method | settings | pyrad s | pyrad RMS (seeds min-max) | Radiance s | "
+             f"Radiance RMS (seeds min-max) | time ratio | error ratio |",
+             "|---|---|---|---|---|---|---|---|"]
+    mine = [p for p in points if p.scene == scene]
+    for ours in (p for p in mine if p.engine == "pyrad"):
+        theirs = next(p for p in mine if p.engine == "Radiance" and p.family == ours.family
+                      and p.settings == ours.settings)
+        a, b = ours.summary(), theirs.summary()
+        lines.append(f"| {ours.family} | `{ours.label}` | {a['seconds']:.2f} | {a['rms']:.4f} "
+                     f"({a['rms_min']:.4f}-{a['rms_max']:.4f}) | {b['seconds']:.2f} | "
+                     f"{b['rms']:.4f} ({b['rms_min']:.4f}-{b['rms_max']:.4f}) | "
+                     f"{a['seconds'] / b['seconds']:.2f} | {a['rms'] / b['rms']:.2f} |")
+    return lines
+
+
+def summary_lines(scene: str, points: list[Point]) -> list[str]:
+    """The best point of each engine and pyrad's error against Radiance's at equal time."""
+    mine = [p for p in points if p.scene == scene]
+    ours = [p for p in mine if p.engine == "pyrad"]
+    theirs = [p for p in mine if p.engine == "Radiance"]
+    lines = []
+    for name, group in (("pyrad", ours), ("Radiance", theirs)):
+        best = min(group, key=lambda p: p.summary()["rms"])
+        s = best.summary()
+        lines.append(f"- best {name}: {best.family} `{best.label}`, {s['seconds']:.2f} s, "
+                     f"RMS {s['rms']:.4f}")
+    ratios = equal_time_ratios(ours, theirs)
+    if ratios:
+        text = ", ".join(f"{r:.2f} at {t:.1f} s" for t, r in ratios)
+        geo = math.exp(statistics.mean(math.log(r) for _, r in ratios))
+        lines.append(f"- pyrad's error / Radiance's at equal time (lower envelopes, log-log "
+                     f"interpolated): {text}; geometric mean {geo:.2f}")
+    else:
+        lines.append("- pyrad's fastest point is faster than all of Radiance's: no equal-time "
+                     "comparison")
+    spreads = [(p.family, p.label, p.summary()["rms_spread"], q.summary()["rms_spread"])
+               for p in ours for q in theirs if p.family == q.family and p.settings == q.settings]
+    worse = [s for s in spreads if s[2] > s[3]]
+    lines.append(f"- seed spread (max-min RMS) above Radiance's at the same settings: "
+                 f"{len(worse)} of {len(spreads)}"
+                 + ("".join(f"; {f} `{l}` {a:.4f} vs {b:.4f}" for f, l, a, b in worse)))
+    return lines
+
+
+def write_markdown(path: Path, meta: dict, points: list[Point], staged: dict) -> None:
+    m = meta["machine"]
+    lines = ["# Speed against accuracy (benchmarks/speed_accuracy.py)", "",
+             f"Command: `{meta['command']}`; {meta['date']}; {meta['elapsed_minutes']:.1f} min.",
+             f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy "
+             f"{m['numpy']}, {meta['radiance']}; pyrad workers: {m['PYRAD_PROCESSES']}; load "
+             f"average at start {meta['load_start']}, at end {meta['load_end']}.",
+             f"Pictures {meta['size']}x{meta['size']} (-vf camera.vp), {meta['repeat']} "
+             f"repeats a point with fresh seeds (-u+): median wall time (whole command), median "
+             f"RMS relative error after the 128x128 reduction, min-max over the seeds.",
+             f"Common settings: `{' '.join(COMMON)}`; reference: Radiance "
+             f"`{' '.join(map(str, reference_words()))}`, pfilt "
+             f"`{' '.join(ibl.CONVERGED_FILTER)}`.", ""]
+    for name, info in meta["scenes"].items():
+        lines += [f"## {info['title']}", ""]
+        lines += [f"- {note}" for note in info["notes"]]
+        if info.get("hook"):
+            lines += [f"- {info['hook']}", ""]
+            continue
+        lines += [f"- pyrad's converged render against the reference: RMS "
+                  f"{info['converged_rms']:.4f} (max {info['converged_max']:.3f})"]
+        lines += summary_lines(name, points) + [""] + scene_table(name, points) + [""]
+    path.write_text("\n".join(lines) + "\n")
+
+
+STYLE = {"cache": ("tab:blue", "o"), "no cache": ("tab:orange", "s"),
+         "mksource": ("tab:green", "^")}
+
+
+def write_chart(path: Path, meta: dict, points: list[Point]) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    names = list(meta["scenes"])
+    columns = 2
+    rows = math.ceil(len(names) / columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(6 * columns, 4.6 * rows), squeeze=False)
+    for ax, name in zip(axes.flat, names):
+        info = meta["scenes"][name]
+        ax.set_title(info["title"], fontsize=10)
+        if info.get("hook"):
+            ax.text(0.5, 0.5, info["hook"], ha="center", va="center", wrap=True, fontsize=9,
+                    transform=ax.transAxes)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            continue
+        plot_scene(ax, [p for p in points if p.scene == name])
+    for ax in list(axes.flat)[len(names):]:
+        ax.set_visible(False)
+    m = meta["machine"]
+    fig.suptitle(f"pyrad vs Radiance rpict: wall time vs RMS relative error (128x128), "
+                 f"{meta['size']}x{meta['size']}, median of {meta['repeat']} seeds; "
+                 f"{m['cpu']}, {m['cores']} cores, {meta['date']}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_scene(ax, points: list[Point]) -> None:
+    for family in dict.fromkeys(p.family for p in points):
+        for engine, line in (("pyrad", "-"), ("Radiance", "--")):
+            group = [p for p in points if p.family == family and p.engine == engine]
+            if not group:
+                continue
+            s = [p.summary() for p in group]
+            color, marker = STYLE.get(family, ("tab:grey", "x"))
+            x = [v["seconds"] for v in s]
+            y = [v["rms"] for v in s]
+            err = [[v["rms"] - v["rms_min"] for v in s], [v["rms_max"] - v["rms"] for v in s]]
+            ax.errorbar(x, y, yerr=err, color=color, marker=marker, linestyle=line,
+                        mfc="white" if engine == "Radiance" else color, capsize=2,
+                        label=f"{engine} {family}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("wall seconds")
+    ax.set_ylabel("RMS relative error")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+
+
+# ---------------------------------------------------------------------------------------------
+def parse_args():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true",
+                        help="small pictures, two points a curve, two repeats (~5 min)")
+    parser.add_argument("--size", type=int, help="picture size (default 256; quick 128)")
+    parser.add_argument("--repeat", type=int, help="renders a point per engine, each with a "
+                        "fresh seed (default 5; quick 2)")
+    parser.add_argument("--scenes", default=",".join([*SCENES, "probeseq"]),
+                        help="comma-separated subset of " + ", ".join([*SCENES, "probeseq"]))
+    parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE, help="where the staged "
+                        "scenes and the converged references are kept between runs")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    args = parser.parse_args()
+    args.size = args.size or (128 if args.quick else 256)
+    args.repeat = args.repeat or (2 if args.quick else 5)
+    return args
+
+
+def log(text: str) -> None:
+    print(text, flush=True)
+
+
+def main() -> None:
+    args = parse_args()
+    started = time.time()
+    oracle = Oracle()
+    engines = Engines(oracle)
+    meta = {"command": "python " + " ".join(["benchmarks/speed_accuracy.py", *sys.argv[1:]]),
+            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "machine": machine(),
+            "radiance": radiance_version(oracle), "size": args.size, "repeat": args.repeat,
+            "load_start": " ".join(f"{x:.1f}" for x in os.getloadavg()), "scenes": {}}
+    log(f"{meta['machine']['cpu']}, {meta['machine']['cores']} cores; {meta['radiance']}")
+    points, staged = [], {}
+    for name in args.scenes.split(","):
+        work = args.cache / name
+        work.mkdir(parents=True, exist_ok=True)
+        if name == "probeseq":
+            if probeseq_hook(oracle, work) is None:
+                meta["scenes"][name] = {"title": "probe-sequence ground truth", "notes": [],
+                                        "hook": "not measured: scenes/probeseq/ (branch "
+                                        "groundtruth) is not on main; see probeseq_hook"}
+                log("probeseq: HOOK, the ground truth is not on main yet: skipped")
+            continue
+        s = SCENES[name](oracle, work)
+        if mksource_hook(s) is None:
+            s.notes.append("mksource: not measured, `pyrad mksource` (branch mksource) is not "
+                           "on main; see mksource_hook")
+        staged[name] = s
+        log(f"{s.name}: {s.title}")
+        reference, ref_seconds = converged(engines, s, "Radiance", log)
+        ours, our_seconds = converged(engines, s, "pyrad", log)
+        ref_values = pc.reduce_picture(oracle, reference, work)
+        check = pc.compare_arrays(ref_values, pc.reduce_picture(oracle, ours, work))
+        log(f"  pyrad's converged render against Radiance's reference: {check}")
+        meta["scenes"][name] = {"title": s.title, "notes": s.notes,
+                                "converged_rms": check.rms, "converged_max": check.max,
+                                "reference_seconds": ref_seconds,
+                                "pyrad_converged_seconds": our_seconds}
+        points += measure_scene(engines, s, ref_values, args, log)
+    meta["elapsed_minutes"] = (time.time() - started) / 60
+    meta["load_end"] = " ".join(f"{x:.1f}" for x in os.getloadavg())
+    args.out.mkdir(parents=True, exist_ok=True)
+    write_json(args.out / "speed_accuracy.json", meta, points)
+    write_markdown(args.out / "speed_accuracy.md", meta, points, staged)
+    write_chart(args.out / "speed_accuracy.png", meta, points)
+    log((args.out / "speed_accuracy.md").read_text())
+    log(f"wrote {args.out}/speed_accuracy.png, .md, .json in {meta['elapsed_minutes']:.1f} min")
+
+
+if __name__ == "__main__":
+    main()
