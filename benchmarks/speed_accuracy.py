@@ -23,8 +23,8 @@ Methods (METHODS), the tutorial's other settings (-ab 1 -ar 5000 -st 0 -ss 1 -lw
   no cache     -aa 0 at a ladder of -ad
   mksource     HOOK: the same with the probe's sun pulled out (mksource_hook below)
 
-The reference: Radiance, no cache (-aa 0 -ad 1024 -as 0 -lw 1e-4 -ss 8, 3x supersampled,
-pfilt -1 -x /3 -y /3 -r 0.6, tests/ibl_probe.py's CONVERGED_*), made once and kept in --cache
+The reference: Radiance, no cache (-aa 0 -ad 256 -as 0 -lw 1e-4 -ss 8, 6x supersampled, its
+direct part 16x; REFERENCE_*), made once and kept in --cache
 (default ~/.cache/pyrad-speed-accuracy) keyed by the scene files' contents and the settings;
 pyrad's own converged render at the same settings is made once too and its difference from
 the reference reported. For the sunny scene neither engine converges with the sun in the
@@ -72,7 +72,28 @@ DEFAULT_OUT = REPO / "benchmarks" / "results"
 
 # Everything but the ambient accuracy settings is the tutorial's (scenes/commands.sh).
 COMMON = ["-ab", "1", "-ar", "5000", "-st", "0", "-ss", "1", "-lw", "0", "-lr", "8"]
-REF_SIZE = 128              # the reference's final size: 3x that is rendered (384x256)
+REF_SIZE = 128              # the reference's final size (128x85 for the tutorial's view)
+# The converged reference: no irradiance cache, Russian roulette practically off, dense
+# specular sampling (tests/ibl_probe.py's CONVERGED_AMBIENT, but 6x supersampled at -ad 256
+# rather than 3x at -ad 1024: the same 9216 ambient rays an output pixel). The light source's
+# images in the steel and crystal balls are a few hundredths of an output pixel, found or
+# missed by chance by a render's pixel rays however converged its ambient light (measured:
+# two engines' 6x references differed by 0.14 RMS on the traditional scene, all of it 1% of
+# the pixels, 0.022 RMS without them). So the reference is the sum of two parts, each
+# reduced to 128 by the comparison rule (a linear filter; -r 1 is in output pixels, the same
+# kernel for every picture): the direct and specular part, -ab 0 at DIRECT_SUPERSAMPLE x (256
+# rays an output pixel find those images in proportion to their size), plus the ambient
+# part, the -ab 1 render less an -ab 0 render of the same pixel rays (-pj 0: no jitter, so
+# the two find the same images and they cancel).
+REFERENCE_SUPERSAMPLE = 6
+DIRECT_SUPERSAMPLE = 16
+REFERENCE_AMBIENT = ["-ab", "1", "-aa", "0", "-ad", "256", "-as", "0", "-lw", "1e-4", "-ss", "8",
+                     "-st", "0", "-lr", "8"]
+REFERENCE_PARTS = {          # name: (-ab, supersampling, pixel jitter), sign in the sum
+    "ambient_ab1": (("1", REFERENCE_SUPERSAMPLE, "0"), 1),
+    "ambient_ab0": (("0", REFERENCE_SUPERSAMPLE, "0"), -1),
+    "direct": (("0", DIRECT_SUPERSAMPLE, "0.67"), 1),
+}
 
 
 @dataclass(frozen=True)
@@ -82,6 +103,7 @@ class Ladder:
     family: str
     full: tuple
     quick: tuple
+    spread: list          # the setting rendered with --seeds seeds (its spread is reported)
 
 
 def cache_point(aa: float, ad: int, as_: int) -> list[str]:
@@ -97,10 +119,10 @@ METHODS = (
     Ladder("cache",
            full=(cache_point(0.2, 32, 16), cache_point(0.12, 64, 32), TUTORIAL_POINT,
                  cache_point(0.05, 256, 128)),
-           quick=(cache_point(0.15, 64, 32), TUTORIAL_POINT)),
+           quick=(cache_point(0.15, 64, 32), TUTORIAL_POINT), spread=TUTORIAL_POINT),
     Ladder("no cache",
            full=tuple(no_cache_point(ad) for ad in (16, 32, 64, 128)),
-           quick=(no_cache_point(16), no_cache_point(64))),
+           quick=(no_cache_point(16), no_cache_point(64)), spread=no_cache_point(64)),
 )
 
 # The sunny probe's sky: gensky's clear sky with its sun (+s), sun 35 degrees up in the
@@ -140,6 +162,7 @@ class Staged:
     scene_file: str
     reference_file: str
     notes: list = field(default_factory=list)
+    start_up: dict = field(default_factory=dict)
 
 
 def stage_traditional(oracle, work: Path) -> Staged:
@@ -278,20 +301,24 @@ def probeseq_hook(oracle, work: Path):
     reference render as the reference, and add the methods of a scene with a sequence:
     probeseq's method argument 0, 1 and 2 at the cache and no-cache ladders, and
     `--diffuse-preview sh|voronoi` (after `pyrad probeseq precompute`), pyrad only (Radiance
-    has no probeseq pattern). Returns None while the dataset is missing."""
+    has no probeseq pattern). Returns the reason it is not measured (None once wired in)."""
     if not (SCENES_DIR / "probeseq" / "make_dataset.py").exists():
-        return None
-    raise NotImplementedError("scenes/probeseq/ is on main: fill in probeseq_hook")
+        return ("not measured: scenes/probeseq/ (branch groundtruth) is not on main; "
+                "see probeseq_hook")
+    return ("not measured: scenes/probeseq/ is on main but not wired into this script yet; "
+            "see probeseq_hook")
 
 
 def mksource_hook(staged: Staged):
     """HOOK(mksource): `pyrad mksource` (branch `mksource`) is not on main yet. When it lands:
     for the IBL scenes, run it on the probe scene, and add a "mksource" method (the cache and
     no-cache ladders on its output scene) for both engines, which must render it alike.
-    Returns None while the command is missing."""
+    Returns the reason it is not measured (None once wired in)."""
     if not (REPO / "pyrad" / "commands" / "mksource.py").exists():
-        return None
-    raise NotImplementedError("pyrad mksource is on main: fill in mksource_hook")
+        return ("mksource: not measured, `pyrad mksource` (branch mksource) is not on main; "
+                "see mksource_hook")
+    return ("mksource: not measured, `pyrad mksource` is on main but not wired into this "
+            "script yet; see mksource_hook")
 
 
 SCENES = {"traditional": stage_traditional, "overcast": stage_overcast, "sunny": stage_sunny}
@@ -340,8 +367,12 @@ class Engines:
         self.last_seed_second = int(time.time())
 
 
-def reference_words() -> list[str]:
-    return ["-ab", "1", *ibl.CONVERGED_AMBIENT, *ibl.converged_view(REF_SIZE)]
+def reference_words(bounces: str = "1", supersample: int = REFERENCE_SUPERSAMPLE,
+                    jitter: str = "0") -> list[str]:
+    words = list(REFERENCE_AMBIENT)
+    words[words.index("-ab") + 1] = bounces
+    size = str(supersample * REF_SIZE)
+    return [*words, "-vf", "camera.vp", "-x", size, "-y", size, "-ps", "1", "-pj", jitter]
 
 
 def scene_files(staged: Staged, scene_file: str) -> list[str]:
@@ -351,22 +382,33 @@ def scene_files(staged: Staged, scene_file: str) -> list[str]:
     return names
 
 
-def converged(engines: Engines, staged: Staged, engine: str, log) -> tuple[Path, float]:
-    """The engine's converged render of the reference scene, filtered to REF_SIZE, kept in the
-    cache under a key of the scene's contents and the settings: (picture, seconds to make it,
-    0 when cached)."""
-    words = [str(w) for w in reference_words()]
-    key = hashlib.sha256((ibl.scene_digest(staged.work, scene_files(staged, staged.reference_file))
-                          + engine + " ".join(words)).encode()).hexdigest()[:16]
+def converged(engines: Engines, staged: Staged, engine: str, log) -> tuple[np.ndarray, float]:
+    """The engine's converged picture of the reference scene reduced to 128 (the sum of
+    REFERENCE_PARTS) and the seconds its renders took (0 for those already in the cache)."""
+    total, seconds = None, 0.0
+    for part, ((bounces, supersample, jitter), sign) in REFERENCE_PARTS.items():
+        picture, took = converged_part(engines, staged, engine,
+                                       reference_words(bounces, supersample, jitter), log)
+        values = pc.reduce_picture(engines.oracle, picture, staged.work).astype(np.float64)
+        total = sign * values if total is None else total + sign * values
+        seconds += took
+    return np.maximum(total, 0.0), seconds
+
+
+def converged_part(engines: Engines, staged: Staged, engine: str, words: list[str], log
+                   ) -> tuple[Path, float]:
+    """One render of the reference scene, kept in the cache under a key of the scene's
+    contents, the engine and the settings: (picture, seconds, 0 when cached)."""
+    digest = ibl.scene_digest(staged.work, scene_files(staged, staged.reference_file))
+    key = hashlib.sha256((digest + engine + " ".join(words)).encode()).hexdigest()[:16]
     picture = staged.work / f"converged_{engine}_{key}.hdr"
     if picture.exists():
         return picture, 0.0
-    log(f"  {staged.name}: {engine}'s converged render (rpict {' '.join(words)}), once")
+    log(f"  {staged.name}: {engine}'s rpict {' '.join(words)} (for the reference, once)")
     octree = engines.octree(staged, engine, staged.reference_file)
-    big = staged.work / f"converged_{engine}_big.hdr"
-    r = engines.render(engine, words, octree, staged.work, big)
-    pc.radiance_pfilt(engines.oracle, big, ibl.CONVERGED_FILTER, picture.with_suffix(".part"))
-    picture.with_suffix(".part").replace(picture)
+    part = staged.work / f"converged_{engine}.part"
+    r = engines.render(engine, words, octree, staged.work, part)
+    part.replace(picture)
     return picture, r["seconds"]
 
 
@@ -393,16 +435,29 @@ class Point:
                 "rms_std": statistics.stdev(rms) if len(rms) > 1 else 0.0}
 
 
+def start_up(engines: Engines, staged: Staged, octrees: dict, repeat: int = 3) -> dict:
+    """Each engine's median wall time for an 8x8 -ab 0 picture of the scene: what a command
+    costs before it renders (pyrad: Python, numba's cached kernels, the scene, the workers)."""
+    words = ["-ab", "0", "-x", "8", "-y", "8", "-vf", "camera.vp"]
+    out = staged.work / "start_up.hdr"
+    return {e: statistics.median(engines.render(e, words, octrees[e], staged.work, out)
+                                 ["seconds"] for _ in range(repeat)) for e in octrees}
+
+
 def measure_scene(engines: Engines, staged: Staged, ref_values, args, log) -> list[Point]:
     """Every method and setting of the scene, both engines alternately at each setting and
     repeat (a shared machine drifts in speed within minutes: alternation spreads it evenly)."""
     octrees = {e: engines.octree(staged, e, staged.scene_file) for e in ("pyrad", "Radiance")}
+    staged.start_up = start_up(engines, staged, octrees)
+    log(f"  start-up (8x8 -ab 0): pyrad {staged.start_up['pyrad']:.2f} s, Radiance "
+        f"{staged.start_up['Radiance']:.2f} s")
     points = []
     size = ["-x", str(args.size), "-y", str(args.size), "-vf", "camera.vp"]
     for ladder in METHODS:
         for settings in (ladder.quick if args.quick else ladder.full):
             pair = [Point(staged.name, e, ladder.family, settings) for e in octrees]
-            for repeat in range(args.repeat):
+            renders = max(args.repeat, args.seeds) if settings == ladder.spread else args.repeat
+            for repeat in range(renders):
                 for point in pair:
                     words = [*COMMON, *settings, *size, "-u+", "-t", "100000"]
                     out = staged.work / f"render_{point.engine}.hdr"
@@ -525,12 +580,18 @@ def summary_lines(scene: str, points: list[Point]) -> list[str]:
     else:
         lines.append("- pyrad's fastest point is faster than all of Radiance's: no equal-time "
                      "comparison")
-    spreads = [(p.family, p.label, p.summary()["rms_spread"], q.summary()["rms_spread"])
-               for p in ours for q in theirs if p.family == q.family and p.settings == q.settings]
-    worse = [s for s in spreads if s[2] > s[3]]
-    lines.append(f"- seed spread (max-min RMS) above Radiance's at the same settings: "
-                 f"{len(worse)} of {len(spreads)}"
-                 + ("".join(f"; {f} `{l}` {a:.4f} vs {b:.4f}" for f, l, a, b in worse)))
+    for ladder in METHODS:
+        pair = [p for p in mine if p.family == ladder.family and p.settings == ladder.spread]
+        if len(pair) == 2:
+            a, b = (p.summary() for p in sorted(pair, key=lambda p: p.engine != "pyrad"))
+            ratio = a["rms_std"] / b["rms_std"] if b["rms_std"] > 0 else math.inf
+            verdict = "not above" if ratio <= 1 else "above"
+            lines.append(f"- seed spread, {ladder.family} `{' '.join(ladder.spread)}` over "
+                         f"{len(pair[0].renders)} seeds: pyrad RMS {a['rms_min']:.4f}-"
+                         f"{a['rms_max']:.4f} (std {a['rms_std']:.4f}), Radiance "
+                         f"{b['rms_min']:.4f}-{b['rms_max']:.4f} (std {b['rms_std']:.4f}): "
+                         f"pyrad's std {verdict} Radiance's, x{ratio:.2f} (a std of five "
+                         f"values is itself uncertain by about +-35%)")
     return lines
 
 
@@ -544,9 +605,10 @@ def write_markdown(path: Path, meta: dict, points: list[Point], staged: dict) ->
              f"Pictures {meta['size']}x{meta['size']} (-vf camera.vp), {meta['repeat']} "
              f"repeats a point with fresh seeds (-u+): median wall time (whole command), median "
              f"RMS relative error after the 128x128 reduction, min-max over the seeds.",
-             f"Common settings: `{' '.join(COMMON)}`; reference: Radiance "
-             f"`{' '.join(map(str, reference_words()))}`, pfilt "
-             f"`{' '.join(ibl.CONVERGED_FILTER)}`.", ""]
+             f"Common settings: `{' '.join(COMMON)}`; reference: Radiance, the 128x128 "
+             f"reductions of `{' '.join(reference_words())}` less the same at -ab 0 (the "
+             f"ambient part) plus `{' '.join(reference_words('0', DIRECT_SUPERSAMPLE, '0.67'))}`"
+             f" (the direct part: the light source's sub-pixel images in the balls).", ""]
     for name, info in meta["scenes"].items():
         lines += [f"## {info['title']}", ""]
         lines += [f"- {note}" for note in info["notes"]]
@@ -554,7 +616,10 @@ def write_markdown(path: Path, meta: dict, points: list[Point], staged: dict) ->
             lines += [f"- {info['hook']}", ""]
             continue
         lines += [f"- pyrad's converged render against the reference: RMS "
-                  f"{info['converged_rms']:.4f} (max {info['converged_max']:.3f})"]
+                  f"{info['converged_rms']:.4f} (max {info['converged_max']:.3f})",
+                  f"- start-up, an 8x8 -ab 0 picture: pyrad "
+                  f"{info['start_up_seconds']['pyrad']:.2f} s, Radiance "
+                  f"{info['start_up_seconds']['Radiance']:.2f} s"]
         lines += summary_lines(name, points) + [""] + scene_table(name, points) + [""]
     path.write_text("\n".join(lines) + "\n")
 
@@ -608,6 +673,10 @@ def plot_scene(ax, points: list[Point]) -> None:
                         label=f"{engine} {family}")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    from matplotlib.ticker import FormatStrFormatter
+    for axis in (ax.xaxis, ax.yaxis):       # plain numbers: "2", "0.1", not 2x10^0
+        axis.set_major_formatter(FormatStrFormatter("%g"))
+        axis.set_minor_formatter(FormatStrFormatter("%g"))
     ax.set_xlabel("wall seconds")
     ax.set_ylabel("RMS relative error")
     ax.grid(True, which="both", alpha=0.3)
@@ -619,17 +688,22 @@ def parse_args():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true",
                         help="small pictures, two points a curve, two repeats (~5 min)")
-    parser.add_argument("--size", type=int, help="picture size (default 256; quick 128)")
+    parser.add_argument("--size", type=int, help="picture size (default 384, 3x the 128 "
+                        "comparison; quick 192)")
     parser.add_argument("--repeat", type=int, help="renders a point per engine, each with a "
-                        "fresh seed (default 5; quick 2)")
+                        "fresh seed (default 3; quick 2)")
+    parser.add_argument("--seeds", type=int, help="renders per engine, each with a fresh "
+                        "seed, at each method's spread setting (Ladder.spread; default 5, "
+                        "quick 3)")
     parser.add_argument("--scenes", default=",".join([*SCENES, "probeseq"]),
                         help="comma-separated subset of " + ", ".join([*SCENES, "probeseq"]))
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE, help="where the staged "
                         "scenes and the converged references are kept between runs")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args()
-    args.size = args.size or (128 if args.quick else 256)
-    args.repeat = args.repeat or (2 if args.quick else 5)
+    args.size = args.size or (192 if args.quick else 384)
+    args.seeds = args.seeds or (3 if args.quick else 5)
+    args.repeat = args.repeat or (2 if args.quick else 3)
     return args
 
 
@@ -652,28 +726,27 @@ def main() -> None:
         work = args.cache / name
         work.mkdir(parents=True, exist_ok=True)
         if name == "probeseq":
-            if probeseq_hook(oracle, work) is None:
-                meta["scenes"][name] = {"title": "probe-sequence ground truth", "notes": [],
-                                        "hook": "not measured: scenes/probeseq/ (branch "
-                                        "groundtruth) is not on main; see probeseq_hook"}
-                log("probeseq: HOOK, the ground truth is not on main yet: skipped")
+            reason = probeseq_hook(oracle, work)
+            meta["scenes"][name] = {"title": "probe-sequence ground truth", "notes": [],
+                                    "hook": reason}
+            log(f"probeseq: HOOK, {reason}")
             continue
         s = SCENES[name](oracle, work)
-        if mksource_hook(s) is None:
-            s.notes.append("mksource: not measured, `pyrad mksource` (branch mksource) is not "
-                           "on main; see mksource_hook")
+        reason = mksource_hook(s)
+        if reason and s.name != "traditional":
+            s.notes.append(reason)
         staged[name] = s
         log(f"{s.name}: {s.title}")
-        reference, ref_seconds = converged(engines, s, "Radiance", log)
+        ref_values, ref_seconds = converged(engines, s, "Radiance", log)
         ours, our_seconds = converged(engines, s, "pyrad", log)
-        ref_values = pc.reduce_picture(oracle, reference, work)
-        check = pc.compare_arrays(ref_values, pc.reduce_picture(oracle, ours, work))
+        check = pc.compare_arrays(ref_values, ours)
         log(f"  pyrad's converged render against Radiance's reference: {check}")
         meta["scenes"][name] = {"title": s.title, "notes": s.notes,
                                 "converged_rms": check.rms, "converged_max": check.max,
                                 "reference_seconds": ref_seconds,
                                 "pyrad_converged_seconds": our_seconds}
         points += measure_scene(engines, s, ref_values, args, log)
+        meta["scenes"][name]["start_up_seconds"] = s.start_up
     meta["elapsed_minutes"] = (time.time() - started) / 60
     meta["load_end"] = " ".join(f"{x:.1f}" for x in os.getloadavg())
     args.out.mkdir(parents=True, exist_ok=True)
