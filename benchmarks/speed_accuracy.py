@@ -1,21 +1,25 @@
 """Benchmark: speed against accuracy, pyrad rpict and Radiance's rpict side by side (a script,
 not a test; issue 16 item 3).
 
-    python benchmarks/speed_accuracy.py [--quick] [--repeat N] [--size N] [--cache DIR]
-                                        [--out DIR] [--scenes a,b]
+    python benchmarks/speed_accuracy.py [--quick] [--repeat N] [--seeds N] [--size N]
+                                        [--cache DIR] [--out DIR] [--scenes a,b]
 
-For each scene and each method and setting, both engines render the same picture in fresh
-processes, alternately, --repeat times with a fresh random seed each time (-u+); each render's
+For each scene and each method and setting, both engines render the same picture (--size,
+default 256x256, -vf camera.vp, so 256x171) in fresh processes, alternately, --repeat times
+(default 3) with a fresh random seed each time (-u+), --seeds times (default 5) at each
+method's spread setting (the tutorial's cache settings; no cache -ad 64); each render's
 wall time (the whole command, pyrad's start-up included) and its RMS relative error against a
 converged reference after the 128x128 reduction (radcompare's measure, tests/picture_compare.py;
 the render reduced to exactly the reference's reduced size, as benchmarks/bench_ambient.py
 does). A point of the chart is the median time and median error of its repeats; the spread of
-the errors over the seeds (min-max) is its error bar and a column of the table.
+the errors over the seeds (min-max) is its error bar and a column of the table. A start-up
+time (an 8x8 -ab 0 picture) is measured per scene and engine.
 
 Scenes (SCENES):
   traditional  the tutorial with its light source (scenes/scene.rad), -ab 1
   overcast     the tutorial's IBL scene lit by Radiance's overcast probe (tests/ibl_probe.py)
-  sunny        the same lit by a clear sky with its sun inside the probe (gensky +s, SUNNY_SKY)
+  sunny        the same lit by a clear sky with its sun inside the probe (gensky +s,
+               SUNNY_GENSKY; make_sunny_probe)
   probeseq     the probe-sequence ground truth: HOOK, not on main yet (probeseq_hook below)
 
 Methods (METHODS), the tutorial's other settings (-ab 1 -ar 5000 -st 0 -ss 1 -lw 0 -lr 8):
@@ -28,14 +32,16 @@ direct part 16x; REFERENCE_*), made once and kept in --cache
 (default ~/.cache/pyrad-speed-accuracy) keyed by the scene files' contents and the settings;
 pyrad's own converged render at the same settings is made once too and its difference from
 the reference reported. For the sunny scene neither engine converges with the sun in the
-probe (a 1024-ray hemisphere finds a 1e-4 sr spot about once in ten), so the reference is the
+probe (a 256-ray hemisphere finds a 6e-4 sr spot about once in 30), so the reference is the
 same sky split the way a renderer can converge it: the probe without the sun (-dv-) plus the
 sun as a distant light source; see sunny_reference_scene for what that leaves out.
 
 Outputs in --out (default benchmarks/results/): speed_accuracy.png (one panel per scene, log
 time against log error, one curve per engine and method), speed_accuracy.md (the tables,
-the machine, the summary) and speed_accuracy.json (every render). --quick: small pictures,
-two points a curve, two repeats (about 5 minutes once the references are cached).
+the machine, the summary) and speed_accuracy.json (every render). --quick: 160x160, two
+points a curve, two repeats, three seeds (about 5 minutes on a quiet 2-core machine once the
+references are cached; the references, six renders a scene, take about 15 minutes a scene
+on a busy one). matplotlib draws the chart (pip install -e '.[bench]').
 """
 
 from __future__ import annotations
@@ -118,7 +124,7 @@ TUTORIAL_POINT = cache_point(0.08, 128, 64)
 METHODS = (
     Ladder("cache",
            full=(cache_point(0.2, 32, 16), cache_point(0.12, 64, 32), TUTORIAL_POINT,
-                 cache_point(0.05, 256, 128)),
+                 cache_point(0.06, 192, 96)),
            quick=(cache_point(0.15, 64, 32), TUTORIAL_POINT), spread=TUTORIAL_POINT),
     Ladder("no cache",
            full=tuple(no_cache_point(ad) for ad in (16, 32, 64, 128)),
@@ -688,8 +694,8 @@ def parse_args():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true",
                         help="small pictures, two points a curve, two repeats (~5 min)")
-    parser.add_argument("--size", type=int, help="picture size (default 384, 3x the 128 "
-                        "comparison; quick 192)")
+    parser.add_argument("--size", type=int, help="picture size (default 256, 2x the 128 "
+                        "comparison; quick 160)")
     parser.add_argument("--repeat", type=int, help="renders a point per engine, each with a "
                         "fresh seed (default 3; quick 2)")
     parser.add_argument("--seeds", type=int, help="renders per engine, each with a fresh "
@@ -701,7 +707,7 @@ def parse_args():
                         "scenes and the converged references are kept between runs")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args()
-    args.size = args.size or (192 if args.quick else 384)
+    args.size = args.size or (160 if args.quick else 256)
     args.seeds = args.seeds or (3 if args.quick else 5)
     args.repeat = args.repeat or (2 if args.quick else 3)
     return args
