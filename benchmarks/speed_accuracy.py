@@ -551,8 +551,8 @@ def write_json(path: Path, meta: dict, points: list[Point]) -> None:
 
 
 def scene_table(scene: str, points: list[Point]) -> list[str]:
-    lines = [f"| method | settings | pyrad s | pyrad RMS (seeds min-max) | Radiance s | "
-             f"Radiance RMS (seeds min-max) | time ratio | error ratio |",
+    lines = ["| method | settings | pyrad s | pyrad RMS (seeds min-max) | Radiance s | "
+             "Radiance RMS (seeds min-max) | time ratio | error ratio |",
              "|---|---|---|---|---|---|---|---|"]
     mine = [p for p in points if p.scene == scene]
     for ours in (p for p in mine if p.engine == "pyrad"):
