@@ -22,6 +22,8 @@ seeded, so every number below is the same on every run.
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -64,10 +66,16 @@ def write_octree(work: Path, text: str, name: str = "scene") -> Path:
 def rtrace_values(octree: Path, rays: np.ndarray, *options) -> np.ndarray:
     """pyrad rtrace -u- -h -ov OPTIONS: the grey value (green channel) of each ray (origin,
     direction rows); the run must succeed and give one finite value per ray. -u-: rtrace's
-    default -u+ draws a fresh seed per run (as Radiance's does); -u- keeps the numbers fixed."""
-    text = "\n".join(" ".join(f"{v:.17g}" for v in row) for row in rays) + "\n"
-    result = run_pyrad("rtrace", "-u-", "-h", "-ov", *options, octree.name, input=text.encode(),
-                       cwd=octree.parent)
+    default -u+ draws a fresh seed per run (as Radiance's does); -u- keeps the numbers fixed.
+    The rays come from a file, not a pipe: pyrad's rtrace traces what one read returns as one
+    batch, and a batch's random numbers depend on where it starts, so rays fed through a
+    pipe get numbers that depend on the pipe's timing (not reproducible)."""
+    rays_file = octree.parent / "rays.txt"
+    rays_file.write_text("\n".join(" ".join(f"{v:.17g}" for v in row) for row in rays) + "\n")
+    with rays_file.open("rb") as stdin:
+        result = subprocess.run([sys.executable, "-m", "pyrad", "rtrace", "-u-", "-h", "-ov",
+                                 *options, octree.name], stdin=stdin, capture_output=True,
+                                cwd=octree.parent, timeout=600)
     assert result.returncode == 0, result.stderr.decode()
     values = np.array(result.stdout.split(), dtype=np.float64).reshape(-1, 3)
     assert values.shape == (len(rays), 3)
@@ -133,11 +141,11 @@ def test_ab8_with_the_cache_no_worse_than_radiance(furnace, radiance, limit):
     made at eight levels; with -lr 10, and with -lr 0, which lifts the reflection limit and
     leaves only -lw (Radiance's rayorigin: Russian roulette below -lw): at -lw 1e-4 no ray of
     the furnace falls below it (the cache's ambient rays carry weight 0.5^k, 0.004 after eight
-    bounces), so -lr 0 must converge to the same eight-bounce value. The mean over 200 wall points is the analytic value to 0.5 %
-    (Radiance's own bias at these settings is +0.33 %; measured pyrad +0.13 %), and the
-    spread of the values about it is no larger than Radiance's (seed-statistics rule).
-    Measured: bias pyrad +0.14 % (both -lr), Radiance +0.16 % / +0.19 %; RMS pyrad 0.63 %,
-    Radiance 0.74 % / 0.57 %."""
+    bounces), so -lr 0 must converge to the same eight-bounce value. The mean over 200 wall
+    points is the analytic value to 0.5 % (the cache's interpolation bias: Radiance's is
+    +0.19 % here, +0.33 % with other seeds), and the spread of the values about it is no
+    larger than Radiance's (seed-statistics rule). Measured: bias pyrad +0.14 %, Radiance
+    +0.19 %; mean |error| pyrad 0.31 %, Radiance 0.37 % (limit 0.55 %)."""
     rays = furnace_rays(200)
     settings = ("-ab", "8", "-lr", limit, "-lw", "1e-4", *CACHE)
     values = rtrace_values(furnace, rays, *settings)
@@ -148,13 +156,29 @@ def test_ab8_with_the_cache_no_worse_than_radiance(furnace, radiance, limit):
     assert spread.passes, str(spread)
 
 
-def test_lw1_with_a_depth_limit_ends_every_reflected_ray(furnace):
+def test_lw1_with_a_depth_limit_ends_every_reflected_ray(furnace, radiance):
     """-lw 1 with a positive -lr: every spawned ray's weight is below 1 (rayorigin multiplies
     the parent's weight by the ray's coefficient, 0.5 for the cache's ambient rays), so no
     ambient ray starts and the ambient value is -av (0): the wall shows its direct light
-    alone, rho/pi E_d, exactly (bound 1e-6 relative: float rounding only)."""
-    values = rtrace_values(furnace, furnace_rays(50), "-ab", "8", "-lr", "8", "-lw", "1")
+    alone, rho/pi E_d, exactly (bound 1e-6 relative: float rounding only), as Radiance's
+    rtrace does at the same settings (measured: both 0.05 on every ray)."""
+    rays = furnace_rays(50)
+    settings = ("-ab", "8", "-lr", "8", "-lw", "1")
+    values = rtrace_values(furnace, rays, *settings)
     assert np.allclose(values, furnace_radiance(0), rtol=1e-6, atol=0)
+    theirs = radiance_rtrace_values(radiance, furnace.parent, FURNACE, rays, *settings)
+    assert np.allclose(theirs, furnace_radiance(0), rtol=1e-6, atol=0)
+
+
+def test_lr0_is_lr10_when_no_ray_falls_below_lw(furnace):
+    """Radiance's rayorigin draws a roulette number only for a ray whose weight is below -lw;
+    in the furnace at -lw 1e-4 none is (0.5^8 = 0.004 after eight cached bounces), so -lr 0
+    must give exactly -lr 10's numbers, ray for ray (Radiance's rtrace -u- does: identical
+    output for both)."""
+    rays = furnace_rays(100)
+    limited = rtrace_values(furnace, rays, "-ab", "8", "-lr", "10", "-lw", "1e-4", *CACHE)
+    unlimited = rtrace_values(furnace, rays, "-ab", "8", "-lr", "0", "-lw", "1e-4", *CACHE)
+    assert np.array_equal(limited, unlimited)
 
 
 RR_RAYS = 2000
@@ -167,8 +191,8 @@ def test_lw1_russian_roulette_is_unbiased_and_no_noisier_than_radiance(furnace, 
     eight-bounce value within 4 standard errors of the mean (taken from the values' own
     spread; 4 sigma: a correct renderer fails about once in 30000 seeds, and the seed is
     fixed). The spread itself must be no larger than Radiance's at the same settings (the
-    seed-statistics rule). Measured: mean +0.27 % against a 6.2 % bound; std pyrad 0.069,
-    Radiance 0.068."""
+    seed-statistics rule). Measured: mean +1.2 % against a 6.3 % bound; mean |error| pyrad
+    0.0503, Radiance 0.0495 (limit 0.0542)."""
     rays = furnace_rays(RR_RAYS, seed=3)
     values = rtrace_values(furnace, rays, *ROULETTE)
     expected = furnace_radiance(8)
@@ -227,7 +251,7 @@ def test_ad1_beside_an_unbounded_wall_is_unbiased(walled_plane):
     values are pi L with probability 1/2: standard deviation pi L / 2 exactly. Over 2000
     points from 1 mm to 100 m from the wall, the mean is within 4 standard errors of pi L / 2
     (4 sigma: a correct renderer fails about once in 30000 seeds; the seed is fixed), and
-    every value is 0 or pi L to 1e-6."""
+    every value is 0 or pi L to 1e-6. Measured: mean +0.4 % against a 8.9 % bound."""
     distances = np.logspace(-3, 2, 2000)
     points = np.column_stack([-distances, np.zeros_like(distances), np.zeros_like(distances)])
     values = rtrace_values(walled_plane, irradiance_rays(points), "-I", "-ab", "1", "-ad", "1",
@@ -258,7 +282,7 @@ def test_grazing_irradiance_beside_the_wall_is_half(walled_plane):
     hemisphere (-ad 1024 -aa 0): the wall's half of the hemisphere is found exactly at every
     distance (the rays toward it graze the ground when the point is far away). Bound: 3 %
     of pi L / 2, ten times the stratified estimate's relative noise at 1024 rays (measured
-    about 0.3 % RMS)."""
+    about 0.3 % RMS). Measured: largest error 0.98 %."""
     distances = np.logspace(-3, 2, 12)
     points = np.column_stack([-distances, np.zeros_like(distances), np.zeros_like(distances)])
     values = rtrace_values(walled_plane, irradiance_rays(points), "-I", "-ab", "1",
@@ -514,6 +538,7 @@ def sunny_probe(work: Path) -> None:
     write_picture(work / "probe.hdr", probe)
 
 
+@pytest.mark.slow           # ~14 s: Radiance's converged values, 16384 rays at 300 points
 def test_sunny_probe_at_the_tutorial_settings_no_noisier_than_radiance(tmp_path, radiance):
     """Irradiance at 300 points with random normals (each its own cache record) lit by the
     sunny probe, at the tutorial's ambient settings, against Radiance's converged value for
@@ -523,8 +548,8 @@ def test_sunny_probe_at_the_tutorial_settings_no_noisier_than_radiance(tmp_path,
     pyrad's mean signed error no farther below or above zero than Radiance's (which is -13 %
     here: the cache's super-samples go where the first samples differ, and a sun found by
     none of the first 128 is never looked for) by more than 3 standard errors of the
-    difference (Welch, as in seed_statistics). Measured: mean |error| pyrad 0.21, Radiance
-    0.20 (limit 0.28); mean error pyrad -0.15, Radiance -0.14 (standard error 0.027)."""
+    difference (Welch, as in seed_statistics). Measured: mean |error| pyrad 0.209, Radiance
+    0.213 (limit 0.284); mean error pyrad -0.148, Radiance -0.154 (standard error 0.027)."""
     sunny_probe(tmp_path)
     rng = np.random.default_rng(4)
     points = rng.uniform(-100, 100, (PROBE_POINTS, 3))
