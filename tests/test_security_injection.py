@@ -231,3 +231,33 @@ def test_terminal_escapes_in_names_are_printed_escaped(tmp_path):
         assert b"\x1b" not in result.stderr and b"\x07" not in result.stderr
     assert b"\\x1b]0;owned\\x07\\x1b[2J" in error.stderr
     assert error.stderr.count(b"\n") == 1
+
+
+@pytest.mark.parametrize("name", INJECTIONS[:3] + ODD_NAMES[:3])
+def test_probe_sequence_names_never_run_as_code(tmp_path, name):
+    """probeseq's sequence file, the pictures it names and its mapping .cal reach the .cal
+    compiler and the readers only as data: the scene renders, or fails with one line."""
+    import shlex
+
+    import numpy as np
+
+    from pyrad.image import write_picture
+    write_picture(tmp_path / "p.hdr", np.full((4, 4, 3), 0.5, np.float32))
+    picture = name + ".hdr"
+    (tmp_path / picture).write_bytes((tmp_path / "p.hdr").read_bytes())
+    quoted_picture = shlex.quote(picture)
+    (tmp_path / (name + ".seq")).write_text(f"0 0 0 p.hdr\n1 0 0 {quoted_picture}\n")
+    (tmp_path / (name + ".cal")).write_text("uu = .5; vv = .5;\n")
+    sequence = f'"{name}.seq"' if '"' not in name else f"{name}.seq"
+    cal = f'"{name}.cal"' if '"' not in name else f"{name}.cal"
+    (tmp_path / "s.rad").write_text(
+        f"void probeseq env\n7 red green blue {sequence} {cal} uu vv\n0\n1 1\n"
+        "env glow g 0 0 4 1 1 1 0\ng source sky 0 0 4 0 0 1 360\n")
+    oconv = run_pyrad("oconv", "s.rad", cwd=tmp_path)
+    results = [oconv]
+    if oconv.returncode == 0:
+        (tmp_path / "s.oct").write_bytes(oconv.stdout)
+        results.append(trace(tmp_path))
+    if name in ODD_NAMES:           # harmless names: the scene must render
+        assert len(results) == 2 and results[1].returncode == 0, results[-1].stderr
+    assert_safe(tmp_path, *results)
