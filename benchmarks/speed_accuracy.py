@@ -25,7 +25,8 @@ Scenes (SCENES):
 Methods (METHODS), the tutorial's other settings (-ab 1 -ar 5000 -st 0 -ss 1 -lw 0 -lr 8):
   cache        the irradiance cache at a ladder of -aa/-ad/-as (the tutorial's among them)
   no cache     -aa 0 at a ladder of -ad
-  mksource     HOOK: the same with the probe's sun pulled out (mksource_hook below)
+  mksource     the cache ladder on `pyrad mksource`'s scene: the probe's sun pulled out as
+               distant light sources (sunny scene only; mksource_scene below)
 
 The reference: Radiance, no cache (-aa 0 -ad 256 -as 0 -lw 1e-4 -ss 8, 6x supersampled, its
 direct part 16x; REFERENCE_*), made once and kept in --cache
@@ -169,6 +170,7 @@ class Staged:
     reference_file: str
     notes: list = field(default_factory=list)
     start_up: dict = field(default_factory=dict)
+    mksource_file: str | None = None
 
 
 def stage_traditional(oracle, work: Path) -> Staged:
@@ -315,16 +317,33 @@ def probeseq_hook(oracle, work: Path):
             "see probeseq_hook")
 
 
-def mksource_hook(staged: Staged):
-    """HOOK(mksource): `pyrad mksource` (branch `mksource`) is not on main yet. When it lands:
-    for the IBL scenes, run it on the probe scene, and add a "mksource" method (the cache and
-    no-cache ladders on its output scene) for both engines, which must render it alike.
-    Returns the reason it is not measured (None once wired in)."""
+def mksource_scene(staged: Staged, log):
+    """`pyrad mksource` on the sunny scene: its sun (and the bright sky round it) become
+    distant light sources, the probe the residual; both engines render the scene it prints.
+    Run once per run (its time is noted, not added to the renders', as oconv's is not). The
+    overcast probe has no concentrated source to pull out, so it is not measured with it."""
     if not (REPO / "pyrad" / "commands" / "mksource.py").exists():
-        return ("mksource: not measured, `pyrad mksource` (branch mksource) is not on main; "
-                "see mksource_hook")
-    return ("mksource: not measured, `pyrad mksource` is on main but not wired into this "
-            "script yet; see mksource_hook")
+        return "mksource: not measured, `pyrad mksource` is not on main"
+    if staged.name != "sunny":
+        return None
+    name = f"{Path(staged.scene_file).stem}_mksource.rad"
+    started = time.perf_counter()
+    with open(staged.work / name, "wb") as out:
+        subprocess.run([sys.executable, "-m", "pyrad", "mksource", "-o",
+                        "sunny_mksource_residual.hdr", staged.scene_file], cwd=staged.work,
+                       stdout=out, check=True)
+    seconds = time.perf_counter() - started
+    sources = (staged.work / name).read_text().count(" source mksource_source")
+    staged.mksource_file = name
+    staged.notes.append(f"mksource: `pyrad mksource -o sunny_mksource_residual.hdr "
+                        f"{staged.scene_file}` (defaults -t: the top 2% of the probe's solid "
+                        f"angle, -a 15): {sources} distant sources, {seconds:.1f} s once")
+    log(f"  {staged.notes[-1]}")
+    return None
+
+
+MKSOURCE = Ladder("mksource", full=METHODS[0].full, quick=METHODS[0].quick,
+                  spread=TUTORIAL_POINT)
 
 
 SCENES = {"traditional": stage_traditional, "overcast": stage_overcast, "sunny": stage_sunny}
@@ -459,7 +478,13 @@ def measure_scene(engines: Engines, staged: Staged, ref_values, args, log) -> li
         f"{staged.start_up['Radiance']:.2f} s")
     points = []
     size = ["-x", str(args.size), "-y", str(args.size), "-vf", "camera.vp"]
-    for ladder in METHODS:
+    methods = [(ladder, octrees) for ladder in METHODS]
+    if staged.mksource_file:
+        methods.append((MKSOURCE, {e: engines.octree(staged, e, staged.mksource_file)
+                                   for e in octrees}))
+    for ladder, octrees in methods:
+        if args.methods and ladder.family not in args.methods:
+            continue
         for settings in (ladder.quick if args.quick else ladder.full):
             pair = [Point(staged.name, e, ladder.family, settings) for e in octrees]
             renders = max(args.repeat, args.seeds) if settings == ladder.spread else args.repeat
@@ -544,6 +569,24 @@ def radiance_version(oracle) -> str:
     return (out.stdout or out.stderr).decode().strip()
 
 
+def appended(path: Path, meta: dict, points: list[Point]) -> tuple[dict, list[Point]]:
+    """An earlier run's JSON with this run's points added (replacing its points of the same
+    scene, engine, method and settings) and this run's scene notes merged in."""
+    old = json.loads(path.read_text())
+    new_keys = {(p.scene, p.engine, p.family, p.label) for p in points}
+    kept = [Point(r["scene"], r["engine"], r["method"], r["settings"].split(), r["renders"])
+            for r in old.pop("points")
+            if (r["scene"], r["engine"], r["method"], r["settings"]) not in new_keys]
+    for name, info in meta["scenes"].items():
+        merged = old["scenes"].setdefault(name, info)
+        merged["notes"] = list(dict.fromkeys(merged["notes"] + info["notes"]))
+    old.setdefault("appended", []).append({k: meta[k] for k in ("command", "date", "size",
+                                                                "repeat", "load_start",
+                                                                "load_end",
+                                                                "elapsed_minutes")})
+    return old, kept + points
+
+
 def write_json(path: Path, meta: dict, points: list[Point]) -> None:
     rows = [{"scene": p.scene, "engine": p.engine, "method": p.family, "settings": p.label,
              **p.summary(), "renders": p.renders} for p in points]
@@ -586,7 +629,7 @@ def summary_lines(scene: str, points: list[Point]) -> list[str]:
     else:
         lines.append("- pyrad's fastest point is faster than all of Radiance's: no equal-time "
                      "comparison")
-    for ladder in METHODS:
+    for ladder in (*METHODS, MKSOURCE):
         pair = [p for p in mine if p.family == ladder.family and p.settings == ladder.spread]
         if len(pair) == 2:
             a, b = (p.summary() for p in sorted(pair, key=lambda p: p.engine != "pyrad"))
@@ -608,6 +651,8 @@ def write_markdown(path: Path, meta: dict, points: list[Point], staged: dict) ->
              f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy "
              f"{m['numpy']}, {meta['radiance']}; pyrad workers: {m['PYRAD_PROCESSES']}; load "
              f"average at start {meta['load_start']}, at end {meta['load_end']}.",
+             *[f"Added by `{a['command']}` ({a['date']}, {a['elapsed_minutes']:.1f} min, load "
+               f"{a['load_start']} to {a['load_end']})." for a in meta.get("appended", [])],
              f"Pictures {meta['size']}x{meta['size']} (-vf camera.vp), {meta['repeat']} "
              f"repeats a point with fresh seeds (-u+): median wall time (whole command), median "
              f"RMS relative error after the 128x128 reduction, min-max over the seeds.",
@@ -703,6 +748,11 @@ def parse_args():
                         "quick 3)")
     parser.add_argument("--scenes", default=",".join([*SCENES, "probeseq"]),
                         help="comma-separated subset of " + ", ".join([*SCENES, "probeseq"]))
+    parser.add_argument("--methods", type=lambda text: text.split(","), help="only these "
+                        "methods (comma-separated: cache, no cache, mksource)")
+    parser.add_argument("--append", action="store_true", help="add to --out's "
+                        "speed_accuracy.json (its other scenes and methods are kept) and "
+                        "redraw the chart and tables from the whole")
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE, help="where the staged "
                         "scenes and the converged references are kept between runs")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
@@ -738,8 +788,8 @@ def main() -> None:
             log(f"probeseq: HOOK, {reason}")
             continue
         s = SCENES[name](oracle, work)
-        reason = mksource_hook(s)
-        if reason and s.name != "traditional":
+        reason = mksource_scene(s, log)
+        if reason and s.name == "sunny":
             s.notes.append(reason)
         staged[name] = s
         log(f"{s.name}: {s.title}")
@@ -756,6 +806,8 @@ def main() -> None:
     meta["elapsed_minutes"] = (time.time() - started) / 60
     meta["load_end"] = " ".join(f"{x:.1f}" for x in os.getloadavg())
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.append:
+        meta, points = appended(args.out / "speed_accuracy.json", meta, points)
     write_json(args.out / "speed_accuracy.json", meta, points)
     write_markdown(args.out / "speed_accuracy.md", meta, points, staged)
     write_chart(args.out / "speed_accuracy.png", meta, points)
