@@ -226,8 +226,13 @@ def make_sunny_probe(oracle, work: Path, size: int = ibl.PROBE_SIZE) -> Sun:
     a pixel hits or misses by chance), then the sun's energy L * omega put back: SUN_SAMPLES
     directions spread over its disc, each adding L * omega / SUN_SAMPLES over the solid angle
     of the pixel it falls in, so each pixel holds its mean radiance. Also residual_probe.hdr,
-    the probe without the sun (for the reference)."""
+    the probe without the sun (for the reference). Both are kept once made: rpict's pixel
+    jitter differs run by run, and the references' cache key holds the probes' bytes."""
     sun = gensky_sun(oracle, work)
+    if (work / "sunny_probe.hdr").exists() and (work / "residual_probe.hdr").exists():
+        residual = pc.picture_values(oracle, work / "residual_probe.hdr").astype(np.float64)
+        return Sun(sun.direction, sun.radiance, sun.solid_angle,
+                   add_sun(residual, sun)[1])
     (work / "sunny_sky.rad").write_text(
         f"!gensky {' '.join(SUNNY_GENSKY)}\n{SKY_GLOWS}")
     (work / "sunny_sky.oct").write_bytes(oracle.run("oconv", "sunny_sky.rad", cwd=work).stdout)
@@ -579,6 +584,9 @@ def appended(path: Path, meta: dict, points: list[Point]) -> tuple[dict, list[Po
             if (r["scene"], r["engine"], r["method"], r["settings"]) not in new_keys]
     for name, info in meta["scenes"].items():
         merged = old["scenes"].setdefault(name, info)
+        # a note of the new run replaces the old one on the same subject ("mksource: ...")
+        subjects = {note.split(":")[0] for note in info["notes"]}
+        merged["notes"] = [n for n in merged["notes"] if n.split(":")[0] not in subjects]
         merged["notes"] = list(dict.fromkeys(merged["notes"] + info["notes"]))
     old.setdefault("appended", []).append({k: meta[k] for k in ("command", "date", "size",
                                                                 "repeat", "load_start",
@@ -753,6 +761,8 @@ def parse_args():
     parser.add_argument("--append", action="store_true", help="add to --out's "
                         "speed_accuracy.json (its other scenes and methods are kept) and "
                         "redraw the chart and tables from the whole")
+    parser.add_argument("--redraw", action="store_true", help="only redraw the chart and "
+                        "tables from --out's speed_accuracy.json")
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE, help="where the staged "
                         "scenes and the converged references are kept between runs")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
@@ -767,8 +777,23 @@ def log(text: str) -> None:
     print(text, flush=True)
 
 
+def redraw(out: Path) -> None:
+    """The chart and tables again from --out's JSON (after a change to the reports)."""
+    data = json.loads((out / "speed_accuracy.json").read_text())
+    points = [Point(r["scene"], r["engine"], r["method"], r["settings"].split(), r["renders"])
+              for r in data.pop("points")]
+    for info in data["scenes"].values():      # notes of runs before mksource was wired in
+        if any(n.startswith("mksource: `") for n in info["notes"]):
+            info["notes"] = [n for n in info["notes"] if not n.startswith("mksource: not")]
+    write_markdown(out / "speed_accuracy.md", data, points, {})
+    write_chart(out / "speed_accuracy.png", data, points)
+
+
 def main() -> None:
     args = parse_args()
+    if args.redraw:
+        redraw(args.out)
+        return
     started = time.time()
     oracle = Oracle()
     engines = Engines(oracle)
