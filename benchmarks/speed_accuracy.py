@@ -20,7 +20,7 @@ Scenes (SCENES):
   overcast     the tutorial's IBL scene lit by Radiance's overcast probe (tests/ibl_probe.py)
   sunny        the same lit by a clear sky with its sun inside the probe (gensky +s,
                SUNNY_GENSKY; make_sunny_probe)
-  probeseq     the probe-sequence ground truth: HOOK, not on main yet (probeseq_hook below)
+  probeseq     the probe-sequence ground truth: HOOK, not wired in yet (probeseq_hook below)
 
 Methods (METHODS), the tutorial's other settings (-ab 1 -ar 5000 -st 0 -ss 1 -lw 0 -lr 8):
   cache        the irradiance cache at a ladder of -aa/-ad/-as (the tutorial's among them)
