@@ -114,3 +114,25 @@ def test_an_illums_pattern_shapes_only_its_light(radiance, tmp_path):
                                 UP_FROM_FLOOR, "-I+", "-ab", "0")
     assert theirs[0, 0] == pytest.approx(26.25, abs=0.01)
     np.testing.assert_allclose(ours, theirs, rtol=1e-5)
+
+
+# two sphere lights over a void illum: the small one, halfway, hides the big one's centre
+BEHIND_THE_WINDOW = """void light A 0 0 3 100 100 100
+A sphere a 0 0 4 0 0 4 0.5
+void light B 0 0 3 50 50 50
+B sphere b 0 0 4 0 0 2.5 0.2
+void illum ill 0 0 3 1 1 1
+ill polygon window 0 0 12  -1 -1 1  -1 1 1  1 1 1  1 -1 1
+"""
+
+
+@pytest.mark.oracle
+def test_a_shadow_ray_passing_an_illum_keeps_its_source(radiance, tmp_path):
+    """A shadow ray aimed at A that passes the illum and meets B is stopped there, as
+    Radiance's rayorigin keeps a transmitted ray's source (Radiance 5.006 at -ds 0; pyrad gave
+    7.461, B's light seen by A's shadow ray)."""
+    rays = b"0 0 0 0 0 1\n0.3 0 0 0 0 1\n0.1 0.1 0 0 0 1\n"
+    ours, theirs = _rtrace_both(radiance, tmp_path, BEHIND_THE_WINDOW, rays, "-I+", "-ab", "0",
+                                "-u-", "-ds", "0", "-dj", "0")
+    assert theirs[0, 0] == pytest.approx(5.006, abs=1e-3)
+    np.testing.assert_allclose(ours, theirs, rtol=1e-5)

@@ -172,7 +172,7 @@ class Dielectric:
             plain = r[:, None] * sub.direction + (bend * ts)[:, None] * sub.normal
             direction = np.where(accidental[:, None], plain, direction)
         ctx.spawn(sub, REFRACTED, _normalize(direction), np.repeat(trans[:, None], 3, axis=1),
-                  source=sub.rays.source, cext=beyond[rows])
+                  cext=beyond[rows])
 
     @staticmethod
     def _reflect(ctx: ShadingContext, shading, refl, cos1, dnorm, tex_sign, rod):
@@ -210,8 +210,7 @@ class Glass:
             back = rod <= 0.0
             if back.any():        # -bv-: the back of a pane is not there (raytrans)
                 sub = shading.subset(back)
-                ctx.spawn(sub, TRANS, sub.direction, np.ones((len(sub), 3)),
-                          source=sub.rays.source)
+                ctx.spawn(sub, TRANS, sub.direction, np.ones((len(sub), 3)))
                 if back.all():
                     return
                 shading = shading.subset(~back)
@@ -264,4 +263,4 @@ class Glass:
                 warn(f"glass '{self.record.name}': bad perturbation")
             use = bent & ~bad
             direction = np.where(use[:, None], _normalize(moved), direction)
-        ctx.spawn(shading, TRANS, direction, trans, source=rays.source)
+        ctx.spawn(shading, TRANS, direction, trans)

@@ -129,8 +129,7 @@ class Mirror:
         back = shading.rod < 0.0
         if not ctx.params.back_visible and (back & ~aimed).any():
             passing = shading.subset(back & ~aimed)
-            ctx.spawn(passing, TRANS, passing.direction, np.ones((len(passing), 3)),
-                      source=passing.rays.source)
+            ctx.spawn(passing, TRANS, passing.direction, np.ones((len(passing), 3)))
         front = ~aimed & ~back
         if front.any():
             self._reflect(ctx, shading.subset(front))
@@ -143,8 +142,7 @@ class Mirror:
 
     def _shade_alternate(self, ctx: ShadingContext, shading: Shading) -> None:
         if self.alternate == VOID:
-            ctx.spawn(shading, TRANS, shading.direction, np.ones((len(shading), 3)),
-                      source=shading.rays.source)
+            ctx.spawn(shading, TRANS, shading.direction, np.ones((len(shading), 3)))
         else:
             ctx.shade_with_modifier(shading, self.alternate)
 

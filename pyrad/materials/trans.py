@@ -82,8 +82,7 @@ class Trans:
         back = shading.rod < 0.0
         if back.any() and not ctx.params.back_visible:
             passing = shading.subset(back)
-            ctx.spawn(passing, TRANS, passing.direction, np.ones((len(passing), 3)),
-                      source=passing.rays.source)
+            ctx.spawn(passing, TRANS, passing.direction, np.ones((len(passing), 3)))
             if back.all():
                 return
             front = selection(~back)
@@ -263,7 +262,7 @@ def _transmit(ctx: ShadingContext, nd: _TransData) -> None:
         rows = selection(rows)
         sub = nd.shading.subset(rows)
         coef = take_rows(nd.mcolor, rows) * take_rows(nd.tspec, rows)[:, None]
-        ctx.spawn(sub, TRANS, take_rows(nd.prdir, rows), coef, source=sub.rays.source)
+        ctx.spawn(sub, TRANS, take_rows(nd.prdir, rows), coef)
 
 
 def _mirror(ctx: ShadingContext, nd: _TransData) -> None:

@@ -145,7 +145,8 @@ def spawn(parent: RayBatch, parent_t: np.ndarray, rtype: int, origin: np.ndarray
     transmitted ray keeps the parent's level and what is left of its distance limit. Children
     below the -lw weight or beyond the -lr depth are dropped; with -lr <= 0 Radiance's Russian
     roulette keeps a light ray with probability weight/minweight and promotes it.
-    The child travels in the parent's medium unless ``cext`` gives another (refraction);
+    A transmitted child aims at its parent's source (``source`` overrides it). The child
+    travels in the parent's medium unless ``cext`` gives another (refraction);
     its weight includes Radiance's estimate of the parent's own extinction.
     """
     coef = np.asarray(coef, np.float64)
@@ -168,9 +169,16 @@ def spawn(parent: RayBatch, parent_t: np.ndarray, rtype: int, origin: np.ndarray
     child = RayBatch(np.asarray(origin, np.float64), np.asarray(direction, np.float64),
                      np.asarray(tmax, np.float64), child_coef, weight, depth.astype(np.int16),
                      np.full(n, rtype, np.uint8), crtype, parent.slot,
-                     np.full(n, -1, np.int32) if source is None else np.asarray(source, np.int32),
+                     _child_source(parent, reflects) if source is None
+                     else np.asarray(source, np.int32),
                      parent.cext if cext is None else np.asarray(cext, np.float64))
     return child.subset(keep)
+
+
+def _child_source(parent: RayBatch, reflects: bool) -> np.ndarray:
+    """rayorigin()'s rsrc: a reflection starts afresh, a transmitted ray keeps aiming at the
+    source its parent aimed at (a shadow ray passing a surface stays that source's)."""
+    return np.full(len(parent), -1, np.int32) if reflects else parent.source.astype(np.int32)
 
 
 def _extinction_estimate(cext: np.ndarray, t: np.ndarray) -> np.ndarray:
