@@ -19,6 +19,7 @@ import hashlib
 import time
 from pathlib import Path
 
+import frozen_references
 from pyrad.commands.demo import PROBE_FLIP, PROBE_VIEW, scene_with_probe
 
 REPO = Path(__file__).resolve().parent.parent
@@ -132,17 +133,28 @@ class ReferenceStore:
     def rpict(self, octree: Path, digest: str, args, tag: str = "") -> Path:
         """Radiance's `rpict ARGS octree` (octree in the staged scene directory)."""
         words = [str(a) for a in args]
-        path = self._path(f"{digest}|rpict {' '.join(words)}|{tag}")
+        key = f"{digest}|rpict {' '.join(words)}|{tag}"
+        path = self._path(key)
         if not path.exists():
+            def render() -> bytes:
+                self.renders += 1
+                return self.radiance.run("rpict", *words, Path(octree).name,
+                                         cwd=Path(octree).parent).stdout
             if "-u+" in words:
-                self._next_seed_second()
-            picture = self.radiance.run("rpict", *words, Path(octree).name,
-                                        cwd=Path(octree).parent).stdout
+                picture = frozen_references.seeded_render(key, self._seeded(render))
+            else:
+                picture = render()
             tmp = path.with_suffix(".part")
             tmp.write_bytes(picture)
             tmp.replace(path)
-            self.renders += 1
         return path
+
+    def _seeded(self, render):
+        """`render`, started in a clock second no other -u+ render of this store started in."""
+        def in_a_new_second() -> bytes:
+            self._next_seed_second()
+            return render()
+        return in_a_new_second
 
     def _next_seed_second(self) -> None:
         """Radiance seeds -u+ from the clock in whole seconds (srandom(time(0)) in rpmain.c):

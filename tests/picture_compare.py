@@ -19,6 +19,7 @@ measure is Radiance's except the arithmetic below.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import shutil
 from dataclasses import dataclass
@@ -26,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+import frozen_references
 from conftest import run_pyrad
 
 REL_MIN = 0.007
@@ -130,10 +132,27 @@ def radiance_oconv(radiance, work_dir: Path, *rad_files: str, name: str = "radia
 
 
 def radiance_rpict(radiance, octree: Path, args, output: Path) -> Path:
-    output = Path(output)
-    result = radiance.run("rpict", *map(str, args), octree.name, cwd=octree.parent)
-    output.write_bytes(result.stdout)
+    """Radiance's `rpict ARGS octree` into `output`; a -u+ render is the frozen one for the
+    same octree, files, options and output name where one was kept (tests/frozen_references)."""
+    output, words = Path(output), [str(a) for a in args]
+    def render() -> bytes:
+        return radiance.run("rpict", *words, octree.name, cwd=octree.parent).stdout
+    if "-u+" in words:
+        key = f"{_inputs_digest(octree, words)}|rpict {' '.join(words)}|{output.name}"
+        output.write_bytes(frozen_references.seeded_render(key, render))
+    else:
+        output.write_bytes(render())
     return output
+
+
+def _inputs_digest(octree: Path, words) -> str:
+    """Hash of the octree and of every option word naming a file beside it (a view file)."""
+    digest = hashlib.sha256(Path(octree).read_bytes())
+    for word in words:
+        named = Path(octree).parent / word
+        if named.is_file():
+            digest.update(word.encode() + b"\0" + named.read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def radiance_pfilt(radiance, picture: Path, args, output: Path) -> Path:

@@ -214,22 +214,26 @@ MULTIBOUNCE = ["-aa", "0.2", "-ad", "256", "-as", "128", "-ar", "16", "-lw", "1e
                "-ss", "8", "-ps", "1", "-pj", "0", *ibl.final_view(SIZE)]
 
 
-# Radiance renders compared: -u- and RADIANCE_SEEDS - 1 -u+ seeds. The statistic is one pyrad
-# render's mean RMS against them over their own mean pairwise RMS. At these settings a render
-# now and then has a bright patch (an ambient record made by a light ray, -ss 8's specular
-# samples: weight ~0.1, 7 x 7 divisions, the largest radius, with an outlying value), Radiance's
-# as well as pyrad's. Measured 2026-12-18 (second session) over random choices of nine of 17
-# Radiance renders, 10/50/90 % quantiles, share over 1.2, and each render's median:
-#   Radiance standing in (one render against nine others): 0.81/0.90/1.60, 13.9 %; medians
-#     0.81 to 1.15, and 1.76 and 1.81 for two renders with patches;
-#   pyrad, 16 -u+ renders: 0.87/1.02/1.44, 16.5 %; medians 0.86 to 1.12, and 1.53 and 1.75;
-#   its -u- render, the test's: 0.91/0.97/1.08, none over 1.2.
-# (Sampling the level-1 records' hemispheres in chunks with their own random streams, as -ab 1
-# does for the workers, gave 32 renders at 0.85/0.93/1.07 (4.0 %), but its -u- render at -ab 3
-# went over 1.2 against 6 % of the reference sets: not kept for now.)
-# -ab 3 (2026-12-18, six references): Radiance standing in 0.82/0.93/1.38, pyrad's -u+ renders
-# 0.92/0.99/1.11. Nine references keep the test's own noise down.
-RADIANCE_SEEDS = 9
+# Radiance renders compared: -u- and RADIANCE_SEEDS - 1 -u+ seeds, the -u+ ones frozen in
+# tests/radiance_frozen (tests/frozen_references.py), so the test is deterministic. The statistic
+# is pyrad's -u- render's mean RMS against them over their own mean pairwise RMS; its limit is
+# the larger of 1.2 and the 90th percentile of the same ratio for each Radiance render standing in
+# against the others (leave-one-out), because at these settings a render now and then has a
+# bright patch (an ambient record made by a light ray, -ss 8's specular samples: weight ~0.1,
+# 7 x 7 divisions, the largest radius, with an outlying value), Radiance's as well as pyrad's.
+RADIANCE_SEEDS = 17
+
+
+def leave_one_out_ratios(staged, radiance, refs) -> list[float]:
+    """Each Radiance render's mean RMS against the others, over the others' mean pairwise RMS."""
+    ratios = []
+    for k, standing_in in enumerate(refs):
+        others = [r for j, r in enumerate(refs) if j != k]
+        against = np.mean([staged.compare(radiance, r, standing_in).rms for r in others])
+        spread = np.mean([staged.compare(radiance, a, b).rms
+                          for a, b in itertools.combinations(others, 2)])
+        ratios.append(float(against / spread))
+    return ratios
 
 
 @pytest.mark.slow
@@ -237,10 +241,8 @@ RADIANCE_SEEDS = 9
 def test_traditional_scene_more_bounces_converged(radiance, store, traditional_scene, bounces):
     s = traditional_scene
     settings = ["-ab", bounces, *MULTIBOUNCE]
-    # Radiance's renders (-u- and -u+ seeds): the spread is the mean over their pairs. Few are
-    # too few here: the differences sit in a few dark pixels by the crystal ball (values
-    # ~0.005, where radcompare's 0.007 floor makes every difference large), and with three
-    # renders the spread alone moved between 0.019 and 0.037 from run to run.
+    # the differences sit in a few dark pixels by the crystal ball (values ~0.005, where
+    # radcompare's 0.007 floor makes every difference large): few renders are too few
     refs = [store.rpict(s.radiance_octree, s.digest, [*settings, "-u-"])]
     refs += [store.rpict(s.radiance_octree, s.digest, [*settings, "-u+"], tag=f"seed {i}")
              for i in range(1, RADIANCE_SEEDS)]
@@ -251,12 +253,15 @@ def test_traditional_scene_more_bounces_converged(radiance, store, traditional_s
     against = [s.compare(radiance, ref, ours) for ref in refs]
     spread_rms = float(np.mean([c.rms for c in spreads]))
     ours_rms = float(np.mean([c.rms for c in against]))
-    print(f"\n-ab {bounces} fine cache {SIZE}px: Radiance seeds {[str(c) for c in spreads]}; "
-          f"pyrad vs Radiance {[str(c) for c in against]}; ratio {ours_rms / spread_rms:.3f}")
+    null = leave_one_out_ratios(s, radiance, refs)
+    limit = max(1.2, float(np.quantile(null, 0.9)))
+    print(f"\n-ab {bounces} fine cache {SIZE}px: pyrad vs Radiance "
+          f"{[str(c) for c in against]}; ratio {ours_rms / spread_rms:.3f} (limit {limit:.3f}); "
+          f"Radiance leave-one-out {sorted(round(r, 3) for r in null)}")
     # radcompare's absolute max rule (1.5) fails Radiance against itself here (a few dark
     # pixels by the crystal ball), so the max is held to Radiance's own largest seed difference
     assert max(c.max for c in against) <= max(1.5, 1.2 * max(c.max for c in spreads))
-    assert ours_rms <= 1.2 * spread_rms
+    assert ours_rms <= limit * spread_rms
 
 
 # ---------------------------------------------------------------------------------------------
