@@ -38,6 +38,8 @@ COMMANDS: dict[str, str] = {
     "shims": "write 'rpict', 'oconv', ... scripts into a directory (opt-in, for PATH)",
     "probeseq": "probe sequences: build, check, precompute diffuse data, simplify",
     "mksource": "distant light sources pulled out of a light probe, and the rest of it",
+    "radcompare": "compare two Radiance files (pictures, text, data) within limits",
+    "falsecolor": "false-colour luminance map of a picture, with a legend",
 }
 
 
