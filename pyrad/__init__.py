@@ -33,6 +33,21 @@ def filter_picture(picture, header=None, *, passes=2, **options):
     return api.filter_picture(picture, header, passes=passes, **options)
 
 
+def falsecolor(picture, header=None, **options):
+    """A false-colour luminance map with legend (``pyrad falsecolor``): see
+    pyrad.api.falsecolor."""
+    from pyrad import api
+
+    return api.falsecolor(picture, header, **options)
+
+
+def compare_pictures(reference, test, **options):
+    """radcompare's measure of two pictures: see pyrad.api.compare_pictures."""
+    from pyrad import api
+
+    return api.compare_pictures(reference, test, **options)
+
+
 def _make_render_callable() -> None:
     """``pyrad.render`` is both the renderer's package (pyrad/render/) and the function
     ``pyrad.render(scene, view, **options)``: calling the package calls pyrad.api.render, so
@@ -63,4 +78,4 @@ def __getattr__(name):
 
 
 __all__ = ["read_picture", "write_picture", "load_scene", "render", "filter_picture", "View",
-           "__version__"]
+           "falsecolor", "compare_pictures", "__version__"]

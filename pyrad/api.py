@@ -203,4 +203,68 @@ def filter_picture(picture: np.ndarray | PathLike, header: Header | None = None,
     return result.pixels.astype(np.float32), header
 
 
-__all__ = ["load_scene", "render", "filter_picture", "option_words", "View"]
+# ---------------------------------------------------------------------------------------------
+def _picture_and_header(picture, header):
+    from pyrad.image import read_picture
+
+    if isinstance(picture, (str, os.PathLike)):
+        return read_picture(picture)
+    pixels = np.asarray(picture, dtype=np.float32)
+    if pixels.ndim != 3 or pixels.shape[2] != 3:
+        raise PyradError(f"a picture is a (height, width, 3) array, got shape {pixels.shape}")
+    return pixels, header if header is not None else Header()
+
+
+def falsecolor(picture: np.ndarray | PathLike, header: Header | None = None, *,
+               scale: float = 1000.0, mult: float = 179.0, label: str = "cd/m2",
+               ndivs: int = 8, decades: float = 0.0, contour: str | None = None,
+               posterize: bool = False, palette: str = "def", legend: bool = True,
+               legend_width: int = 100, legend_height: int = 200, digits: int = 3,
+               extrema: bool = False, background: np.ndarray | PathLike | None = None
+               ) -> np.ndarray:
+    """A false-colour luminance map with its legend, as ``pyrad falsecolor`` draws it:
+    float32 (rows, legend_width + width, 3), values in [0, 1] to show as they are.
+
+    ``picture``: a float array (top row first) or a picture file; ``header`` gives its
+    EXPOSURE (divided out, as Radiance's falsecolor does). The keywords are falsecolor's
+    options: ``scale`` (-s), ``mult`` (-m), ``label`` (-l), ``ndivs`` (-n), ``decades`` (-log),
+    ``contour="lines"`` (-cl) or ``"bands"`` (-cb), ``posterize`` (-cp), ``palette`` (-pal),
+    ``legend_width``/``legend_height`` (-lw/-lh; ``legend=False`` for none), ``digits`` (-d),
+    ``extrema`` (-e), ``background`` (-p: a picture shown between contours).
+    """
+    from pyrad.image.falsecolor import FalseColorSettings
+    from pyrad.image.falsecolor import falsecolor as draw
+    from pyrad.image.header import XYZE_FORMAT
+
+    pixels, header = _picture_and_header(picture, header)
+    back = None if background is None else _picture_and_header(background, None)[0]
+    settings = FalseColorSettings(scale=float(scale), mult=float(mult), label=str(label),
+                                  ndivs=int(ndivs), decades=float(decades),
+                                  contour=contour or "", posterize=bool(posterize),
+                                  palette=palette, legend_width=int(legend_width) if legend
+                                  else 0, legend_height=int(legend_height) if legend else 0,
+                                  digits=int(digits), extrema=bool(extrema))
+    return draw(pixels, settings, exposure=header.exposure, xyz=header.format == XYZE_FORMAT,
+                background=back)
+
+
+def compare_pictures(reference: np.ndarray | PathLike, test: np.ndarray | PathLike, *,
+                     rel_min: float = 0.007, reduce: bool = False):
+    """radcompare's measure of two pictures (arrays or files): a Comparison with ``max``,
+    ``rms`` and ``count`` (two values per pixel) and ``passes(rms_limit, max_limit)``.
+    ``reduce``: compare the 128x128 reductions (pfilt -1 -r 1 -x 128 -y 128 -pa 1), the rule
+    pyrad's tests and Radiance's render tests use (with rel_min 0.007, -rms 0.1 -max 1.5)."""
+    from pyrad.image.compare import compare_arrays, reduce_128
+
+    (ref, ref_header), (tst, tst_header) = (_picture_and_header(p, None)
+                                            for p in (reference, test))
+    if reduce:
+        ref, tst = reduce_128(ref, ref_header), reduce_128(tst, tst_header)
+    if ref.shape != tst.shape:
+        raise PyradError(f"the pictures differ in size ({ref.shape[1]}x{ref.shape[0]} and "
+                         f"{tst.shape[1]}x{tst.shape[0]}): compare them with reduce=True")
+    return compare_arrays(ref, tst, rel_min)
+
+
+__all__ = ["load_scene", "render", "filter_picture", "falsecolor", "compare_pictures",
+           "option_words", "View"]

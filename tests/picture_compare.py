@@ -13,70 +13,41 @@ src/util/radcompare.c real_check/color_check), after both pictures are reduced b
 
 radcompare stops at the first value over max_lim; the verdict is the same as computing every
 value and testing max and RMS, which is what `Comparison` holds (the numbers are the report).
-Pixels are decoded by the oracle's pvalue (-df: Radiance's own colr_color), so the whole
-measure is Radiance's except the arithmetic below.
+Pixels are decoded by the oracle's pvalue (-df: Radiance's own colr_color) and reduced by the
+oracle's pfilt, so the whole measure is Radiance's except the arithmetic, which is the one
+`pyrad radcompare` and pyrad.compare_pictures use (pyrad.image.compare): tests and users share
+one comparison, itself checked against Radiance's radcompare (tests/test_radcompare.py).
 """
 
 from __future__ import annotations
 
-import math
 import shutil
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from conftest import run_pyrad
 
-REL_MIN = 0.007
-RMS_LIMIT = 0.1
-MAX_LIMIT = 1.5
-REDUCE_ARGS = ("-1", "-r", "1", "-x", "128", "-y", "128", "-pa", "1")
+from pyrad.image import compare as _measure
+from pyrad.image.compare import Comparison  # noqa: F401  (the tests' result type)
 
-
-@dataclass(frozen=True)
-class Comparison:
-    """radcompare's numbers for two pictures: largest and RMS relative difference."""
-
-    max: float
-    rms: float
-    count: int           # values compared (two per pixel)
-
-    def passes(self, rms_limit: float = RMS_LIMIT, max_limit: float = MAX_LIMIT) -> bool:
-        return self.max <= max_limit and self.rms <= rms_limit
-
-    def __str__(self) -> str:
-        return f"max {self.max:.4f} rms {self.rms:.4f} ({self.count} values)"
+REL_MIN = _measure.TEST_REL_MIN
+RMS_LIMIT = _measure.TEST_RMS_LIMIT
+MAX_LIMIT = _measure.TEST_MAX_LIMIT
+REDUCE_ARGS = _measure.REDUCE_WORDS
 
 
 def relative_differences(reference: np.ndarray, test: np.ndarray,
                          rel_min: float = REL_MIN) -> np.ndarray:
     """radcompare's per-value relative differences of two (H, W, 3) pictures, shape (H, W, 2):
-    [..., 0] grey value, [..., 1] the reference pixel's largest channel."""
-    ref = np.asarray(reference, dtype=np.float64)
-    tst = np.asarray(test, dtype=np.float64)
-    if ref.shape != tst.shape or ref.ndim != 3 or ref.shape[2] != 3:
-        raise ValueError(f"pictures differ in size: {ref.shape} and {tst.shape}")
-    grey_ref = ref.sum(axis=2) * (1.0 / 3.0)
-    grey_tst = tst.sum(axis=2) * (1.0 / 3.0)
-    # color_check: p = GRN if G > R else RED; then BLU if B > that (strict comparisons).
-    channel = np.where(ref[..., 1] > ref[..., 0], 1, 0)
-    channel = np.where(ref[..., 2] > np.take_along_axis(ref, channel[..., None], 2)[..., 0],
-                       2, channel)
-    peak_ref = np.take_along_axis(ref, channel[..., None], 2)[..., 0]
-    peak_tst = np.take_along_axis(tst, channel[..., None], 2)[..., 0]
-    pairs = np.stack([np.stack([grey_ref, grey_tst], -1), np.stack([peak_ref, peak_tst], -1)], 2)
-    a, b = pairs[..., 0], pairs[..., 1]
-    mean_magnitude = np.maximum(0.5 * (np.abs(a) + np.abs(b)), rel_min)
-    return np.abs(a - b) / mean_magnitude
+    [..., 0] grey value, [..., 1] the reference pixel's largest channel (pyrad radcompare's
+    own arithmetic, pyrad.image.compare)."""
+    return _measure.relative_differences(reference, test, rel_min)
 
 
 def compare_arrays(reference: np.ndarray, test: np.ndarray, rel_min: float = REL_MIN) -> Comparison:
-    """The measure on two already reduced pictures."""
-    diff = relative_differences(reference, test, rel_min)
-    if diff.size == 0:
-        return Comparison(0.0, 0.0, 0)
-    return Comparison(float(diff.max()), float(math.sqrt(np.mean(diff * diff))), int(diff.size))
+    """The measure on two already reduced pictures (pyrad radcompare's)."""
+    return _measure.compare_arrays(reference, test, rel_min)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -36,6 +36,8 @@ PREFIX = {
 REJECTION_ARGS = {
     ("genbox", "-s"): ["m", "n", "1", "1", "1", "-r", "0.1", "-n", "4", "-s"],
     ("ximage", "-e"): ["-e", "human"],
+    ("falsecolor", "-pal"): ["-pal", "tbo"],
+    ("falsecolor", "-s"): ["-s", "auto"],
 }
 # Messages that mean the option was not even read properly (so its rejection is untested).
 VALUE_COMPLAINTS = ("needs a value", "needs 2 values", "needs 3 values", "needs 4 values",
@@ -106,6 +108,16 @@ SUPPORTED = {
              ("--probe-size", ["--probe-size", "0"]), ("--dir", ["--dir", "d", "--size", "0"])],
     "shims": [("--list", ["--list"]), ("--force", ["--force", "--list"])],
     "mksource": [("-t", ["-t", "100", "-a", "10", "-o", "r.hdr", MISSING])],
+    "radcompare": [("-rel", ["-rel", "0.007", "-rms", "0.1", "-max", "1.5", MISSING, MISSING]),
+                   ("--reduce", ["--reduce", "-h", "--stats", MISSING, MISSING]),
+                   ("-c#", ["-c#", "-v", "-w", MISSING, MISSING]),
+                   ("--heatmap", ["--heatmap", "h.png", "--diff", "d.hdr", MISSING, MISSING])],
+    "falsecolor": [("-s", ["-s", "2e5", "-log", "5", "-i", MISSING]),
+                   ("-cl", ["-cl", "-n", "4", "-l", "lux", "-i", MISSING]),
+                   ("-o", ["-o", "x.png", "-m", "1", "-i", MISSING]),
+                   ("-pal", ["-pal", "hot", "-e", "-cp", "-lw", "80", "-lh", "160", "-d", "1",
+                             "-i", MISSING]),
+                   ("-ip", ["-ip", MISSING, "-cb"]), ("-p", ["-p", MISSING, "-i", MISSING])],
     "probeseq": [("build", ["build", "-p", MISSING, "-radius", "0.1", "-camera", "0", "0", "1",
                             "-o", "out.seq", "a.hdr"]),
                  ("check", ["check", MISSING]),

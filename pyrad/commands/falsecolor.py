@@ -41,8 +41,11 @@ pyrad's own option:
   -o FILE     write FILE instead of the standard output: PNG for .png (8-bit sRGB, as
               ra_png), OpenEXR for .exr, else a Radiance picture
 
-Not supported (an error naming it): -r/-g/-b (mapping functions in the .cal language),
--pal tbo, -palettes, -s auto, -spec (deprecated in Radiance too: -pal spec).
+Not supported (rejected with a message): -r expr (a red mapping function in the .cal
+language), -g expr (green), -b expr (blue), -pal tbo (Radiance's 256-sample palette),
+-palettes (the palette chart), -s auto (a scale from phisto), -spec (deprecated in Radiance
+too: -pal spec).
+
 The legend's text is drawn with pyrad's own bitmap font (Radiance's psign uses its vector
 font): the strip's colours, size and position are Radiance's, the glyphs are not.
 """
@@ -96,6 +99,9 @@ def parse_args(argv: list[str]):
             elif word == "-log":
                 s.decades = _number(value, word)
             elif word == "-pal":
+                if value == "tbo":
+                    raise UsageError("-pal tbo (Radiance's 256-sample palette) is not supported"
+                                     " by pyrad's falsecolor")
                 s.palette = value
             elif word == "-lw":
                 s.legend_width = _number(value, word, int)

@@ -53,7 +53,8 @@ pyrad's own options:
                   with a legend
   --stats         print the largest and the RMS difference over all values, whatever the verdict
 
-Not supported (an error naming it): 16-bit encoded depth and 32-bit encoded normal maps.
+Not supported (rejected with a message): none (every radcompare option is accepted; 16-bit
+encoded depth and 32-bit encoded normal maps are refused by name, exit status 2).
 """
 
 IGNORED_HEADER_KEYS = ("SOFTWARE", "CAPDATE", "GMT", "FRAME")

@@ -3,8 +3,8 @@ test suite's conformance measure (tests/picture_compare.py) and the Python API.
 
 Per pixel radcompare checks two values (src/util/radcompare.c, color_check and real_check):
 
-- the grey value (R+G+B)/3, the channels added in single precision as Radiance's float COLOR
-  is, then scaled by 1/3 in double precision;
+- the grey value (R+G+B)/3 (in double precision: Radiance adds its float channels in single
+  precision, which for pixels decoded from RGBE, 9-bit mantissas of one exponent, is exact);
 - the channel that is largest in the REFERENCE pixel (green over red when greater, then blue
   only when strictly greater than that), the same channel of the test pixel.
 
@@ -58,17 +58,16 @@ def compared_values(reference: np.ndarray, test: np.ndarray) -> np.ndarray:
     tst = np.asarray(test)
     if ref.shape != tst.shape or ref.ndim != 3 or ref.shape[2] != 3:
         raise ValueError(f"pictures differ in size: {ref.shape} and {tst.shape}")
-    ref32 = ref.astype(np.float32, copy=False)
-    tst32 = tst.astype(np.float32, copy=False)
-    third = 1.0 / 3.0
-    # float + float + float stays float in C (as in color_check); the * (1./3.) is double
-    grey_ref = ((ref32[..., 0] + ref32[..., 1]) + ref32[..., 2]).astype(np.float64) * third
-    grey_tst = ((tst32[..., 0] + tst32[..., 1]) + tst32[..., 2]).astype(np.float64) * third
-    channel = np.where(ref32[..., 1] > ref32[..., 0], 1, 0)
-    channel = np.where(ref32[..., 2] > np.take_along_axis(ref32, channel[..., None], 2)[..., 0],
+    ref64 = ref.astype(np.float64, copy=False)
+    tst64 = tst.astype(np.float64, copy=False)
+    grey_ref = ref64.sum(axis=2) * (1.0 / 3.0)
+    grey_tst = tst64.sum(axis=2) * (1.0 / 3.0)
+    # color_check: green if G > R else red; then blue if B > that (strict comparisons)
+    channel = np.where(ref64[..., 1] > ref64[..., 0], 1, 0)
+    channel = np.where(ref64[..., 2] > np.take_along_axis(ref64, channel[..., None], 2)[..., 0],
                        2, channel)
-    peak_ref = np.take_along_axis(ref32, channel[..., None], 2)[..., 0].astype(np.float64)
-    peak_tst = np.take_along_axis(tst32, channel[..., None], 2)[..., 0].astype(np.float64)
+    peak_ref = np.take_along_axis(ref64, channel[..., None], 2)[..., 0]
+    peak_tst = np.take_along_axis(tst64, channel[..., None], 2)[..., 0]
     return np.stack([np.stack([grey_ref, grey_tst], -1), np.stack([peak_ref, peak_tst], -1)], 2)
 
 
