@@ -21,7 +21,8 @@ HELP = """\
 usage: pyrad shims [--force] [--list] DIR
 
 Write a script named after each pyrad command (oconv, rpict, rtrace, pfilt, rview, ximage,
-gensky, genbox, genworm, xform, getinfo, pflip, pvalue, ra_png, ra_tiff, ra_exr) into DIR,
+gensky, genbox, genworm, xform, getinfo, pflip, pvalue, ra_png, ra_tiff, ra_exr, mksource,
+radcompare, falsecolor) into DIR,
 each running 'pyrad COMMAND "$@"' with this installation's Python. Then
 
     export PATH="DIR:$PATH"
