@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 import picture_compare as pc
-from conftest import SCENES, run_pyrad
+from conftest import run_pyrad
 
 PX = Path(__file__).parent / "data" / "radiance_px"
 
