@@ -275,13 +275,14 @@ def test_reports_and_exit_status_are_radcompares(inputs, args, status, report):
 @pytest.mark.oracle
 @pytest.mark.skipif(radiance_radcompare() is None, reason="no radcompare binary at hand "
                     "(pyradiance has none; set PYRAD_RADCOMPARE)")
-@pytest.mark.parametrize("args", [c[0] for c in RECORDED])
-def test_live_radcompare_agrees(inputs, args):
-    live = subprocess.run([radiance_radcompare(), *args.split()], cwd=inputs,
-                          capture_output=True)
-    report = live.stdout.decode().rstrip("\n").replace(radiance_radcompare() + ":",
-                                                        "radcompare:")
-    assert radcompare_in_process(args, inputs)[:2] == (live.returncode, report)
+def test_live_radcompare_agrees(inputs):
+    """Every recorded case again, against a live radcompare (one test: it runs only where
+    someone built Radiance's radcompare, never in CI)."""
+    binary = radiance_radcompare()
+    for args in [c[0] for c in RECORDED]:
+        live = subprocess.run([binary, *args.split()], cwd=inputs, capture_output=True)
+        report = live.stdout.decode().rstrip("\n").replace(binary + ":", "radcompare:")
+        assert radcompare_in_process(args, inputs)[:2] == (live.returncode, report), args
 
 
 @pytest.mark.oracle
