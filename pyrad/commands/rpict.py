@@ -19,7 +19,6 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
-import socket
 import sys
 import tempfile
 import time
@@ -37,6 +36,8 @@ from pyrad.image.rgbe import encode_scanlines, float_to_rgbe
 from pyrad.render.options_help import (RENDER_NOT_SUPPORTED, RENDER_OPTIONS_HELP,
                                       VIEW_OPTIONS_HELP)
 from pyrad.render.picture_sampler import PixelTracer, render_rows
+from pyrad.render.progress import (RenderProgress, attach_meter, process_counts,
+                                   stderr_is_terminal)
 from pyrad.render.parallel.deferred import DeferredAmbientSampler, defers_ambient
 from pyrad.render.parallel.farm import LocalFarm, start_farm
 from pyrad.render.parallel.tasks import ChunkTracer, for_worker_process
@@ -168,12 +169,16 @@ class Rpict:
             from pyrad.render.ambient.ambfile import open_for_render
             open_for_render(ctx, "rpict", opts.scene)   # -af: a wrong file is refused now
             header = self.header(scene, view, pixel_aspect)
-            progress = Progress(opts.report_interval, ctx, farm, vres, started)
-            with _SignalsAsInterrupts(), Outputs(opts, header, hres, vres) as out:
+            progress = RenderProgress(vres, process_counts(ctx, farm),
+                                      interval=opts.report_interval,
+                                      bar=stderr_is_terminal(), stream=sys.stderr,
+                                      started=started)
+            attach_meter(progress.meter, ctx, farm)
+            with _SignalsAsInterrupts(progress), Outputs(opts, header, hres, vres) as out:
                 try:
                     first_row = out.salvage(recover)
                     if hres > 0 and vres > 0:
-                        progress.report_start(first_row)
+                        progress.start(first_row)
                         for block in self.blocks(ctx, view, hres, vres, first_row, farm):
                             out.write(block.rgb, block.distance)
                             progress.update(block.rows_done)
@@ -181,10 +186,13 @@ class Rpict:
                 except (KeyboardInterrupt, RenderInterrupted) as exc:
                     out.interrupted = True
                     name = exc.name if isinstance(exc, RenderInterrupted) else "Interrupt"
-                    progress.clear()
+                    progress.stop()
                     print(f"pyrad rpict: {name}: stopped after {out.rows} of {vres} scanlines"
                           + (f"; recover with -ro {opts.output}" if opts.output else ""),
                           file=sys.stderr)
+                except BaseException:
+                    progress.stop()
+                    raise
         if recover is not None:
             recover.remove()
         return 3 if out.interrupted else 0
@@ -227,11 +235,12 @@ class Rpict:
         want_distance = opts.zfile is not None
         local = self.chunk_tracer(ctx, view, hres, vres)
         sample = farm if farm is not None else LocalFarm(local)
+        sample.meter = ctx.meter
         if defers_ambient(ctx.params):        # the pixels' ambient light computed here
             sample = DeferredAmbientSampler(ctx, sample, local.pixels)
         drawer = source_drawer(ctx, view.prepared(), hres, vres, opts.pixel_sample, first_row)
         for block in render_rows(sample, hres, vres, opts.pixel_sample, opts.pixel_threshold,
-                                 want_distance, first_row):
+                                 want_distance, first_row, meter=ctx.meter):
             if drawer is not None:
                 drawer.draw(block.rgb, block.rows_done - len(block.rgb),
                             block.distance if want_distance else None)
@@ -475,76 +484,34 @@ class Outputs:
 
 
 # ---------------------------------------------------------------------------------------------
-# progress (-t) and signals
-class Progress:
-    """Radiance's -t reports, and a progress bar when stderr is a terminal."""
-
-    def __init__(self, interval: int, ctx, farm, vres: int, started: float):
-        self.interval, self.vres, self.started = interval, vres, started
-        self.ctx, self.farm = ctx, farm           # rays and processor time: both, when workers
-        self.last = 0.0
-        self.percent = 0.0
-        self.bar = sys.stderr.isatty()
-
-    def report_start(self, rows: int) -> None:
-        self.percent = 100.0 * rows / self.vres if self.vres else 100.0
-        if self.interval > 0:
-            self._report()
-
-    def update(self, rows: int) -> None:
-        self.percent = 100.0 * rows / self.vres
-        if self.interval > 0 and time.time() >= self.last + self.interval:
-            self._report()
-        elif self.bar:
-            self._draw_bar()
-
-    def finish(self) -> None:
-        self.percent = 100.0
-        self.clear()
-        if self.interval > 0:
-            self._report()
-
-    def clear(self) -> None:
-        if self.bar:
-            sys.stderr.write("\r" + " " * 60 + "\r")
-            sys.stderr.flush()
-
-    def _report(self) -> None:
-        self.last = time.time()
-        times = os.times()
-        rays, user, system = self.ctx.ray_count, times.user, times.system
-        if self.farm is not None:
-            rays, user, system = (rays + self.farm.rays, user + self.farm.user,
-                                  system + self.farm.system)
-        self.clear()
-        hours = 1.0 / 3600.0
-        print(f"pyrad rpict: {rays} rays, {self.percent:4.2f}% after "
-              f"{user * hours:.3f}u {system * hours:.3f}s "
-              f"{(self.last - self.started) * hours:.3f}r hours on {socket.gethostname()} "
-              f"(PID {os.getpid()})", file=sys.stderr, flush=True)
-
-    def _draw_bar(self) -> None:
-        filled = int(self.percent / 100.0 * 40)
-        sys.stderr.write(f"\rrpict [{'#' * filled}{'.' * (40 - filled)}] {self.percent:5.1f}%")
-        sys.stderr.flush()
-
-
+# signals
 class _SignalsAsInterrupts:
-    """SIGTERM and SIGHUP stop the render like Ctrl-C, keeping what is complete."""
+    """SIGTERM and SIGHUP stop the render like Ctrl-C, keeping what is complete; SIGCONT
+    asks for a progress report at once (Radiance: "when the process receives a continue
+    signal")."""
 
     NAMES = {"SIGTERM": "Terminate", "SIGHUP": "Hangup"}
 
+    def __init__(self, progress: RenderProgress | None = None):
+        self.progress = progress
+
     def __enter__(self):
         self.saved = {}
-        for name, text in self.NAMES.items():
+        handlers = [(name, self._handler(text)) for name, text in self.NAMES.items()]
+        if self.progress is not None and self.progress.interval > 0:
+            handlers.append(("SIGCONT", self._report_soon))
+        for name, handler in handlers:
             signum = getattr(signal, name, None)
             if signum is None:
                 continue
             try:
-                self.saved[signum] = signal.signal(signum, self._handler(text))
+                self.saved[signum] = signal.signal(signum, handler)
             except ValueError:        # not the main thread: leave signals alone
                 pass
         return self
+
+    def _report_soon(self, signum, frame):
+        self.progress.report_soon()     # at the next tick: not in the middle of a write
 
     @staticmethod
     def _handler(text: str):

@@ -21,6 +21,7 @@ import numpy as np
 from pyrad.render.interaction import Shading
 from pyrad.render.params import RenderParams
 from pyrad.render.plugins import implementation, make_model, refuse_unrendered, unsupported
+from pyrad.render.progress import NULL_METER
 from pyrad.render.rays import (PRIMARY, SHADOW, TRANS, RayBatch, extinction, spawn,
                                take_rows)
 from pyrad.render.trace import Tracer
@@ -106,6 +107,7 @@ class RenderContext:
         self._pending: list[RayBatch] = []
         self._collectors: dict = {}       # gather(): per work list, flushed at its end
         self.ray_count = 0
+        self.meter = NULL_METER             # progress reports (pyrad.render.progress)
         refuse_unrendered(scene)            # a compiled scene from elsewhere, or an old one
         self._prepare_virtual_sources()
 
@@ -259,6 +261,7 @@ class RenderContext:
             rays = self._next_piece()
             self.ray_count += len(rays)
             self._shade_step(rays, self.tracer.nearest(rays.origin, rays.direction, rays.tmax))
+            self.meter.tick()           # a report may be due (a clock read otherwise)
 
     def _next_piece(self) -> RayBatch:
         """The next batch to trace: everything queued, as one batch (each step has a fixed

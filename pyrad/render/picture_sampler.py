@@ -34,6 +34,7 @@ from typing import Callable, Iterator, Protocol, runtime_checkable
 
 import numpy as np
 
+from pyrad.render.progress import NULL_METER
 from pyrad.render.rays import RayBatch
 from pyrad.render.view import PreparedView
 
@@ -146,18 +147,20 @@ class RowBlock:
 
 def render_rows(sample: SampleFunction, hres: int, vres: int, pixel_sample: int,
                 threshold: float, use_distance: bool = False,
-                first_row: int = 0) -> Iterator[RowBlock]:
-    """Yield the picture's scanlines from display row ``first_row`` down to the bottom."""
+                first_row: int = 0, meter=NULL_METER) -> Iterator[RowBlock]:
+    """Yield the picture's scanlines from display row ``first_row`` down to the bottom.
+    ``meter`` (pyrad.render.progress) is told how far each band is, in scanlines."""
     if first_row >= vres:
         return
     if pixel_sample <= 1:
-        yield from _every_pixel(sample, hres, vres, first_row)
+        yield from _every_pixel(sample, hres, vres, first_row, meter)
     else:
         yield from AdaptiveSampler(sample, hres, vres, pixel_sample, threshold,
-                                   use_distance).rows(first_row)
+                                   use_distance, meter).rows(first_row)
 
 
-def _every_pixel(sample: SampleFunction, hres: int, vres: int, first_row: int):
+def _every_pixel(sample: SampleFunction, hres: int, vres: int, first_row: int,
+                 meter=NULL_METER):
     """-ps 1: every pixel, a band of scanlines at a time. A sampler that can take requests
     ahead (``submit``/``collect``, pyrad.render.parallel) gets the next band before the
     current one is collected, so its workers never wait for this process."""
@@ -169,7 +172,8 @@ def _every_pixel(sample: SampleFunction, hres: int, vres: int, first_row: int):
         submit, collect = (lambda x, y: (x, y)), (lambda request: sample(*request))
 
     def finish(row, count, request) -> RowBlock:
-        rgb, distance = collect(request)
+        with meter.phase(1, weight=count):
+            rgb, distance = collect(request)
         return RowBlock(rgb.reshape(count, hres, 3), distance.reshape(count, hres), row + count)
 
     pending = []
@@ -191,7 +195,8 @@ def _bigdiff(a: np.ndarray, b: np.ndarray, limit: float) -> np.ndarray:
 class _Band:
     """Pixel buffers of one band, display rows top first, with the cache of traced pixels."""
 
-    def __init__(self, y_top: int, rows: int, hres: int, sample: SampleFunction):
+    def __init__(self, y_top: int, rows: int, hres: int, sample: SampleFunction,
+                 meter=NULL_METER):
         self.y_top, self.rows, self.hres = y_top, rows, hres
         n = rows * hres
         self.rgb = np.zeros((n, 3))
@@ -199,7 +204,17 @@ class _Band:
         self.cache_rgb = np.zeros((n, 3))
         self.cache_dist = np.zeros(n)
         self.have = np.zeros(n, bool)
+        self.known = np.zeros(n, bool)      # pixels with a value, traced or interpolated
         self.sample = sample
+        self.meter = meter
+        self.progress = None                # the band's phase while it is filled
+
+    def mark_known(self, index: np.ndarray) -> None:
+        """Progress: these pixels have their values (the band's share done is the share of
+        its pixels that have)."""
+        if self.progress is not None:
+            self.known[index] = True
+            self.progress.done = int(np.count_nonzero(self.known))
 
     def flat(self, x, y) -> np.ndarray:
         return (self.y_top - np.asarray(y)) * self.hres + np.asarray(x)
@@ -210,7 +225,8 @@ class _Band:
         if len(missing):
             y = self.y_top - missing // self.hres
             x = missing % self.hres
-            rgb, dist = self.sample(x, y)
+            with self.meter.phase(1, weight=len(missing)):
+                rgb, dist = self.sample(x, y)
             self.cache_rgb[missing] = rgb
             self.cache_dist[missing] = dist
             self.have[missing] = True
@@ -220,6 +236,7 @@ class _Band:
         self.ensure(index)
         self.rgb[index] = self.cache_rgb[index]
         self.dist[index] = self.cache_dist[index]
+        self.mark_known(index)
 
     def bisect(self, lo: np.ndarray, length: np.ndarray, stride: np.ndarray,
                force: np.ndarray, threshold: float, use_distance: bool) -> np.ndarray:
@@ -253,6 +270,7 @@ class _Band:
                 ratio = (half[blend] / length[blend])
                 self.rgb[m] = self.rgb[b] * ratio[:, None] + self.rgb[a] * (1.0 - ratio)[:, None]
                 self.dist[m] = self.dist[b] * ratio + self.dist[a] * (1.0 - ratio)
+                self.mark_known(m)
             count += np.bincount(owner, weights=traced, minlength=len(count)).astype(np.int64)
             # children: [lo, mid] with (force-1)/2 and [mid, hi] with force/2 (C division)
             lo = np.concatenate([lo, mid])
@@ -266,8 +284,9 @@ class AdaptiveSampler:
     """Radiance's render()/fillscanline()/fillscanbar() for -ps > 1 (see the module text)."""
 
     def __init__(self, sample: SampleFunction, hres: int, vres: int, pixel_sample: int,
-                 threshold: float, use_distance: bool):
+                 threshold: float, use_distance: bool, meter=NULL_METER):
         self.sample = sample
+        self.meter = meter
         self.hres, self.vres = hres, vres
         self.hstep, self.ystep = sample_steps(pixel_sample)
         self.threshold = threshold
@@ -305,13 +324,19 @@ class AdaptiveSampler:
             top = ys[index - 1] if carried is not None else ys[0]
             new = ys[index:index + bars_per_band] if carried is not None else \
                 ys[:bars_per_band + 1]
-            band = _Band(top, top - new[-1] + 1, hres, self.sample)
-            if carried is not None:
-                row = band.flat(np.arange(hres), np.full(hres, top))
-                band.rgb[row], band.dist[row] = carried
-            self._fill_scanlines(band, new)
+            band = _Band(top, top - new[-1] + 1, hres, self.sample, self.meter)
             lines = ([top] if carried is not None else []) + new
-            self._fill_bars(band, lines)
+            # the band stands for the scanlines it finishes (its last goes with the next)
+            finishes = band.rows - 1 if index + len(new) < len(ys) else band.rows
+            with self.meter.phase(band.rows * hres, weight=max(finishes, 1)) as progress:
+                band.progress = progress if self.meter.active else None
+                if carried is not None:
+                    row = band.flat(np.arange(hres), np.full(hres, top))
+                    band.rgb[row], band.dist[row] = carried
+                    band.mark_known(row)
+                self._fill_scanlines(band, new)
+                self._fill_bars(band, lines)
+                band.progress = None
             index += len(new)
             done_rows = band.rows - 1          # the last scanline goes with the next band
             rgb = band.rgb.reshape(band.rows, hres, 3)

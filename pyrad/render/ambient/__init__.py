@@ -45,6 +45,7 @@ from pyrad.render.ambient.new_records import (ChunkedRecords, HemisphereRequest,
 from pyrad.render.ambient.records import AVGREFL, AmbientRecords
 from pyrad.render.ambient.sampling import MINADIV, pbright, sample_hemispheres
 from pyrad.render.interaction import Shading
+from pyrad.render.progress import NULL_METER
 
 FTINY = 1e-6
 MAX_ROUNDS = 40
@@ -161,15 +162,22 @@ class AmbientEngine:
         every value sampled); rows whose hemisphere gives nothing get the -av default."""
         if self.params.ambient_accuracy <= FTINY:
             value, ok = np.zeros((len(shading), 3)), np.zeros(len(shading), bool)
-            for first in range(0, len(shading), self._chunk):     # bounded memory
-                part = slice(first, first + self._chunk)
-                value[part], ok[part] = self._uncached(shading.subset(part), coef[part],
-                                                       normal[part])
+            with self._meter().phase(len(shading)) as phase:
+                for first in range(0, len(shading), self._chunk):     # bounded memory
+                    part = slice(first, first + self._chunk)
+                    value[part], ok[part] = self._uncached(shading.subset(part), coef[part],
+                                                           normal[part])
+                    phase.done = min(first + self._chunk, len(shading))
         else:
             value, ok = self._cached(shading, coef, normal)
         if not ok.all():
             value[~ok] = self._default(coef[~ok])
         return value
+
+    def _meter(self):
+        """Progress (pyrad.render.progress) of the outermost level only: a nested level's
+        values are a piece of one of its values."""
+        return getattr(self.ctx, "meter", NULL_METER) if self.level == 0 else NULL_METER
 
     def _computes(self, shading: Shading) -> np.ndarray:
         p = self.params
@@ -244,12 +252,20 @@ class AmbientEngine:
     def _cached(self, shading: Shading, coef, normal):
         n = len(shading)
         ron = _oriented_normal(shading)
-        weight = shading.rays.weight
         value = np.zeros((n, 3))
         ok = np.zeros(n, bool)
         pending = np.arange(n)
         cell = FIRST_CELL * self.cache.maxarad * self.cache.accuracy
         finest = self.cache.minarad * self.cache.accuracy * 0.5
+        # progress: the rows with a value so far
+        meter = self._meter()
+        with meter.phase(n) as phase:
+            return self._cached_rounds(shading, coef, normal, ron, value, ok, pending, cell,
+                                       finest, phase, meter)
+
+    def _cached_rounds(self, shading, coef, normal, ron, value, ok, pending, cell, finest,
+                       phase, meter):
+        weight = shading.rays.weight
         for _ in range(MAX_ROUNDS):
             acol, wsum = self.cache.lookup(self.ctx, shading.point[pending], ron[pending],
                                            normal[pending], weight[pending], self.level)
@@ -257,6 +273,7 @@ class AmbientEngine:
             idx = pending[covered]
             value[idx] = coef[idx] * acol[covered] / wsum[covered, None]
             ok[idx] = True
+            phase.done += len(idx)
             pending = pending[~covered]
             if not len(pending):
                 break
@@ -268,10 +285,12 @@ class AmbientEngine:
                 chosen = pending
             for first in range(0, len(chosen), self._chunk):   # bounded memory
                 part = chosen[first:first + self._chunk]
-                made, made_ok = self._make_records(shading.subset(part), coef[part],
-                                                   normal[part], ron[part])
+                with meter.phase(1, weight=len(part)):
+                    made, made_ok = self._make_records(shading.subset(part), coef[part],
+                                                       normal[part], ron[part])
                 value[part[made_ok]] = made[made_ok]
                 ok[part[made_ok]] = True
+                phase.done += len(part)
             pending = np.setdiff1d(pending, chosen, assume_unique=True)
             if not len(pending):
                 break

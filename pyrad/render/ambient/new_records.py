@@ -23,6 +23,7 @@ import numpy as np
 from pyrad.render.ambient.sampling import HemisphereResult
 from pyrad.render.chunks import RECORD_HEMISPHERES, Executor, chunk_bounds, drawing_from, stream
 from pyrad.render.interaction import Shading
+from pyrad.render.progress import NULL_METER
 
 RECORDS_PER_CHUNK = 2048         # the most hemispheres sampled as one chunk
 MIN_RECORDS_PER_CHUNK = 8        # below twice this a batch is one chunk (see MIN_CHUNK_PIXELS)
@@ -93,7 +94,12 @@ class ChunkedRecords:
             parts = [answer[0] for answer in answers]
         else:
             seed = self.ctx.params.seed
-            parts = [sample_chunk(self.ctx, seed, index, part) for index, part in tasks]
+            parts = []
+            meter = getattr(self.ctx, "meter", NULL_METER)
+            with meter.phase(len(tasks)) as phase:
+                for index, part in tasks:
+                    parts.append(sample_chunk(self.ctx, seed, index, part))
+                    phase.done += 1
         return join_results(parts, rows)
 
 

@@ -24,6 +24,10 @@ from pyrad.render.ambient.new_records import hemispheres_leave_cache_alone
 from pyrad.render.chunks import DEFERRED_AMBIENT, drawing_from, stream
 from pyrad.render.integrator import add_to_slots
 
+# A request's progress (pyrad.render.progress): its pixel chunks count for this share, the
+# ambient light computed here for the rest (IBL 200x200: 0.1-0.3 s against 1-4 s).
+PIXEL_SHARE, AMBIENT_SHARE = 1, 9
+
 
 def shares_ambient_cache(params) -> bool:
     return params.ambient_bounces != 0 and params.ambient_accuracy > 0
@@ -56,7 +60,15 @@ class DeferredAmbientSampler:
         return self.farm.submit(x, y)
 
     def collect(self, ticket) -> tuple[np.ndarray, np.ndarray]:
-        answers = self.farm.collect_tasks(ticket)
+        meter = self.ctx.meter
+        # progress: the pixels' own rays are the small part, their ambient light the rest
+        with meter.phase(PIXEL_SHARE + AMBIENT_SHARE) as phase:
+            with meter.phase(1, weight=PIXEL_SHARE):
+                answers = self.farm.collect_tasks(ticket)
+            phase.done = PIXEL_SHARE
+            return self._finish(answers, ticket)
+
+    def _finish(self, answers, ticket) -> tuple[np.ndarray, np.ndarray]:
         rgb = np.concatenate([a[0] for a in answers])
         distance = np.concatenate([a[1] for a in answers])
         offset, requests, rows = 0, [], []
@@ -66,7 +78,8 @@ class DeferredAmbientSampler:
                 rows.append(request[0].rays.slot + offset)  # the chunk's rows -> the request's
             offset += len(chunk_rgb)
         if requests:
-            self._add_ambient(rgb, requests, np.concatenate(rows), ticket.tasks[0][0])
+            with self.ctx.meter.phase(1, weight=AMBIENT_SHARE):
+                self._add_ambient(rgb, requests, np.concatenate(rows), ticket.tasks[0][0])
         return self.pixels.finite(rgb), distance
 
     def __call__(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

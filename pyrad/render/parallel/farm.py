@@ -51,6 +51,7 @@ from pyrad.render.chunks import chunk_bounds
 from pyrad.render.parallel.deferred import shares_ambient_cache
 from pyrad.render.parallel.tasks import PIXELS, ChunkTracer
 from pyrad.render.parent_watch import die_with_parent
+from pyrad.render.progress import NULL_METER
 # Chunks sent to a worker at a time. One: a second one sent while the worker is sending its
 # answer would fill both directions of the pipe and block both processes.
 IN_FLIGHT = 1
@@ -96,6 +97,7 @@ class LocalFarm:
     """The tasks done here, in order, when they are collected."""
 
     workers = 1
+    meter = NULL_METER      # progress (pyrad.render.progress): set by the render that reports
 
     def __init__(self, jobs: ChunkTracer):
         self.jobs = jobs
@@ -114,7 +116,13 @@ class LocalFarm:
         return _Ticket(kind, tasks)
 
     def collect_tasks(self, ticket: _Ticket) -> list[tuple]:
-        return [self.jobs.run(ticket.kind, index, args)[0] for index, args in ticket.tasks]
+        answers = []
+        with self.meter.phase(len(ticket.tasks)) as phase:
+            for index, args in ticket.tasks:
+                answers.append(self.jobs.run(ticket.kind, index, args)[0])
+                phase.done += 1
+                self.meter.tick()
+        return answers
 
     def collect(self, ticket: _Ticket) -> tuple[np.ndarray, np.ndarray]:
         return _join(self.collect_tasks(ticket))
@@ -160,8 +168,13 @@ class ProcessFarm(LocalFarm):
 
     def collect_tasks(self, ticket: _Ticket) -> list[tuple]:
         wanted = ticket.keys
-        while any(key not in self.done for key in wanted):
-            self._receive()
+        with self.meter.phase(len(wanted)) as phase:
+            while True:
+                phase.done = sum(key in self.done for key in wanted)
+                if phase.done == len(wanted):
+                    break
+                self._receive()
+                self.meter.tick()
         return [self.done.pop(key) for key in wanted]
 
     def _send(self) -> None:
@@ -176,10 +189,11 @@ class ProcessFarm(LocalFarm):
             self.busy[connection] += 1
 
     def _receive(self) -> None:
+        """The answers that come before the next progress report is due (perhaps none)."""
         waiting = [c for c, n in self.busy.items() if n]
         if not waiting:
             raise PyradError("internal error: waiting for tasks no worker is doing")
-        for connection in wait(waiting):
+        for connection in wait(waiting, timeout=self.meter.timeout()):
             try:
                 message = connection.recv()
             except EOFError:

@@ -15,6 +15,7 @@ from pyrad.errors import PyradError
 from pyrad.render.ambient.new_records import HEMISPHERES, sample_chunk
 from pyrad.render.chunks import PIXEL_JITTER, PIXEL_SHADING, drawing_from, stream
 from pyrad.render.parallel.deferred import trace_deferred
+from pyrad.render.progress import NULL_METER
 
 PIXELS = "pixels"
 
@@ -22,9 +23,10 @@ PIXELS = "pixels"
 def for_worker_process(ctx):
     """The integrator ``ctx`` as a worker process forked from it uses it: its tracer uses one
     thread, the other workers have the other cores; the -af file is the parent's alone (a
-    worker's hemisphere samples make no records)."""
+    worker's hemisphere samples make no records), and so are progress reports."""
     ctx.tracer.threads = 1
     ctx.params.ambient_file = None
+    ctx.meter = NULL_METER              # the parent reports
     return ctx
 
 
