@@ -17,6 +17,10 @@ def set_warnings_enabled(enabled: bool) -> None:
     _enabled = enabled
 
 
+def warnings_enabled() -> bool:
+    return _enabled
+
+
 def warn(message: str) -> None:
     """Print one warning line on stderr (unless warnings are switched off)."""
     if _enabled:

@@ -28,19 +28,20 @@ from pathlib import Path
 import numpy as np
 
 from pyrad.version import __version__
-from pyrad.diagnostics import set_warnings_enabled, warn
+from pyrad.diagnostics import set_warnings_enabled, warn, warnings_enabled
 from pyrad.errors import PyradError
 from pyrad.image import Header, open_picture
 from pyrad.image.header import PIXSTANDARD, RGBE_FORMAT, Resolution
 from pyrad.image.rgbe import encode_scanlines, float_to_rgbe
 from pyrad.render.options_help import (RENDER_NOT_SUPPORTED, RENDER_OPTIONS_HELP,
                                       VIEW_OPTIONS_HELP)
-from pyrad.render.picture_sampler import PixelTracer, render_rows
+from pyrad.render.picture_sampler import render_rows
 from pyrad.render.progress import (RenderProgress, attach_meter, process_counts,
                                    stderr_is_terminal)
 from pyrad.render.parallel.deferred import DeferredAmbientSampler, defers_ambient
 from pyrad.render.parallel.farm import LocalFarm, start_farm
-from pyrad.render.parallel.tasks import ChunkTracer, for_worker_process
+from pyrad.render.parallel.tasks import (ChunkTracer, PictureRecipe, WorkerStart,
+                                         for_worker_process)
 from pyrad.render.rpict_options import MAXDIV, RpictOptions, parse_rpict_args
 from pyrad.render.srcdraw import source_drawer
 from pyrad.render.view import View, fit_resolution
@@ -207,8 +208,11 @@ class Rpict:
         when a picture gets workers); each worker builds its own Embree scene."""
         from pyrad.render.integrator import RenderContext
         ctx = RenderContext(scene, self.opts.params.copy())
+        fresh = WorkerStart(scene, self.opts.params.copy(),
+                            self.recipe(ctx, view, hres, vres), warnings_enabled())
         farm = start_farm(lambda: self.chunk_tracer(for_worker_process(ctx), view, hres, vres),
-                          ctx.params, hres * vres, prepare=ctx.tracer.load_kernels)
+                          ctx.params, hres * vres, prepare=ctx.tracer.load_kernels,
+                          fresh_start=fresh)
         if farm is not None and defers_ambient(ctx.params):
             ctx.ambient.run_record_chunks_with(farm)    # the records' hemispheres too
         try:
@@ -217,12 +221,13 @@ class Rpict:
             if farm is not None:
                 farm.close()
 
-    def chunk_tracer(self, ctx, view: View, hres: int, vres: int) -> ChunkTracer:
+    def recipe(self, ctx, view: View, hres: int, vres: int) -> PictureRecipe:
         opts = self.opts
-        pixels = PixelTracer(ctx, view.prepared(), hres, vres, opts.pixel_jitter,
-                             want_distance=opts.zfile is not None, warn=warn)
-        return ChunkTracer(ctx, pixels, opts.params.seed,
-                           defer_ambient=defers_ambient(ctx.params))
+        return PictureRecipe(view.copy(), hres, vres, opts.pixel_jitter, opts.zfile is not None,
+                             opts.params.seed, defers_ambient(ctx.params))
+
+    def chunk_tracer(self, ctx, view: View, hres: int, vres: int) -> ChunkTracer:
+        return self.recipe(ctx, view, hres, vres).chunk_tracer(ctx, warn)
 
     def blocks(self, ctx, view: View, hres: int, vres: int, first_row: int = 0,
                farm: LocalFarm | None = None):

@@ -23,9 +23,12 @@ PR_SET_PDEATHSIG = 1
 POLL_SECONDS = 0.5
 
 
-def die_with_parent() -> None:
-    """Call first thing in a forked worker."""
+def die_with_parent(forked: bool = True) -> None:
+    """Call first thing in a worker (``forked``: by fork() from the render's process)."""
     parent = multiprocessing.parent_process()
+    if not forked:
+        _watch_fresh_parent(parent)
+        return
     parent_pid = parent.pid if parent is not None else os.getppid()
     if _parent_death_signal():
         if os.getppid() != parent_pid:      # the parent died before the signal was asked for
@@ -33,6 +36,22 @@ def die_with_parent() -> None:
         return
     threading.Thread(target=_poll_parent, args=(parent_pid,), name="pyrad-parent-watch",
                      daemon=True).start()
+
+
+def _watch_fresh_parent(parent) -> None:
+    """A worker started by forkserver is the server's child, not the render's: the kernel's
+    signal would follow the server (which itself ends when the render does), so a thread
+    also waits for the render process itself (multiprocessing's sentinel of the parent)."""
+    _parent_death_signal()
+    if parent is None:
+        return
+    threading.Thread(target=_wait_for_parent, args=(parent,), name="pyrad-parent-watch",
+                     daemon=True).start()
+
+
+def _wait_for_parent(parent) -> None:
+    parent.join()
+    os._exit(1)
 
 
 def _parent_death_signal() -> bool:

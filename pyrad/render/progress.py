@@ -33,6 +33,11 @@ from typing import Callable, Iterator, TextIO
 BAR_SECONDS = 0.5          # the terminal bar is redrawn this often
 CALLBACK_SECONDS = 1.0     # the API's progress callback, when no t= is given
 BAR_WIDTH = 30
+CLOCK = time.monotonic     # the meters' clock (a test may put a fake one here)
+
+
+def _now() -> float:
+    return CLOCK()
 
 
 class Phase:
@@ -74,7 +79,7 @@ class Meter(NullMeter):
     active = True
 
     def __init__(self, interval: float, on_due: Callable[[], None],
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = _now):
         self.interval = float(interval)
         self.on_due = on_due
         self.clock = clock
@@ -136,7 +141,7 @@ class RenderProgress:
     def __init__(self, rows: int, counts: Callable[[], tuple[int, float, float]], *,
                  interval: float = 0, bar: bool = False, callback=None,
                  callback_interval: float | None = None, stream: TextIO | None = None,
-                 program: str = "rpict", clock: Callable[[], float] = time.monotonic,
+                 program: str = "rpict", clock: Callable[[], float] = _now,
                  wall: Callable[[], float] = time.time, started: float | None = None):
         self.rows, self.counts = rows, counts
         self.interval, self.bar, self.callback = interval, bar, callback

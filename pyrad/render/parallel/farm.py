@@ -20,19 +20,26 @@ such a render's time), the workers sample those hemispheres, and trace the pixel
 their ambient light, which this process adds (pyrad.render.ambient.new_records and
 deferred.py say how that too stays independent of the workers).
 
-When everything stays in this process (``start_farm``):
+How workers start (``start_farm``): forked, when this process has started no thread and
+built no Embree scene (a command: rpict, the first render of a script), so that they share
+the loaded scene without copying it; otherwise (a Jupyter kernel, whose threads are already
+running; a second render in one process; rview's later passes) forking is not safe (Embree's
+TBB and any running thread do not survive fork()), and they are started afresh with
+forkserver (spawn where there is none): the scene and the options are passed to them
+explicitly (tasks.WorkerStart), each builds its integrator as this process built its own,
+and the picture is the same either way.
+
+When everything stays in this process:
   * a shared ambient cache whose records' hemispheres use it too (-ab 2 and more, or -aw);
   * a small picture (fewer than ``MIN_PARALLEL_PIXELS`` pixels, or with ambient bounces
     ``MIN_PARALLEL_AMBIENT_PIXELS``): starting workers costs more;
-  * a process that has already started threads or built an Embree scene (a notebook that has
-    rendered before): Embree's TBB is not safe across fork(), and forking is what lets a
-    worker share the loaded scene without copying it;
   * PYRAD_PROCESSES=1 (the variable sets the number of workers; default: the CPUs this
     process may use, at most MAX_WORKERS).
 """
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import signal
@@ -135,10 +142,15 @@ class LocalFarm:
 
 
 class ProcessFarm(LocalFarm):
-    """The chunks traced by forked worker processes, each with its own Embree scene and
-    integrator built from the scene this process had loaded (shared, not copied)."""
+    """The chunks traced by worker processes, each with its own Embree scene and integrator:
+    forked (``method`` "fork"), built from the scene this process had loaded (shared, not
+    copied), or started afresh ("forkserver", "spawn"), built by ``make_chunk_tracer`` (a
+    picklable tasks.WorkerStart) from the scene and options it carries."""
 
-    def __init__(self, make_chunk_tracer: Callable[[], ChunkTracer], workers: int):
+    def __init__(self, make_chunk_tracer: Callable[[], ChunkTracer], workers: int,
+                 method: str = "fork"):
+        self.method = method
+        self.tasks_done = 0             # tasks the workers answered (a sign they worked)
         self.next_chunk = 0
         self.rays = 0                   # rays the workers traced (for -t reports)
         self.user = self.system = 0.0   # their processor seconds (for -t reports)
@@ -148,17 +160,24 @@ class ProcessFarm(LocalFarm):
         self.processes = []
         sys.stdout.flush()              # a child must not inherit unwritten output
         sys.stderr.flush()
-        context = multiprocessing.get_context("fork")
+        context = _context(method)
+        forked = method == "fork"
+        with _main_module_not_rerun(forked):
+            self._start(context, workers, make_chunk_tracer, forked)
+        self.workers = workers
+
+    def _start(self, context, workers: int, make_chunk_tracer, forked: bool) -> None:
         for _ in range(workers):
             ours, theirs = context.Pipe()
-            others = list(self.busy)
+            # a forked worker inherits the parent's ends of earlier workers' pipes; a worker
+            # started afresh has only what it is given
+            others = list(self.busy) if forked else []
             process = context.Process(target=_worker_main, name="pyrad-worker", daemon=True,
-                                      args=(theirs, others, make_chunk_tracer))
+                                      args=(theirs, others, make_chunk_tracer, forked))
             process.start()
             theirs.close()
             self.busy[ours] = 0
             self.processes.append(process)
-        self.workers = workers
 
     def submit_tasks(self, kind: str, tasks: list[tuple[int, object]]) -> _Ticket:
         ticket = _Ticket(kind, tasks)
@@ -202,6 +221,7 @@ class ProcessFarm(LocalFarm):
                 _raise_worker_error(*message[1:])
             _, key, answer, rays, user, system = message
             self.done[key] = answer
+            self.tasks_done += 1
             self.rays += rays
             self.user += user
             self.system += system
@@ -254,10 +274,10 @@ def _raise_worker_error(error, text: str):
     raise PyradError(f"a pyrad worker process failed:\n{text}")
 
 
-def _worker_main(connection, others, make_chunk_tracer) -> None:
+def _worker_main(connection, others, make_chunk_tracer, forked: bool = True) -> None:
     """A worker: build the integrator, then do the tasks it is sent until told to stop
     (None) or until this process's parent is gone (end of file, or killed with it)."""
-    die_with_parent()
+    die_with_parent(forked)
     for other in others:               # the parent's ends of earlier workers' pipes
         other.close()
     # Ctrl-C reaches the whole process group: the parent decides what stops; a TERM or
@@ -295,6 +315,54 @@ def _send_error(connection, exc: BaseException) -> None:
 
 
 # ---------------------------------------------------------------------------------------------
+# Workers started afresh: forkserver where there is one (a server process started once, from
+# which each worker is forked with pyrad already imported), else spawn.
+FRESH_METHOD = ("forkserver" if "forkserver" in multiprocessing.get_all_start_methods()
+                else "spawn")
+# A worker started afresh builds its integrator and Embree scene itself (about 2 s on a loaded
+# 2-core machine; a forked one shares the parent's): only larger pictures pay for that.
+FRESH_START_FACTOR = 4
+# what the server imports once for all its workers: the renderer and its numba kernels
+PRELOAD = ["pyrad.render.parallel.tasks", "pyrad.render.integrator", "pyrad.render.trace_kernels",
+           "pyrad.render.ambient.sampling_kernels", "pyrad.render.ambient.cache_kernels",
+           "pyrad.geometry.quadric_numba", "pyrad.patterns.picture_kernels"]
+# The farm of the latest render that had workers: (method, workers, tasks they answered),
+# for whoever wants to know that a render used them (tests, benchmarks).
+last_farm: dict[str, object] = {}
+
+
+@contextlib.contextmanager
+def _main_module_not_rerun(forked: bool):
+    """While workers start afresh: multiprocessing would have each one run the parent's main
+    script again (spawn's "safe importing of main module"), so a script that renders twice
+    without an ``if __name__ == "__main__":`` guard would render again in every worker, and
+    fail. A worker needs nothing from the main script (WorkerStart is pyrad's own), so the
+    main script is left out of what the workers are told to prepare."""
+    if forked:
+        yield
+        return
+    from multiprocessing import spawn
+    original = spawn.get_preparation_data
+
+    def without_main(name):
+        data = original(name)
+        data.pop("init_main_from_path", None)
+        data.pop("init_main_from_name", None)
+        return data
+    spawn.get_preparation_data = without_main
+    try:
+        yield
+    finally:
+        spawn.get_preparation_data = original
+
+
+def _context(method: str):
+    context = multiprocessing.get_context(method)
+    if method == "forkserver":
+        context.set_forkserver_preload(PRELOAD)     # workers start with pyrad imported
+    return context
+
+
 def fork_is_safe() -> bool:
     """No thread started and no Embree scene built in this process yet."""
     from pyrad.render import trace
@@ -302,18 +370,30 @@ def fork_is_safe() -> bool:
 
 
 def start_farm(make_chunk_tracer: Callable[[], ChunkTracer], params, pixels: int,
-               prepare: Callable[[], None] = lambda: None) -> LocalFarm | None:
+               prepare: Callable[[], None] = lambda: None,
+               fresh_start: Callable[[], ChunkTracer] | None = None) -> LocalFarm | None:
     """Worker processes for a picture of ``pixels`` pixels, or None when it is rendered in
-    this process (see the module text for when). ``prepare()`` runs before the fork when
-    there will be workers (loading what they would each load otherwise)."""
+    this process (see the module text for when). Forked from this process when that is safe
+    (``prepare()`` runs first, loading what they would each load otherwise), else started
+    afresh with ``fresh_start`` (a picklable tasks.WorkerStart), which builds each worker's
+    integrator itself."""
     workers = worker_count()
     shared = shares_ambient_cache(params)
     smallest = (MIN_PARALLEL_AMBIENT_PIXELS if params.ambient_bounces > 0
                 else MIN_PARALLEL_PIXELS)
-    if (workers < 2 or pixels < smallest or not fork_is_safe()
+    if (workers < 2 or pixels < smallest
             or (shared and not hemispheres_leave_cache_alone(params))):
         return None
-    prepare()
-    if not fork_is_safe():
+    if fork_is_safe():
+        prepare()
+        if fork_is_safe():
+            return _started(ProcessFarm(make_chunk_tracer, workers))
+    if fresh_start is None or pixels < FRESH_START_FACTOR * smallest:
         return None
-    return ProcessFarm(make_chunk_tracer, workers)
+    return _started(ProcessFarm(fresh_start, workers, FRESH_METHOD))
+
+
+def _started(farm: ProcessFarm) -> ProcessFarm:
+    last_farm.clear()
+    last_farm.update(method=farm.method, workers=farm.workers, farm=farm)
+    return farm

@@ -9,6 +9,8 @@ answer to the same task are the same numbers.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from pyrad.errors import PyradError
@@ -28,6 +30,46 @@ def for_worker_process(ctx):
     ctx.params.ambient_file = None
     ctx.meter = NULL_METER              # the parent reports
     return ctx
+
+
+@dataclass
+class PictureRecipe:
+    """What makes a picture's ChunkTracer from an integrator: the view, the size and the
+    options the pixels are traced with (rpict's, or the API's)."""
+
+    view: object                # a pyrad.render.view.View
+    hres: int
+    vres: int
+    jitter: float
+    want_distance: bool
+    seed: int
+    defer_ambient: bool
+
+    def chunk_tracer(self, ctx, warn=None) -> "ChunkTracer":
+        from pyrad.render.picture_sampler import PixelTracer
+        pixels = PixelTracer(ctx, self.view.prepared(), self.hres, self.vres, self.jitter,
+                             want_distance=self.want_distance, warn=warn)
+        return ChunkTracer(ctx, pixels, self.seed, defer_ambient=self.defer_ambient)
+
+
+@dataclass
+class WorkerStart:
+    """Everything a worker started afresh (not forked: forkserver or spawn) needs, passed to
+    it explicitly and pickled: the scene, the render options and the picture. Called in the
+    worker, it builds the integrator as the parent built its own (RenderContext, then
+    for_worker_process) and the picture's ChunkTracer: the same numbers as a forked worker's."""
+
+    scene: object               # a pyrad.scene.compiled.Scene
+    params: object              # a pyrad.render.params.RenderParams, as the parent's was given
+    recipe: PictureRecipe
+    warnings: bool = True
+
+    def __call__(self) -> "ChunkTracer":
+        from pyrad.diagnostics import set_warnings_enabled, warn
+        from pyrad.render.integrator import RenderContext
+        set_warnings_enabled(self.warnings)
+        ctx = for_worker_process(RenderContext(self.scene, self.params.copy()))
+        return self.recipe.chunk_tracer(ctx, warn)
 
 
 class ChunkTracer:
