@@ -6,24 +6,35 @@ from pyrad.version import __version__
 
 
 def read_picture(path):
-    """Read a Radiance picture (or OpenEXR): returns (float32 array HxWx3, Header)."""
-    from pyrad.image import read_picture as _read
-
-    return _read(path)
-
-
-def write_picture(path, rgb, header=None):
-    """Write a float HxWx3 array as a Radiance picture (RGBE), or OpenEXR for '.exr' names."""
-    from pyrad.image import write_picture as _write
-
-    return _write(path, rgb, header)
-
-
-def load_scene(paths, *, allow_commands=False):
-    """Read and compile Radiance scene files (``pyrad oconv``): see pyrad.api.load_scene."""
+    """Read a Radiance picture (or OpenEXR): a Picture (float32 array HxWx3, Header)."""
     from pyrad import api
 
-    return api.load_scene(paths, allow_commands=allow_commands)
+    return api.read_picture(path)
+
+
+def write_picture(path, rgb, header=None, *, exposure=None, gamma=None):
+    """Write a picture by its name's ending: .hdr/.pic RGBE, .exr OpenEXR, .png/.tif(f)
+    8-bit exposed by ``exposure`` ("auto", "+N" f-stops, a multiplier): see
+    pyrad.api.write_picture."""
+    from pyrad import api
+
+    return api.write_picture(path, rgb, header, exposure=exposure, gamma=gamma)
+
+
+def expose(rgb, exposure="auto", gamma=None):
+    """Display values in [0, 1] of a picture, exposed ("auto" as ximage -e auto, "+N"
+    f-stops, a multiplier) and sRGB-encoded: see pyrad.api.expose."""
+    from pyrad import api
+
+    return api.expose(rgb, exposure, gamma)
+
+
+def load_scene(paths=None, *, text=None, name="<text>", allow_commands=False):
+    """Read and compile Radiance scene files or scene text (``pyrad oconv``): see
+    pyrad.api.load_scene."""
+    from pyrad import api
+
+    return api.load_scene(paths, text=text, name=name, allow_commands=allow_commands)
 
 
 def filter_picture(picture, header=None, *, passes=2, **options):
@@ -74,8 +85,13 @@ def __getattr__(name):
         from pyrad.render.view import View
 
         return View
+    if name in ("Picture", "ProgressReport"):
+        from pyrad import api
+
+        return getattr(api, name)
     raise AttributeError(f"module 'pyrad' has no attribute {name!r}")
 
 
-__all__ = ["read_picture", "write_picture", "load_scene", "render", "filter_picture", "View",
-           "falsecolor", "compare_pictures", "__version__"]
+__all__ = ["read_picture", "write_picture", "expose", "load_scene", "render", "filter_picture",
+           "View", "Picture", "ProgressReport", "falsecolor", "compare_pictures",
+           "__version__"]

@@ -17,19 +17,24 @@ the command itself refuses, with the same message.
 
 Pictures are float32 arrays (rows, columns, 3), row 0 the top of the picture, RGB radiance in
 Radiance's units; ``header`` is a pyrad.image.Header with the lines the command would write.
+render() and filter_picture() return a ``Picture``: the pair (rgb, header), unpacked as
+before, which numpy takes as the rgb array and a notebook shows (``_repr_png_``, exposed as
+ximage -e auto exposes).
 """
 
 from __future__ import annotations
 
 import os
 import shlex
-from collections.abc import Iterable, Sequence
-from typing import Union
+import sys
+from collections.abc import Callable, Iterable, Sequence
+from typing import NamedTuple, Union
 
 import numpy as np
 
 from pyrad.errors import PyradError, UsageError
 from pyrad.image.header import Header
+from pyrad.render.progress import ProgressReport
 from pyrad.render.view import View
 from pyrad.scene.compiled import Scene
 
@@ -41,29 +46,74 @@ _FILE_OPTIONS = {"o": "-o (output file)", "z": "-z (distance file)", "r": "-r (r
                  "ro": "-ro (recover in place)", "e": "-e (error file)"}
 
 
+ProgressCallback = Callable[[ProgressReport], object]
+# Picture files by their name's ending: what write_picture() writes.
+HDR_ENDINGS = (".hdr", ".pic", ".rgbe")
+EXR_ENDINGS = (".exr",)
+LDR_ENDINGS = {".png": "png", ".tif": "tiff", ".tiff": "tiff"}
+
+
+class Picture(NamedTuple):
+    """A rendered or filtered picture: ``rgb`` (float32, rows x columns x 3, top row first)
+    and its ``header``. It unpacks as before (``rgb, header = pyrad.render(...)``), numpy
+    takes it as ``rgb`` (``np.asarray(picture)``), and a notebook shows it exposed as
+    ``ximage -e auto`` would (``_repr_png_``)."""
+
+    rgb: np.ndarray
+    header: Header
+
+    def __array__(self, dtype=None, copy=None):
+        return np.asarray(self.rgb, dtype=dtype)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.rgb.shape
+
+    def _repr_png_(self) -> bytes:
+        from pyrad.image.exposure import auto_exposure
+        from pyrad.image.ldr import ldr_bytes
+        return ldr_bytes(self.rgb, "png", auto_exposure(self.rgb))
+
+    def write(self, path: PathLike, *, exposure=None, gamma: float | None = None) -> None:
+        """write_picture(path, rgb, header, exposure=..., gamma=...)."""
+        write_picture(path, self.rgb, self.header, exposure=exposure, gamma=gamma)
+
+
 # ---------------------------------------------------------------------------------------------
-def load_scene(paths: PathLike | Iterable[PathLike], *, allow_commands: bool = False) -> Scene:
+def load_scene(paths: PathLike | Iterable[PathLike] | None = None, *, text: str | None = None,
+               name: str = "<text>", allow_commands: bool = False) -> Scene:
     """Read Radiance scene files (.rad) and compile them, as ``pyrad oconv FILES`` does.
 
     ``paths`` is one path or a list of them, read in order; a single compiled scene (the output
-    of ``pyrad oconv``) is loaded as it is. Files the scene names (.cal files, pictures) are
-    looked up as oconv looks them up: current directory, beside the scene file, RAYPATH.
-    ``allow_commands`` lets inline ``!commands`` that are not pyrad generators run as programs
-    (oconv's --allow-commands). Errors raise pyrad.errors.SceneError with file and line.
+    of ``pyrad oconv``) is loaded as it is. ``text`` is scene text read after them (or alone),
+    its errors naming ``name`` and the line (``<text>:4: plastic needs 5 real arguments``).
+    Files the scene names (.cal files, pictures) are looked up as oconv looks them up: current
+    directory, beside the scene file, RAYPATH. ``allow_commands`` lets inline ``!commands``
+    that are not pyrad generators run as programs (oconv's --allow-commands). Errors raise
+    pyrad.errors.SceneError with file and line.
     """
     from pyrad.render.plugins import refuse_unrendered
     from pyrad.scene.compile import compile_scene
     from pyrad.scene.compiled import is_compiled_scene, load
-    from pyrad.scene.reader import read_scene_files
+    from pyrad.scene.reader import read_scene_files, read_scene_text
 
-    names = [os.fspath(paths)] if isinstance(paths, (str, os.PathLike)) else \
-        [os.fspath(p) for p in paths]
-    if not names:
-        raise UsageError("load_scene() needs at least one scene file")
-    if len(names) == 1 and is_compiled_scene(names[0]):
+    if paths is None:
+        names = []
+    elif isinstance(paths, (str, os.PathLike)):
+        names = [os.fspath(paths)]
+    else:
+        names = [os.fspath(p) for p in paths]
+    if text is not None and not isinstance(text, str):
+        raise UsageError(f"load_scene(text=...) needs a string, got {type(text).__name__}")
+    if not names and text is None:
+        raise UsageError("load_scene() needs at least one scene file, or text=")
+    if len(names) == 1 and text is None and is_compiled_scene(names[0]):
         return load(names[0])
-    primitives = read_scene_files(names, allow_commands=allow_commands)
-    scene = compile_scene(primitives, info={"command": "oconv " + " ".join(names)})
+    primitives = read_scene_files(names, allow_commands=allow_commands) if names else []
+    if text is not None:
+        primitives += read_scene_text(text, name, allow_commands=allow_commands)
+    command = "oconv " + " ".join(names + ([name] if text is not None else []))
+    scene = compile_scene(primitives, info={"command": command})
     refuse_unrendered(scene)
     return scene
 
@@ -78,7 +128,7 @@ def option_words(options: dict[str, object], prefix: str = "-") -> list[str]:
         name = prefix + key.rstrip("_")
         if value is None:
             continue
-        if isinstance(value, bool):
+        if isinstance(value, (bool, np.bool_)):
             words.append(name + ("+" if value else "-"))
         elif key == "vt":
             words.append(name + str(value))
@@ -113,32 +163,61 @@ def _view_words(view: ViewSpec) -> list[str]:
     return words
 
 
-def render(scene: Scene | PathLike | Iterable[PathLike], view: ViewSpec = None,
-           **options: object) -> tuple[np.ndarray, Header]:
-    """Render a picture of ``scene`` as ``pyrad rpict`` would; returns (rgb, header).
+def _checked_words(options: dict[str, object], parse: Callable[[list[str]], object],
+                   caller: str) -> list[str]:
+    """The options' words, each keyword checked alone by the command's parser first, so an
+    unknown or malformed one is refused by its keyword (``render(): ab=True: unknown option
+    '-ab+'``)."""
+    words: list[str] = []
+    for key, value in options.items():
+        try:
+            these = option_words({key: value})
+            parse(list(these))
+        except UsageError as exc:
+            raise UsageError(f"{caller}: {key}={value!r}: {exc}") from None
+        words += these
+    return words
+
+
+def render(scene: Scene | PathLike | Iterable[PathLike], view: ViewSpec = None, *,
+           progress: ProgressCallback | bool | None = None, **options: object) -> Picture:
+    """Render a picture of ``scene`` as ``pyrad rpict`` would; returns Picture(rgb, header).
 
     ``scene``: a compiled Scene (from load_scene) or what load_scene accepts.
     ``view``: rpict's view options as one string (``"-vf camera.vp -vh 40"``), a view file
     name, or a pyrad View; keyword view options (``vp=..., vt="a"``) are applied after it.
     ``options``: rpict's options without the dash, rpict's defaults (``x=512, y=512``, -ps 4,
-    -ab 0, ...); e.g. ``x=400, y=400, ab=1, ar=5000, aa=0.08, as_=64, ps=1``.
+    -ab 0, ...); e.g. ``x=400, y=400, ab=1, ar=5000, aa=0.08, as_=64, ps=1``. ``t=N`` writes
+    rpict's -t reports to stderr every N seconds. An option rpict does not have, or a value it
+    does not take, is refused with a UsageError naming the keyword.
+    ``progress``: a function called with a pyrad.ProgressReport (fraction 0 to 1, rays,
+    seconds, scanlines) every second (every ``t`` seconds when given) while the picture is
+    made, from inside its long phases, and once at the end; an exception it raises stops the
+    render. ``progress=True``: a progress bar on stderr.
 
     ``rgb`` is float32 (height, width, 3), top row first (float values, not RGBE-rounded);
     the size follows rpict's rules (the view's aspect fits within x by y). ``header`` has the
     lines rpict writes (its options, VIEW=, FORMAT ...).
     """
+    from pyrad.render.rpict_options import parse_rpict_args
+
     refused = [_FILE_OPTIONS[k] for k in options if k in _FILE_OPTIONS]
     if refused:
         raise UsageError("render() returns the picture: " + ", ".join(refused)
                          + " is for the command line (pyrad rpict)")
+    if not (progress is None or isinstance(progress, bool) or callable(progress)):
+        raise UsageError(f"render(): progress={progress!r}: expected a function, True or None")
+    words = _checked_words(options, parse_rpict_args, "render()")
     compiled = scene if isinstance(scene, Scene) else load_scene(scene)
-    return render_words(compiled, _view_words(view) + option_words(options))
+    return render_words(compiled, _view_words(view) + words, progress=progress)
 
 
-def render_words(scene: Scene, words: list[str]) -> tuple[np.ndarray, Header]:
+def render_words(scene: Scene, words: list[str],
+                 progress: ProgressCallback | bool | None = None) -> Picture:
     """render() for rpict's option words as typed (``['-vf', 'camera.vp', '-x', '400']``),
     no scene word; used by render() and by pyrad rview."""
     from pyrad.commands.rpict import Rpict
+    from pyrad.render.progress import RenderProgress, attach_meter, process_counts
     from pyrad.render.rpict_options import parse_rpict_args
 
     opts = parse_rpict_args(list(words))
@@ -154,17 +233,31 @@ def render_words(scene: Scene, words: list[str]) -> tuple[np.ndarray, Header]:
     picture_view, hres, vres, pixel_aspect = rpict.picture_geometry()
     header = rpict.header(scene, picture_view, pixel_aspect)
     if hres <= 0 or vres <= 0:
-        return np.zeros((max(vres, 0), max(hres, 0), 3), np.float32), header
+        return Picture(np.zeros((max(vres, 0), max(hres, 0), 3), np.float32), header)
     with rpict.integrators(scene, picture_view, hres, vres) as (ctx, farm):
-        blocks = [block.rgb for block in rpict.blocks(ctx, picture_view, hres, vres, 0, farm)]
+        reporter = RenderProgress(vres, process_counts(ctx, farm),
+                                  interval=opts.report_interval, bar=progress is True,
+                                  callback=progress if callable(progress) else None,
+                                  stream=sys.stderr, program="render")
+        attach_meter(reporter.meter, ctx, farm)
+        blocks = []
+        try:
+            reporter.start(0)
+            for block in rpict.blocks(ctx, picture_view, hres, vres, 0, farm):
+                blocks.append(block.rgb)
+                reporter.update(block.rows_done)
+            reporter.finish()
+        finally:
+            reporter.stop()
     rgb = np.concatenate(blocks).astype(np.float32)
-    return rgb, header
+    return Picture(rgb, header)
 
 
 # ---------------------------------------------------------------------------------------------
 def filter_picture(picture: np.ndarray | PathLike, header: Header | None = None, *,
-                   passes: int = 2, **options: object) -> tuple[np.ndarray, Header]:
-    """Filter, resize and expose a picture as ``pyrad pfilt`` would; returns (rgb, header).
+                   passes: int = 2, **options: object) -> Picture:
+    """Filter, resize and expose a picture as ``pyrad pfilt`` would; returns
+    Picture(rgb, header).
 
     ``picture``: a float array (height, width, 3), top row first, or a picture file name (then
     ``header`` is read from it). ``passes``: 1 is pfilt's -1 (the exposure is exactly ``e``),
@@ -182,13 +275,28 @@ def filter_picture(picture: np.ndarray | PathLike, header: Header | None = None,
         raise UsageError(f"passes={passes!r}: pfilt makes 1 or 2 passes")
     if isinstance(picture, (str, os.PathLike)):
         picture, header = read_picture(picture)
+    elif isinstance(picture, Picture):
+        picture, header = picture.rgb, header if header is not None else picture.header
     pixels = np.asarray(picture, dtype=np.float32)
     if pixels.ndim != 3 or pixels.shape[2] != 3:
         raise PyradError(f"filter_picture() needs a (height, width, 3) array, got shape "
                          f"{pixels.shape}")
     header = header.copy() if header is not None else Header()
-    words = option_words({k: v for k, v in options.items() if not isinstance(v, bool)})
-    switches = [f"-{k.rstrip('_')}" for k, v in options.items() if v is True]
+
+    def parse_alone(words):
+        return parse_args([f"-{passes}", *words])
+    values = {k: v for k, v in options.items() if not isinstance(v, bool)}
+    words = _checked_words(values, parse_alone, "filter_picture()")
+    switches = []
+    for key, value in options.items():
+        if isinstance(value, bool):
+            switch = f"-{key.rstrip('_')}"
+            try:
+                parse_alone([switch])
+            except UsageError as exc:
+                raise UsageError(f"filter_picture(): {key}={value!r}: {exc}") from None
+            if value:
+                switches.append(switch)
     settings, command, _ = parse_args([f"-{passes}", *switches, *words])
     info = PictureInfo(xres=pixels.shape[1], yres=pixels.shape[0], ymajor=True,
                        pixaspect=header.pixaspect, exposure=header.exposure,
@@ -200,7 +308,7 @@ def filter_picture(picture: np.ndarray | PathLike, header: Header | None = None,
     header.add_command(command)
     for line in result.header_lines:
         header.add_line(line)
-    return result.pixels.astype(np.float32), header
+    return Picture(result.pixels.astype(np.float32), header)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -209,6 +317,8 @@ def _picture_and_header(picture, header):
 
     if isinstance(picture, (str, os.PathLike)):
         return read_picture(picture)
+    if isinstance(picture, Picture):
+        return picture.rgb, header if header is not None else picture.header
     pixels = np.asarray(picture, dtype=np.float32)
     if pixels.ndim != 3 or pixels.shape[2] != 3:
         raise PyradError(f"a picture is a (height, width, 3) array, got shape {pixels.shape}")
@@ -266,5 +376,72 @@ def compare_pictures(reference: np.ndarray | PathLike, test: np.ndarray | PathLi
     return compare_arrays(ref, tst, rel_min)
 
 
+# ---------------------------------------------------------------------------------------------
+def read_picture(path) -> Picture:
+    """A Radiance picture (RGBE/XYZE) or OpenEXR file: Picture(rgb float32, header)."""
+    from pyrad.image import read_picture as read
+
+    return Picture(*read(path))
+
+
+def write_picture(path, rgb, header: Header | None = None, *, exposure=None,
+                  gamma: float | None = None) -> None:
+    """Write a picture in the format its name ends with: .hdr .pic .rgbe as Radiance RGBE,
+    .exr as OpenEXR (float radiance, as they are), .png .tif .tiff as 8-bit sRGB exposed by
+    ``exposure`` as ra_png/ra_tiff's -e: "auto" (the mean brightness to 0.5, ximage -e auto),
+    "+N"/"-N" f-stops, or a multiplier (default 1); ``gamma`` a power instead of sRGB.
+    Another ending is refused by name. ``rgb`` may be a Picture (its header is written). A
+    stream or "-" gets RGBE."""
+    from pyrad.image import write_bytes, write_picture as write_hdr
+    from pyrad.image.exposure import exposure_factor
+    from pyrad.image.ldr import ldr_bytes
+
+    if isinstance(rgb, Picture):
+        rgb, header = rgb.rgb, header if header is not None else rgb.header
+    pixels = np.asarray(rgb, dtype=np.float32)
+    if pixels.ndim != 3 or pixels.shape[2] != 3:
+        raise PyradError(f"write_picture() needs a (height, width, 3) array, got shape "
+                         f"{pixels.shape}")
+    if not isinstance(path, (str, os.PathLike)) or os.fspath(path) == "-":
+        _refuse_exposure(exposure, gamma, "a stream (RGBE)")
+        return write_hdr(path, pixels, header)
+    ending = os.path.splitext(os.fspath(path))[1].lower()
+    if ending in LDR_ENDINGS:
+        factor = exposure_factor(exposure, pixels, "write_picture(): exposure")
+        write_bytes(os.fspath(path), ldr_bytes(pixels, LDR_ENDINGS[ending], factor, gamma))
+        return None
+    if ending in HDR_ENDINGS or ending in EXR_ENDINGS:
+        _refuse_exposure(exposure, gamma, ending)
+        return write_hdr(path, pixels, header)
+    known = " ".join(HDR_ENDINGS + EXR_ENDINGS + tuple(LDR_ENDINGS))
+    raise UsageError(f"write_picture(): cannot tell the format of '{os.fspath(path)}' from "
+                     f"its ending '{ending or '(none)'}' (known: {known})")
+
+
+def _refuse_exposure(exposure, gamma, what: str) -> None:
+    if exposure is not None or gamma is not None:
+        raise UsageError(f"write_picture(): exposure= and gamma= are for 8-bit pictures (.png, "
+                         f".tif); {what} keeps the radiance values (filter_picture(e=...) "
+                         "exposes them)")
+
+
+def expose(rgb, exposure="auto", gamma: float | None = None) -> np.ndarray:
+    """Display values of a picture: float32 in [0, 1] (rows, columns, 3), exposed and encoded
+    as write_picture writes a PNG (sRGB, or ``gamma``), for matplotlib's imshow and the
+    like. ``exposure``: "auto" (ximage -e auto: the mean brightness to 0.5), "+N"/"-N"
+    f-stops, or a multiplier."""
+    from pyrad.image.exposure import exposure_factor
+    from pyrad.image.ldr import display_values
+
+    pixels = np.asarray(rgb.rgb if isinstance(rgb, Picture) else rgb, dtype=np.float64)
+    if pixels.ndim != 3 or pixels.shape[-1] != 3:
+        raise PyradError(f"expose() needs a (height, width, 3) array, got shape {pixels.shape}")
+    if gamma is not None and not gamma > 0:
+        raise UsageError(f"expose(): gamma={gamma!r}: expected a positive number")
+    factor = exposure_factor(exposure, pixels, "expose(): exposure")
+    return display_values(pixels, factor, gamma).astype(np.float32)
+
+
 __all__ = ["load_scene", "render", "filter_picture", "falsecolor", "compare_pictures",
-           "option_words", "View"]
+           "option_words", "View", "Picture", "ProgressReport", "read_picture",
+           "write_picture", "expose"]

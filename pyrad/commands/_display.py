@@ -18,14 +18,7 @@ from pyrad.diagnostics import warn
 from pyrad.errors import UsageError
 from pyrad.image import write_bytes
 from pyrad.image.ldr import ldr_bytes
-from pyrad.image.pfilt import AVERAGE_LEVEL, brightness
-
-
-def auto_exposure(rgb: np.ndarray) -> float:
-    """The multiplier that brings the mean brightness to 0.5 (pfilt's two-pass exposure)."""
-    finite = rgb[np.isfinite(rgb).all(axis=-1)]
-    mean = float(brightness(finite.reshape(-1, 3), False).mean()) if finite.size else 0.0
-    return AVERAGE_LEVEL / mean if mean > 1e-20 else 1.0
+from pyrad.image.exposure import auto_exposure  # noqa: F401  (rview's and ximage's -e auto)
 
 
 def parse_stops(text: str, option: str) -> float:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pyrad.errors import UsageError
 from pyrad.image import Header, read_picture_stream, write_bytes, picture_bytes
+from pyrad.image.exposure import AUTO, exposure_factor
 from pyrad.image.header import exposure_multiplier
 from pyrad.image.ldr import ldr_bytes, read_ldr
 from pyrad.options import expand_option_files, parse_float
@@ -26,7 +27,8 @@ def run(kind: str, argv: list[str]) -> int:
         if word == "-e":
             if i + 1 >= len(args):
                 raise UsageError("option -e needs a value")
-            exposure = exposure_multiplier(args[i + 1], "-e")
+            exposure = (AUTO if args[i + 1].strip().lower() == AUTO
+                        else exposure_multiplier(args[i + 1], "-e"))
             i += 2
         elif word == "-g":
             if i + 1 >= len(args):
@@ -49,6 +51,9 @@ def run(kind: str, argv: list[str]) -> int:
     source = files[0] if files else None
     target = files[1] if len(files) > 1 else None
     if reverse:
+        if exposure == AUTO:
+            raise UsageError("option -e auto measures the picture it exposes: give -r an "
+                             "exposure (+N/-N f-stops or a multiplier)")
         rgb = read_ldr(read_input_bytes(source), source or "<stdin>", exposure, gamma)
         header = Header()
         header.add_command([f"ra_{kind}", *args[:i], *files])
@@ -56,5 +61,6 @@ def run(kind: str, argv: list[str]) -> int:
         return 0
     stream = open_input(source)
     rgb, _ = read_picture_stream(stream, source or "<stdin>")
-    write_bytes(target, ldr_bytes(rgb, kind, exposure, gamma, bits))
+    write_bytes(target, ldr_bytes(rgb, kind, exposure_factor(exposure, rgb, "-e"), gamma,
+                                  bits))
     return 0

@@ -24,14 +24,19 @@ def srgb_decode(encoded: np.ndarray) -> np.ndarray:
     return np.where(c <= 0.04045, c / 12.92, np.power((c + 0.055) / 1.055, 2.4))
 
 
-def encode(rgb: np.ndarray, exposure: float, gamma: float | None, bits: int) -> np.ndarray:
-    """Linear float (H, W, 3) -> uint8/uint16 display values."""
+def display_values(rgb: np.ndarray, exposure: float, gamma: float | None) -> np.ndarray:
+    """Linear float (H, W, 3) -> display values in [0, 1] (float64): times the exposure,
+    then the sRGB curve or the power 1/gamma, clipped."""
     linear = np.asarray(rgb, dtype=np.float64) * exposure
     linear = np.nan_to_num(linear, nan=0.0, posinf=1.0, neginf=0.0)
     if gamma is None:
-        coded = srgb_encode(linear)
-    else:
-        coded = np.power(np.clip(linear, 0.0, 1.0), 1.0 / gamma)
+        return srgb_encode(linear)
+    return np.power(np.clip(linear, 0.0, 1.0), 1.0 / gamma)
+
+
+def encode(rgb: np.ndarray, exposure: float, gamma: float | None, bits: int) -> np.ndarray:
+    """Linear float (H, W, 3) -> uint8/uint16 display values."""
+    coded = display_values(rgb, exposure, gamma)
     top = (1 << bits) - 1
     dtype = np.uint8 if bits == 8 else np.uint16
     return np.round(coded * top).astype(dtype)

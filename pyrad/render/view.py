@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -39,21 +39,75 @@ def _vec(values) -> np.ndarray:
     return np.array(values, dtype=np.float64)
 
 
-@dataclass
-class View:
-    """Radiance's view parameters; the defaults are Radiance's standard view."""
+def _vector(value, name: str) -> np.ndarray:
+    """Three numbers (a tuple, a list, an array) as a float array, or a UsageError naming
+    the keyword."""
+    try:
+        vector = np.array(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        vector = None
+    if vector is None or vector.shape != (3,) or not np.isfinite(vector).all():
+        raise UsageError(f"View(): {name} needs 3 numbers, got {value!r}")
+    return vector
 
-    type: str = "v"
-    vp: np.ndarray = field(default_factory=lambda: _vec((0.0, 0.0, 0.0)))
-    vdir: np.ndarray = field(default_factory=lambda: _vec((0.0, 1.0, 0.0)))
-    vup: np.ndarray = field(default_factory=lambda: _vec((0.0, 0.0, 1.0)))
-    vdist: float = 1.0
-    horiz: float = 45.0
-    vert: float = 45.0
-    vfore: float = 0.0
-    vaft: float = 0.0
-    hoff: float = 0.0
-    voff: float = 0.0
+
+def _number(value, name: str) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise UsageError(f"View(): {name} needs a number, got {value!r}") from None
+    if not math.isfinite(number):
+        raise UsageError(f"View(): {name} needs a finite number, got {value!r}")
+    return number
+
+
+# View(...)'s keywords may also be spelled as Radiance's options: View(vp=..., vd=..., vh=60).
+VIEW_OPTION_NAMES = {"vt": "type", "vp": "vp", "vd": "vdir", "vu": "vup", "vh": "horiz",
+                     "vv": "vert", "vo": "vfore", "va": "vaft", "vs": "hoff", "vl": "voff"}
+_VECTORS = ("vp", "vdir", "vup")
+
+
+@dataclass(init=False)
+class View:
+    """Radiance's view parameters; the defaults are Radiance's standard view.
+
+    Vectors are anything of three numbers (tuples, lists, arrays), kept as float arrays;
+    keywords are the field names or Radiance's option names (``View(vt="a", vp=(8, 2.5,
+    -1.5), vd=(-8, -2.5, 1.5), vh=180, vv=180)``)."""
+
+    type: str
+    vp: np.ndarray
+    vdir: np.ndarray
+    vup: np.ndarray
+    vdist: float
+    horiz: float
+    vert: float
+    vfore: float
+    vaft: float
+    hoff: float
+    voff: float
+
+    def __init__(self, type: str = "v", vp=(0.0, 0.0, 0.0), vdir=(0.0, 1.0, 0.0),
+                 vup=(0.0, 0.0, 1.0), vdist: float = 1.0, horiz: float = 45.0,
+                 vert: float = 45.0, vfore: float = 0.0, vaft: float = 0.0, hoff: float = 0.0,
+                 voff: float = 0.0, **options):
+        values = dict(type=type, vp=vp, vdir=vdir, vup=vup, vdist=vdist, horiz=horiz,
+                      vert=vert, vfore=vfore, vaft=vaft, hoff=hoff, voff=voff)
+        for name, value in options.items():
+            if name not in VIEW_OPTION_NAMES:
+                raise UsageError(f"View(): unknown keyword '{name}' (view options: "
+                                 f"{', '.join(VIEW_OPTION_NAMES)}, or the field names)")
+            values[VIEW_OPTION_NAMES[name]] = value
+        if values["type"] not in VIEW_TYPES:
+            raise UsageError(f"View(): unknown view type {values['type']!r} (one of "
+                             f"{', '.join(VIEW_TYPES)})")
+        for name, value in values.items():
+            setattr(self, name, value if name in _VECTORS or name == "type"
+                    else _number(value, name))
+
+    def __setattr__(self, name: str, value) -> None:
+        """A vector set later (``view.vp = (1, 2, 3)``) is made a float array too."""
+        object.__setattr__(self, name, _vector(value, name) if name in _VECTORS else value)
 
     def copy(self) -> "View":
         return dataclasses.replace(self, vp=self.vp.copy(), vdir=self.vdir.copy(),
