@@ -41,6 +41,7 @@ from pyrad.render.view import PreparedView
 FTINY = 1e-6
 FHUGE = 1e10                  # Radiance's distance for rays that hit nothing
 BAND_PIXELS = 1 << 16         # pixels of the picture held per band (bounds memory)
+BAND_SHARE_BEFORE_DONE = 0.99  # progress: the most a band's known pixels count for
 
 SampleFunction = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
@@ -214,7 +215,10 @@ class _Band:
         its pixels that have)."""
         if self.progress is not None:
             self.known[index] = True
-            self.progress.done = int(np.count_nonzero(self.known))
+            # a known pixel may still be traced (the forcing levels settle in rounds): the
+            # band is done when its scanlines are, not before
+            self.progress.done = min(int(np.count_nonzero(self.known)),
+                                     BAND_SHARE_BEFORE_DONE * self.progress.total)
 
     def flat(self, x, y) -> np.ndarray:
         return (self.y_top - np.asarray(y)) * self.hres + np.asarray(x)
