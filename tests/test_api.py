@@ -45,21 +45,31 @@ grey polygon floor
 VIEW = "-vp 0 -6 2.5 -vd 0 1 -0.3 -vu 0 0 1 -vh 50 -vv 40"
 
 
-def readme_api_block() -> str:
+def readme_python_blocks() -> list[tuple[int, str]]:
+    """(line, text) of every python block of the README."""
     text = (REPO / "README.md").read_text()
-    section = text.split("## Python API", 1)[1].split("\n## ", 1)[0]
-    blocks = re.findall(r"```python\n(.*?)```", section, re.S)
-    assert len(blocks) == 1, "README's Python API section should have one python block"
-    return blocks[0]
+    return [(text.count("\n", 0, match.start()) + 2, match.group(1))
+            for match in re.finditer(r"```python\n(.*?)```", text, re.S)]
 
 
-def test_readme_python_api_example_runs_as_doctest(monkeypatch):
+def test_readme_python_examples_run_as_doctests(monkeypatch, tmp_path):
+    """Every python block of the README is a doctest, run from the checkout (scenes/...), in
+    order and in one session (a block uses the names the ones before it made), writing what
+    it writes into a scratch directory (the examples name files in ``out``)."""
     monkeypatch.chdir(REPO)
-    test = doctest.DocTestParser().get_doctest(readme_api_block(), {}, "README.md", None, 0)
-    assert len(test.examples) >= 5
-    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
-    runner.run(test)
-    assert runner.failures == 0
+    blocks = readme_python_blocks()
+    assert len(blocks) >= 2
+    api_section = (REPO / "README.md").read_text().split("## Python API", 1)[1]
+    assert "```python" in api_section.split("\n## ", 1)[0]
+    session = {"out": tmp_path}
+    for line, block in blocks:
+        test = doctest.DocTestParser().get_doctest(block, session, "README.md", "README.md",
+                                                   line)
+        assert test.examples, f"README.md line {line}: a python block without examples"
+        runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
+        runner.run(test, clear_globs=False)
+        assert runner.failures == 0, f"README.md line {line}: doctest failed"
+        session = test.globs                  # (a DocTest copies the names it is given)
 
 
 @pytest.fixture(scope="module")
@@ -166,3 +176,122 @@ def test_render_package_still_imports():
 
     assert callable(pyrad.render) and pyrad.render.view.View is View is pyrad.View
     assert hasattr(sampler, "render_rows")
+
+
+# ---------------------------------------------------------------------------------------------
+# vectors, pictures by their name, exposure, scenes from text, Picture, keywords by name
+def test_a_view_takes_any_three_numbers_and_radiance_option_names(simple):
+    scene = pyrad.load_scene(simple / "simple.rad")
+    by_words, _ = pyrad.render(scene, VIEW, x=32, y=24, ps=1)
+    for vp in [(0, -6, 2.5), [0, -6, 2.5], np.array([0, -6, 2.5])]:
+        view = pyrad.View(vp=vp, vd=(0, 1, -0.3), vu=[0, 0, 1], vh=50, vv=40)
+        rgb, header = pyrad.render(scene, view, x=32, y=24, ps=1)
+        np.testing.assert_array_equal(rgb, by_words)
+    view.vp = (0, -6, 2.5)                       # set later: still a vector
+    assert view.vp.dtype == np.float64
+    with pytest.raises(UsageError, match="vp needs 3 numbers"):
+        pyrad.View(vp=(1, 2))
+    with pytest.raises(UsageError, match="'vq'"):
+        pyrad.View(vq=1)
+
+
+@pytest.fixture(scope="module")
+def stored(tmp_path_factory):
+    """A picture as a Radiance file holds it (RGBE-rounded), and that file."""
+    root = tmp_path_factory.mktemp("pictures")
+    rng = np.random.default_rng(5)
+    rgb = (rng.random((20, 30, 3)) ** 2 * 0.8).astype(np.float32)
+    write_picture(root / "in.hdr", rgb)
+    return read_picture(root / "in.hdr")[0], root
+
+
+def test_write_picture_writes_the_format_its_name_says(stored, tmp_path):
+    rgb, root = stored
+    pyrad.write_picture(tmp_path / "a.hdr", rgb)
+    assert (tmp_path / "a.hdr").read_bytes().startswith(b"#?RADIANCE")
+    np.testing.assert_array_equal(pyrad.read_picture(tmp_path / "a.hdr").rgb, rgb)
+    pyrad.write_picture(tmp_path / "a.exr", rgb)
+    assert (tmp_path / "a.exr").read_bytes()[:4] == b"\x76\x2f\x31\x01"      # OpenEXR magic
+    np.testing.assert_allclose(pyrad.read_picture(tmp_path / "a.exr").rgb, rgb, rtol=1e-6)
+    # 8-bit pictures are ra_png's and ra_tiff's, byte for byte
+    for ending, command in ((".png", "ra_png"), (".tif", "ra_tiff"), (".tiff", "ra_tiff")):
+        pyrad.write_picture(tmp_path / f"a{ending}", rgb, exposure="+1")
+        made = run_pyrad(command, "-e", "+1", str(root / "in.hdr"), check=True).stdout
+        assert (tmp_path / f"a{ending}").read_bytes() == made, ending
+    with pytest.raises(UsageError, match="'.jpg'"):
+        pyrad.write_picture(tmp_path / "a.jpg", rgb)
+    with pytest.raises(UsageError, match="exposure="):
+        pyrad.write_picture(tmp_path / "b.hdr", rgb, exposure="+1")
+    assert not (tmp_path / "a.jpg").exists() and not (tmp_path / "b.hdr").exists()
+
+
+def test_auto_exposure_brings_the_mean_brightness_to_a_half(stored, tmp_path):
+    rgb, root = stored
+    from pyrad.image.ldr import srgb_decode
+    from pyrad.image.pfilt_base import brightness
+    shown = pyrad.expose(rgb, "auto")
+    assert shown.dtype == np.float32 and shown.shape == rgb.shape
+    assert 0 <= shown.min() and shown.max() <= 1
+    linear = srgb_decode(shown.astype(np.float64))
+    unclipped = shown.max(axis=-1) < 1
+    factor = 0.5 / brightness(rgb.reshape(-1, 3).astype(np.float64), False).mean()
+    np.testing.assert_allclose(linear[unclipped], rgb[unclipped] * factor, rtol=1e-5,
+                               atol=1e-7)
+    np.testing.assert_allclose(pyrad.expose(rgb, "+1"), pyrad.expose(rgb, 2.0))
+    # ra_png -e auto is ximage -e auto and the API's exposure
+    png = run_pyrad("ra_png", "-e", "auto", str(root / "in.hdr"), check=True).stdout
+    run_pyrad("ximage", "-e", "auto", "--no-window", "--png", str(tmp_path / "x.png"),
+              str(root / "in.hdr"), check=True)
+    assert png == (tmp_path / "x.png").read_bytes()
+    pyrad.write_picture(tmp_path / "api.png", rgb, exposure="auto")
+    assert png == (tmp_path / "api.png").read_bytes()
+    assert np.array_equal(np.round(shown * 255), _png_pixels(png).astype(np.float32))
+    refused = run_pyrad("ra_png", "-r", "-e", "auto", str(tmp_path / "x.png"))
+    assert refused.returncode != 0 and b"auto" in refused.stderr
+
+
+def _png_pixels(data: bytes) -> np.ndarray:
+    import io
+
+    import imageio.v3 as iio
+    return iio.imread(io.BytesIO(data))
+
+
+def test_scenes_from_text_render_as_files_do_and_name_their_lines(simple):
+    from_file, _ = pyrad.render(pyrad.load_scene(simple / "simple.rad"), VIEW, x=24, y=18)
+    from_text, _ = pyrad.render(pyrad.load_scene(text=SIMPLE_SCENE), VIEW, x=24, y=18)
+    np.testing.assert_array_equal(from_text, from_file)
+    with pytest.raises(PyradError, match=r"^<text>:2: plastic needs 5 real arguments"):
+        pyrad.load_scene(text="# a scene\nvoid plastic red\n0\n0\n4 .7 .1 .1 0\n")
+    with pytest.raises(PyradError, match=r"^room:1: undefined modifier 'red'"):
+        pyrad.load_scene(text="red sphere ball 0 0 4 0 0 0 1", name="room")
+    with pytest.raises(UsageError, match="text="):
+        pyrad.load_scene()
+
+
+def test_a_picture_unpacks_converts_to_an_array_and_shows_in_a_notebook(simple):
+    picture = pyrad.render(pyrad.load_scene(text=SIMPLE_SCENE), VIEW, x=40, y=30)
+    rgb, header = picture
+    assert picture.rgb is rgb and picture.header is header
+    assert np.asarray(picture) is rgb or np.array_equal(np.asarray(picture), rgb)
+    assert picture.shape == rgb.shape and float(np.mean(picture)) == float(rgb.mean())
+    shown = _png_pixels(picture._repr_png_())
+    assert shown.shape == rgb.shape and shown.dtype == np.uint8
+    small, _ = pyrad.filter_picture(picture, x="/2", y="/2")     # a Picture is a picture
+    np.testing.assert_array_equal(small, pyrad.filter_picture(rgb, header, x="/2", y="/2").rgb)
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda s: pyrad.render(s, VIEW, x=8, bogus=1), "render(): bogus=1: unknown option"),
+    (lambda s: pyrad.render(s, VIEW, x=8, ab=True), "render(): ab=True: unknown option"),
+    (lambda s: pyrad.render(s, VIEW, x="abc"), "render(): x='abc': option -x"),
+    (lambda s: pyrad.render(s, VIEW, vp=(1, 2)), "render(): vp=(1, 2): option -vp needs 3"),
+    (lambda s: pyrad.render(s, VIEW, progress="yes"), "progress='yes'"),
+    (lambda s: pyrad.filter_picture(np.ones((4, 4, 3)), q=3), "filter_picture(): q=3"),
+    (lambda s: pyrad.filter_picture(np.ones((4, 4, 3)), zz=True), "filter_picture(): zz=True"),
+])
+def test_every_keyword_is_accepted_or_refused_by_name(simple, call, message):
+    scene = pyrad.load_scene(text=SIMPLE_SCENE)
+    with pytest.raises(UsageError) as info:
+        call(scene)
+    assert message in str(info.value)
