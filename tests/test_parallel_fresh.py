@@ -57,3 +57,19 @@ def test_renders_in_a_process_with_threads_use_fresh_workers(tmp_path):
     assert renders[2][2:] == ["None", "None", "0"], done.stdout     # one process
     assert ["same", "True"] in lines, done.stdout
     assert done.stdout.count("render") == 3          # the script ran once, not per worker
+
+
+def test_a_scene_that_cannot_be_handed_over_renders_in_one_process_with_a_warning(
+        monkeypatch, capsys):
+    from pyrad.render.params import RenderParams
+    from pyrad.render.parallel import farm
+    monkeypatch.setattr(farm, "fork_is_safe", lambda: False)
+    monkeypatch.setenv("PYRAD_PROCESSES", "2")
+    params = RenderParams.for_rpict()
+    unpicklable = lambda: None                                # noqa: E731 (a lambda on purpose)
+    assert farm.start_farm(unpicklable, params, 10 ** 7, fresh_start=unpicklable) is None
+    assert "rendering in one process" in capsys.readouterr().err
+    # below four times the fork threshold a fresh start does not pay: no workers, no word
+    small = farm.FRESH_START_FACTOR * farm.MIN_PARALLEL_PIXELS - 1
+    assert farm.start_farm(unpicklable, params, small, fresh_start=unpicklable) is None
+    assert capsys.readouterr().err == ""

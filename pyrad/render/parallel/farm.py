@@ -42,6 +42,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import pickle
 import signal
 import sys
 import threading
@@ -52,6 +53,7 @@ from typing import Callable
 
 import numpy as np
 
+from pyrad.diagnostics import warn
 from pyrad.errors import PyradError, UsageError
 from pyrad.render.ambient.new_records import hemispheres_leave_cache_alone
 from pyrad.render.chunks import chunk_bounds
@@ -389,6 +391,13 @@ def start_farm(make_chunk_tracer: Callable[[], ChunkTracer], params, pixels: int
         if fork_is_safe():
             return _started(ProcessFarm(make_chunk_tracer, workers))
     if fresh_start is None or pixels < FRESH_START_FACTOR * smallest:
+        return None
+    try:
+        pickle.dumps(fresh_start)
+    except Exception as exc:            # what a worker started afresh must be handed
+        warn(f"rendering in one process: worker processes cannot be started afresh here "
+             f"(fork is not safe after threads or Embree) and the scene cannot be handed "
+             f"to them ({type(exc).__name__}: {exc})")
         return None
     return _started(ProcessFarm(fresh_start, workers, FRESH_METHOD))
 
