@@ -66,7 +66,18 @@ class NullMeter:
 
     @contextlib.contextmanager
     def phase(self, total: float, weight: float | None = None) -> Iterator[Phase]:
-        yield Phase(total, weight)
+        """A phase of ``total`` units, open while the block runs (see Meter)."""
+        phase = self.open(total, weight)
+        try:
+            yield phase
+        finally:
+            self.close(phase)
+
+    def open(self, total: float, weight: float | None = None) -> Phase:
+        return Phase(total, weight)
+
+    def close(self, phase: Phase) -> None:
+        pass
 
 
 NULL_METER = NullMeter()
@@ -96,13 +107,13 @@ class Meter(NullMeter):
         """Seconds until the next tick is due (how long a wait may block)."""
         return max(0.0, self.due - self.clock())
 
-    @contextlib.contextmanager
-    def phase(self, total: float, weight: float | None = None) -> Iterator[Phase]:
+    def open(self, total: float, weight: float | None = None) -> Phase:
         phase = Phase(total, weight)
         self.stack.append(phase)
-        try:
-            yield phase
-        finally:
+        return phase
+
+    def close(self, phase: Phase) -> None:
+        if phase in self.stack:
             self.stack.remove(phase)
 
     def fraction(self) -> float:
@@ -159,24 +170,18 @@ class RenderProgress:
         periods = [p for p, on in ((interval, interval > 0), (BAR_SECONDS, bar),
                                    (self.callback_interval, callback is not None)) if on]
         self.meter = (Meter(min(periods), self.poll, clock) if periods else NULL_METER)
-        self._root: Phase | None = None
-        self._root_context = None
-
-    @property
-    def wanted(self) -> bool:
-        return self.meter.active
+        self._root: Phase | None = None          # the picture's phase, in scanlines
 
     # ----- the render's side ------------------------------------------------------------------
     def start(self, rows_done: int) -> None:
         """Before the first scanline (``rows_done`` recovered ones); a first -t line."""
         if self.meter.active:
-            self._root_context = self.meter.phase(max(self.rows, 1))
-            self._root = self._root_context.__enter__()
-        self.update(rows_done, force=False)
+            self._root = self.meter.open(max(self.rows, 1))
+        self.update(rows_done)
         if self.interval > 0:
             self._report()
 
-    def update(self, rows_done: int, force: bool = False) -> None:
+    def update(self, rows_done: int) -> None:
         """Scanlines finished so far (a block is written)."""
         self.rows_done = rows_done
         if self._root is not None:
@@ -207,9 +212,9 @@ class RenderProgress:
         self.clear()
 
     def _close_root(self) -> None:
-        if self._root_context is not None:
-            self._root_context.__exit__(None, None, None)
-            self._root_context, self._root = None, None
+        if self._root is not None:
+            self.meter.close(self._root)
+            self._root = None
 
     # ----- what is told -----------------------------------------------------------------------
     def fraction(self) -> float:
