@@ -225,17 +225,5 @@ def test_extrema_are_marked():
     assert np.any(np.all(changed == [40, 10], axis=1)) or np.any(np.all(out[40, 10] == 1.0))
 
 
-def test_readme_notebook_example_runs_as_doctest(monkeypatch):
-    """README's notebook section: render, show and falsecolour the tutorial scene."""
-    import doctest
-    import re
-
-    repo = Path(__file__).resolve().parent.parent
-    monkeypatch.chdir(repo)
-    section = (repo / "README.md").read_text().split("## In a notebook", 1)[1].split("\n## ")[0]
-    blocks = re.findall(r"```python\n(.*?)```", section, re.S)
-    assert len(blocks) == 1
-    test = doctest.DocTestParser().get_doctest(blocks[0], {}, "README.md", None, 0)
-    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
-    runner.run(test)
-    assert runner.failures == 0 and len(test.examples) >= 8
+# README's notebook section (render, show, falsecolour) runs as a doctest with every other
+# python block of the README: tests/test_api.py::test_readme_python_examples_run_as_doctests

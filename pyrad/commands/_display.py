@@ -18,7 +18,6 @@ from pyrad.diagnostics import warn
 from pyrad.errors import UsageError
 from pyrad.image import write_bytes
 from pyrad.image.ldr import ldr_bytes
-from pyrad.image.exposure import auto_exposure  # noqa: F401  (rview's and ximage's -e auto)
 
 
 def parse_stops(text: str, option: str) -> float:

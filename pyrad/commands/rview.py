@@ -14,7 +14,8 @@ import sys
 
 import numpy as np
 
-from pyrad.commands._display import Display, auto_exposure, parse_stops
+from pyrad.commands._display import Display, parse_stops
+from pyrad.image.exposure import auto_exposure
 from pyrad.diagnostics import set_warnings_enabled
 from pyrad.errors import UsageError
 from pyrad.options import expand_option_files, parse_int

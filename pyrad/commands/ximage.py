@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pyrad.commands._display import Display, auto_exposure, parse_stops
+from pyrad.commands._display import Display, parse_stops
+from pyrad.image.exposure import auto_exposure
 from pyrad.errors import UsageError
 from pyrad.image import read_picture
 from pyrad.options import expand_option_files, parse_float
