@@ -50,6 +50,23 @@ class LightMaterial:
         self.alternate = None
         if record.type == "illum" and record.strings and record.strings[0] != "void":
             self.alternate = record.refs.get(0, -1)
+        # Plain lights shade several modifiers' rows as one group (RenderContext.
+        # _merged_groups): an environment split into many distant sources (pyrad mksource)
+        # makes a group per source of every batch of shadow rays, each costing its numpy
+        # calls whatever its size.
+        if record.type == "light" and not self.own_patterns:
+            self.merge_key = ("light",)
+
+    @staticmethod
+    def shade_together(ctx: ShadingContext, shading: Shading, models: list["LightMaterial"],
+                       counts: list[int]) -> None:
+        """shade() for the rows of several plain lights: the first counts[0] rows are
+        models[0]'s, and so on."""
+        color = np.repeat(np.array([m.color for m in models]), counts, axis=0)
+        keep = models[0]._emitting(ctx, shading)
+        if keep.any():
+            sub = shading.subset(keep)
+            ctx.add(sub, color[keep] * sub.pcol)
 
     def shade(self, ctx: ShadingContext, shading: Shading) -> None:
         rays = shading.rays
@@ -61,12 +78,23 @@ class LightMaterial:
             blocked = wrong & (shading.rod > 0.0) & ctx.sources.weak(rays.source)
             self._shade_illum(ctx, shading, aimed & ~wrong, ~bad & ~blocked)
             return
+        keep = self._emitting(ctx, shading, wrong, bad)
+        if keep.any():
+            self._emit(ctx, shading.subset(keep))
+
+    def _emitting(self, ctx: ShadingContext, shading: Shading, wrong=None, bad=None
+                  ) -> np.ndarray:
+        """Which rays get light from this light, glow or spotlight (not illum)."""
+        if wrong is None:
+            rays = shading.rays
+            wrong = (rays.source >= 0) & (
+                rays.source != ctx.sources.source_of_surface(shading.surface))
+            bad = self._bad_component(shading)
         keep = ~wrong & ~bad & ~self._ignored(ctx, shading)
         keep &= shading.rod >= 0.0
         if self.type == "spotlight":
             keep &= self._inside_spot(shading)
-        if keep.any():
-            self._emit(ctx, shading.subset(keep))
+        return keep
 
     def _emit(self, ctx, sub: Shading) -> None:
         """The light leaving toward these rays, through the material's own patterns."""

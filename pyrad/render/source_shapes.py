@@ -221,6 +221,14 @@ def aim(shape: SourceShape, origins: np.ndarray, dirs: np.ndarray):
     return ok, t, point, np.broadcast_to(normal, (m, 3)).copy()
 
 
+def aim_distant(sloc: np.ndarray, ss2: np.ndarray, origins: np.ndarray, dirs: np.ndarray):
+    """aim() for M rays each against its own distant source (direction sloc (M,3), solid
+    angle ss2 (M,)): the same answers as aim() per source, in one pass."""
+    cosines = np.einsum("ij,ij->i", dirs, sloc)
+    inside = 2 * math.pi * (1 - cosines) <= ss2
+    return inside, np.full(len(origins), np.inf), origins + 1e10 * dirs, -dirs
+
+
 def _aim_sphere(center, radius, origins, dirs):
     oc = origins - center
     b = np.einsum("ij,ij->i", dirs, oc)

@@ -52,6 +52,10 @@ LIGHT_REALS = {"light": 3, "illum": 3, "spotlight": 7, "glow": 4}
 FTINY = 1e-6
 MIN_SHADOW_TESTS = 2           # Radiance's MINSHADCNT
 AIM_REQUIRED = 100             # Radiance's AIMREQT
+# Rounds of the shadow test loop traced one by one before the rest is traced ahead
+# (_TracedAhead): the first round tests every point's brightest samples, after which most
+# points in the light are done.
+SPECULATE_AFTER = 1
 MAX_PAIRS = 1 << 20            # (hit, source) pairs sampled at once: bounds memory
 # Radiance's bright(): luminance weights of its default RGB primaries
 BRIGHT = np.array([0.265074126, 0.670114631, 0.064811243])
@@ -88,6 +92,7 @@ class SourceSet:
         self.table = self._build_table()
         self._source_surface = None      # surface of each source, made when first needed
         self._weak = None                # illum or glow, per source (weak())
+        self._distant_kind = None        # distant or not, per source (_all_distant())
         self.reset_statistics()
         # aiming credit (Radiance's sa.success): the second failure is reported (fourth for
         # cylinders)
@@ -403,6 +408,11 @@ class SourceSet:
             hit, t, point, normal = shapes.aim(self.sources[index].shape, batch.origin,
                                                batch.direction)
             self._count_aims(index, hit)
+        elif m and self._all_distant(src):      # distant sources: one test for all
+            hit, t, point, normal = shapes.aim_distant(self.table.sloc[src],
+                                                       self.table.ss2[src], batch.origin,
+                                                       batch.direction)
+            self._count_all_aims(src, hit)
         else:
             hit = np.zeros(m, bool)
             t = np.zeros(m)
@@ -446,6 +456,21 @@ class SourceSet:
             yield
         finally:
             self.tests, self.hits = saved
+
+    def _all_distant(self, src: np.ndarray) -> bool:
+        if self._distant_kind is None:
+            self._distant_kind = np.array([s.kind == "source" for s in self.sources], bool)
+        return bool(self._distant_kind[src].all())
+
+    def _count_all_aims(self, src: np.ndarray, hit: np.ndarray) -> None:
+        """_count_aims for samples of several sources (src, in sample order)."""
+        if hit.all():           # every source earns a credit per sample: one bincount
+            earned = np.bincount(src, minlength=len(self.sources))
+            self.aim_credit = np.where(self.aim_credit >= 0, self.aim_credit + earned,
+                                       self.aim_credit)
+            return
+        for index in np.unique(src).tolist():
+            self._count_aims(index, hit[src == index])
 
     def _count_aims(self, index: int, hit: np.ndarray) -> None:
         """srcvalue's aiming check: each hit earns one credit, each miss costs AIMREQT; the
@@ -495,8 +520,20 @@ class SourceSet:
         """Trace shadow rays now (through glass, illum...): (their values times coefficients,
         each source's hit ratio right after each test). Keeps the sources' hit statistics,
         updated in the order of the tests as Radiance does one test after another."""
+        value = self._trace_shadows(batch, coef)
+        return value, self._record_tests(src, bright(value) > FTINY)
+
+    def _trace_shadows(self, batch, coef):
+        """The shadow rays' values times their coefficients, traced now; zero where a ray
+        brings nothing (a hit is a value above FTINY). A shadow ray's value depends on
+        nothing but the ray (no random draw: spawn never rolls for shadow rays), so rays may
+        be traced before their test is decided and the value kept."""
         value = self.ctx.evaluate(batch) * coef
-        got = bright(value) > FTINY
+        return np.where((bright(value) > FTINY)[:, None], value, 0.0)
+
+    def _record_tests(self, src, got):
+        """Count these tests (in order) in their sources' hit statistics; returns each
+        source's hit ratio right after each test."""
         order = np.argsort(src, kind="stable")
         s, g = src[order], got[order].astype(np.float64)
         starts = np.flatnonzero(np.r_[True, s[1:] != s[:-1]])
@@ -508,7 +545,7 @@ class SourceSet:
         ratio[order] = (self.hits[s] + hits_in_group) / (self.tests[s] + rank + 1)
         np.add.at(self.tests, src, 1.0)
         np.add.at(self.hits, src[got], 1.0)
-        return np.where(got[:, None], value, 0.0), ratio
+        return ratio
 
     def _run_tests(self, plan: "_TestPlan", selected, src, coef, potential,
                    batch) -> np.ndarray:
@@ -522,13 +559,15 @@ class SourceSet:
         hits_so_far = plan.base.copy()
         hit_weight = np.zeros(n_rows)
         active = selected.copy()                 # samples of rows still being tested
+        ahead = _TracedAhead(self, batch, coef)
         while active.any():
             todo = plan.next_tests(active, hits_so_far)
             if not todo.any():
                 break
             idx = np.flatnonzero(todo)
-            result, ratio_after = self._shadow_values(batch.subset(idx), src[idx], coef[idx])
+            result = ahead.values(idx, plan.may_test_later(active))
             got = bright(result) > FTINY
+            ratio_after = self._record_tests(src[idx], got)
             value[idx] = result
             tested[idx] = True
             hit[idx] = got
@@ -547,6 +586,37 @@ class SourceSet:
         prob = np.minimum(rate[rows[untested]] * ratio[src[untested]], 1.0)
         np.add.at(found, rows[untested], potential[untested] * prob[:, None])
         return found
+
+
+class _TracedAhead:
+    """Shadow values for Radiance's test loop, traced ahead of its decisions.
+
+    The loop (SourceSet._run_tests) decides after each round of tests which samples are
+    tested next; tracing each round apart costs a whole work list per round (glass, the
+    environment's shading), and with many sources a point in shadow of the brightest takes
+    a round for nearly every further sample. So the first SPECULATE_AFTER rounds trace what
+    they test, and the next traces every sample its rows may still test; later rounds find
+    their values here. The decisions, the tests counted and so the picture are the same as
+    tracing round by round; only rays a row stops before are traced in vain."""
+
+    def __init__(self, sources: "SourceSet", batch: RayBatch, coef: np.ndarray):
+        self.sources, self.batch, self.coef = sources, batch, coef
+        self.value = np.zeros((len(batch), 3))
+        self.traced = np.zeros(len(batch), bool)
+        self.rounds = 0
+
+    def values(self, idx: np.ndarray, later: np.ndarray) -> np.ndarray:
+        """The values of samples ``idx`` (sorted); ``later`` marks the samples later rounds
+        may test."""
+        missing = idx[~self.traced[idx]]
+        if len(missing):
+            self.rounds += 1
+            if self.rounds > SPECULATE_AFTER:
+                missing = np.union1d(missing, np.flatnonzero(later & ~self.traced))
+            self.value[missing] = self.sources._trace_shadows(self.batch.subset(missing),
+                                                              self.coef[missing])
+            self.traced[missing] = True
+        return self.value[idx]
 
 
 class _TestPlan:
@@ -612,6 +682,11 @@ class _TestPlan:
         self._stopping[self.row[idx[stop_now]]] = True
         self.tested_upto |= todo
         return todo
+
+    def may_test_later(self, active: np.ndarray) -> np.ndarray:
+        """After next_tests: the samples a later round may still test (untested, of rows
+        not stopping now)."""
+        return active & ~self.tested_upto & ~self._stopping[self.row]
 
     def stopped_rows(self, active: np.ndarray, todo: np.ndarray) -> np.ndarray:
         """Samples of rows that are finished: stopped by the threshold or fully tested."""
