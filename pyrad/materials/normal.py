@@ -162,6 +162,8 @@ class _NormalData:
 class NormalMaterial:
     """plastic and metal (5 real arguments: red green blue specularity roughness)."""
 
+    # shade_normal gives shadow rays nothing: the direct calculation need not shade them here
+    stops_shadow_rays = True
 
     def __init__(self, record, ctx: ShadingContext):
         self.record = record

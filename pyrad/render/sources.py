@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -42,7 +42,7 @@ from pyrad.diagnostics import warn
 from pyrad.errors import SceneError
 from pyrad.render import source_shapes as shapes
 from pyrad.render.interaction import Shading
-from pyrad.render.rays import SHADOW, RayBatch, intensity as largest
+from pyrad.render.rays import SHADOW, RayBatch, intensity as largest, take_rows
 from pyrad.render.source_samples import SourceTable, sample_sources
 from pyrad.render.source_shapes import FLAT, PROX, SKIP, SPOT
 from pyrad.scene.chains import find_material
@@ -92,7 +92,8 @@ class SourceSet:
         self.table = self._build_table()
         self._source_surface = None      # surface of each source, made when first needed
         self._weak = None                # illum or glow, per source (weak())
-        self._distant_kind = None        # distant or not, per source (_all_distant())
+        self._distant_kind = None        # distant or not, per source (_is_distant())
+        self._stopping = None            # per modifier: stops shadow rays (1), not (0)
         self.reset_statistics()
         # aiming credit (Radiance's sa.success): the second failure is reported (fourth for
         # cylinders)
@@ -458,9 +459,7 @@ class SourceSet:
             self.tests, self.hits = saved
 
     def _all_distant(self, src: np.ndarray) -> bool:
-        if self._distant_kind is None:
-            self._distant_kind = np.array([s.kind == "source" for s in self.sources], bool)
-        return bool(self._distant_kind[src].all())
+        return bool(self._is_distant(src).all())
 
     def _count_all_aims(self, src: np.ndarray, hit: np.ndarray) -> None:
         """_count_aims for samples of several sources (src, in sample order)."""
@@ -509,27 +508,69 @@ class SourceSet:
         if certain.any():
             if synchronous:
                 idx = np.flatnonzero(certain)
-                value, _ = self._shadow_values(batch.subset(idx), src[idx], coef[idx])
+                value, _ = self._shadow_values(batch.subset(idx), src[idx], coef[idx],
+                                               potential[idx])
                 np.add.at(found, row[idx], value)
             else:
                 self.ctx.queue(batch.subset(certain))
         if not certain.all():
             found += self._run_tests(plan, ~certain, src, coef, potential, batch)
 
-    def _shadow_values(self, batch, src, coef):
+    def _shadow_values(self, batch, src, coef, potential):
         """Trace shadow rays now (through glass, illum...): (their values times coefficients,
         each source's hit ratio right after each test). Keeps the sources' hit statistics,
         updated in the order of the tests as Radiance does one test after another."""
-        value = self._trace_shadows(batch, coef)
+        value = self._trace_shadows(batch, coef, potential)
         return value, self._record_tests(src, bright(value) > FTINY)
 
-    def _trace_shadows(self, batch, coef):
+    def _trace_shadows(self, batch, coef, potential):
         """The shadow rays' values times their coefficients, traced now; zero where a ray
         brings nothing (a hit is a value above FTINY). A shadow ray's value depends on
         nothing but the ray (no random draw: spawn never rolls for shadow rays), so rays may
-        be traced before their test is decided and the value kept."""
-        value = self.ctx.evaluate(batch) * coef
+        be traced before their test is decided and the value kept.
+
+        Most rays need no shading: one that meets nothing on its way to a distant source
+        brings its potential (srcvalue shaded that very ray's arrival), one that meets a
+        surface stopping shadow rays (plastic, metal) brings nothing; only the others
+        (glass, illum, local sources' own surfaces, media) are shaded by the integrator."""
+        ctx = self.ctx
+        hits = ctx.tracer.nearest(batch.origin, batch.direction, batch.tmax)
+        ctx.ray_count += len(batch)
+        hit = hits.hit
+        free = ~hit & self._is_distant(batch.source) & ~batch.cext.any(axis=1)
+        value = np.where(free[:, None], potential, 0.0)
+        rest = ~free
+        if hit.any():
+            rest &= ~(hit & self._stops_shadow_rays(hits.surface))
+        if rest.any():
+            idx = np.flatnonzero(rest)
+            value[idx] = ctx.evaluate_traced(batch.subset(idx), _hit_rows(hits, idx)) * coef[idx]
         return np.where((bright(value) > FTINY)[:, None], value, 0.0)
+
+    def _is_distant(self, source: np.ndarray) -> np.ndarray:
+        """Whether each aimed source index (-1: none) is a distant source."""
+        if self._distant_kind is None:
+            self._distant_kind = np.array([s.kind == "source" for s in self.sources] + [False],
+                                          bool)
+        return self._distant_kind[np.where(source >= 0, source, len(self.sources))]
+
+    def _stops_shadow_rays(self, surface: np.ndarray) -> np.ndarray:
+        """Whether each hit surface (-1: none) stops every shadow ray whatever else: its
+        modifier chain ends in a material that gives them nothing (``stops_shadow_rays``).
+        Known per modifier once a ray has met it."""
+        modifiers = self.ctx.scene.arrays["surface_modifier"]
+        if self._stopping is None:
+            self._stopping = np.full(len(self.ctx.scene.modifiers) + 1, -1, np.int8)
+        modifier = np.where(surface >= 0, modifiers[np.maximum(surface, 0)], -1)
+        modifier = np.where(modifier >= 0, modifier, len(self._stopping) - 1)
+        for m in np.unique(modifier[self._stopping[modifier] < 0]).tolist():
+            self._stopping[m] = m < len(self._stopping) - 1 and self._chain_stops_shadows(m)
+        return self._stopping[modifier] == 1
+
+    def _chain_stops_shadows(self, modifier: int) -> bool:
+        chain = self.ctx.chain(modifier)
+        return chain.material >= 0 and bool(
+            getattr(self.ctx.model(chain.material), "stops_shadow_rays", False))
 
     def _record_tests(self, src, got):
         """Count these tests (in order) in their sources' hit statistics; returns each
@@ -559,7 +600,7 @@ class SourceSet:
         hits_so_far = plan.base.copy()
         hit_weight = np.zeros(n_rows)
         active = selected.copy()                 # samples of rows still being tested
-        ahead = _TracedAhead(self, batch, coef)
+        ahead = _TracedAhead(self, batch, coef, potential)
         while active.any():
             todo = plan.next_tests(active, hits_so_far)
             if not todo.any():
@@ -599,8 +640,9 @@ class _TracedAhead:
     their values here. The decisions, the tests counted and so the picture are the same as
     tracing round by round; only rays a row stops before are traced in vain."""
 
-    def __init__(self, sources: "SourceSet", batch: RayBatch, coef: np.ndarray):
-        self.sources, self.batch, self.coef = sources, batch, coef
+    def __init__(self, sources: "SourceSet", batch: RayBatch, coef: np.ndarray,
+                 potential: np.ndarray):
+        self.sources, self.batch, self.coef, self.potential = sources, batch, coef, potential
         self.value = np.zeros((len(batch), 3))
         self.traced = np.zeros(len(batch), bool)
         self.rounds = 0
@@ -613,8 +655,8 @@ class _TracedAhead:
             self.rounds += 1
             if self.rounds > SPECULATE_AFTER:
                 missing = np.union1d(missing, np.flatnonzero(later & ~self.traced))
-            self.value[missing] = self.sources._trace_shadows(self.batch.subset(missing),
-                                                              self.coef[missing])
+            self.value[missing] = self.sources._trace_shadows(
+                self.batch.subset(missing), self.coef[missing], self.potential[missing])
             self.traced[missing] = True
         return self.value[idx]
 
@@ -704,6 +746,11 @@ class _TestPlan:
         rows = self.row[idx]
         starts = np.r_[True, rows[1:] != rows[:-1]]
         return np.maximum.accumulate(np.where(starts, idx, 0))
+
+
+def _hit_rows(hits, index: np.ndarray):
+    """These rows of a tracer's answer (Tracer.nearest's Hits)."""
+    return type(hits)(*(take_rows(getattr(hits, f.name), index) for f in fields(hits)))
 
 
 def _at_most_per_row(row: np.ndarray, n_rows: int, limit: int) -> bool:
