@@ -210,3 +210,55 @@ def test_many_points_both_paths_agree():
     ctx = make_context(FOUR_LIGHTS, direct_sampling=0.2)
     values = irradiance(ctx, points, normals)
     assert np.isfinite(values).all() and (values > 0).all()
+
+
+# Six distant sources over a point: two behind opaque squares, one seen through
+# a glass pane, so Radiance's test loop goes on past its first round (what SourceSet traces
+# ahead of its decisions) and its shadow rays meet nothing, plastic and glass.
+SKY_OF_SOURCES = """void light S1 0 0 3 4000 4000 4000
+S1 source s1 0 0 4 0 0 1 2
+void light S2 0 0 3 300 280 260
+S2 source s2 0 0 4 0.5 0 1 6
+void light S3 0 0 3 250 250 250
+S3 source s3 0 0 4 0 0.5 1 5
+void light S4 0 0 3 200 210 220
+S4 source s4 0 0 4 -0.5 0 1 6
+void light S5 0 0 3 150 150 150
+S5 source s5 0 0 4 0 -0.5 1 4
+void light S6 0 0 3 120 120 120
+S6 source s6 0 0 4 0.4 0.4 1 5
+void plastic grey 0 0 5 .5 .5 .5 0 0
+grey polygon blocker 0 0 12 -.2 -.2 1  .2 -.2 1  .2 .2 1  -.2 .2 1
+grey polygon blocker2 0 0 12 -.65 -.15 1  -.35 -.15 1  -.35 .15 1  -.65 .15 1
+void glass g 0 0 3 .9 .9 .9
+g polygon pane 0 0 12 .55 -.3 1.5  1.1 -.3 1.5  1.1 .3 1.5  .55 .3 1.5
+"""
+
+
+# At the origin, with the brightest two sources blocked, pyrad's estimate of the untested
+# samples is 2-7% below Radiance's (the same before the loop traced ahead, to the bit): a
+# conformance gap of the estimate, not yet found.
+ESTIMATE_GAP = pytest.mark.xfail(strict=True, reason="untested-sample estimate 2-7% below "
+                                 "Radiance's when the two brightest are blocked")
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("threshold,certainty,point", [
+    (0.03, 0.5, [0, 0, 0]), (0.03, 0.5, [0.6, 0.1, 0.2]), (0.2, 0.0, [0.6, 0.1, 0.2]),
+    (0.5, 0.0, [0.6, 0.1, 0.2]), (0.5, 0.5, [0.6, 0.1, 0.2]),
+    pytest.param(0.2, 0.0, [0, 0, 0], marks=ESTIMATE_GAP),
+    pytest.param(0.5, 0.0, [0, 0, 0], marks=ESTIMATE_GAP),
+    pytest.param(0.5, 0.5, [0, 0, 0], marks=ESTIMATE_GAP)])
+def test_shadow_tests_of_many_distant_sources_match_rtrace(radiance, tmp_path, threshold,
+                                                           certainty, point):
+    """-dt/-dc over many distant sources with blockers and glass (one point per run, as
+    above): the values and the estimates of untested samples are Radiance's. At -dt 0.03 every
+    sample is tested; at -dt 0.5 -dc 0 at the origin the loop's third round takes values its
+    second traced ahead."""
+    normal = [[0.1, 0, 1]]
+    expected = rtrace_irradiance(radiance, tmp_path, SKY_OF_SOURCES, [point], normal,
+                                 "-dt", threshold, "-dc", certainty)
+    ctx = make_context(SKY_OF_SOURCES, direct_threshold=threshold, direct_certainty=certainty)
+    got = irradiance(ctx, [point], normal)
+    assert expected.max() > 0
+    np.testing.assert_allclose(got, expected, rtol=1e-4)
