@@ -3,11 +3,16 @@ test).
 
     python benchmarks/bench_probeseq.py [--size 512] [--ad 256] [--probes 81]
                                         [--probe-size 256] [--skip-probes] [--memory-only]
+                                        [--mksource-ad 64,16] [--skip-memory]
 
 The probe-sequence ground truth (scenes/probeseq/make_dataset.py: a yard whose slatted fence
 throws oblique bars of sun across the probe path) rendered at --size by separate processes,
 each under GNU time: the reference (the objects in the real yard) and the objects lit by one
-central probe (colorpict), by the straight path's sequence with nearest and projection, and by
+central probe (colorpict), by the straight path's sequence with nearest and projection, by
+pyrad mksource's scene of the straight path (the sun a distant light source whose strength is
+looked up along the path, the residual sequence for the ambient rays; at --ad and again at
+each --mksource-ad, its time and error against projection's printed last; mksource itself,
+a few seconds once, is not in the render's time, as oconv is not), and by
 the mirror-ball captures with projection and reprojection (probeseq methods 0, 1, 2). Radiance
 renders what it can render: the reference and the single probe. For each: wall seconds, peak
 resident memory and the RMS relative error over object pixels against pyrad's reference
@@ -110,7 +115,7 @@ def radiance_render(oracle: Oracle, work: Path, name: str, scene_files: list[Pat
 
 def light_file(work: Path, variant, probes: int) -> Path:
     light = work / f"{variant.name}_light.rad"
-    light.write_text(variant.light(work, probes) + md.ENVIRONMENT)
+    light.write_text(variant.scene_text(work, probes))
     return light
 
 
@@ -123,11 +128,15 @@ def error_of(picture: Path, reference, mask) -> float:
 BENCH_VARIANTS = [md.Variant("straight_single", "straight", "single"),
                   md.Variant("straight_nearest", "straight", "nearest"),
                   md.Variant("straight_projection", "straight", "projection"),
+                  md.Variant("straight_mksource", "straight", "mksource"),
                   md.Variant("mirror_projection", "mirror", "projection"),
                   md.Variant("mirror_reprojection", "mirror", "reprojection")]
+MKSOURCE_AD = (64, 16)      # the mksource scene again at these -ad (-as half): its ambient
+                            # rays see only the residual, smooth without the sun
 
 
-def compare_engines(work: Path, settings, oracle: Oracle) -> list[tuple]:
+def compare_engines(work: Path, settings, oracle: Oracle, mksource_ad=MKSOURCE_AD
+                    ) -> list[tuple]:
     """(label, pyrad result, Radiance result or None) for the reference and each variant."""
     from pyrad.image import read_picture
     excluded = work / "excluded.txt"
@@ -144,6 +153,12 @@ def compare_engines(work: Path, settings, oracle: Oracle) -> list[tuple]:
         theirs = radiance_render(oracle, work, variant.name, scene, words) \
             if variant.method == "single" and variant.path != "mirror" else None
         rows.append((f"{variant.path} {variant.method}", mine, theirs))
+        if variant.method != "mksource":
+            continue
+        for ad in mksource_ad:
+            fewer = rpict_words(dataclasses.replace(settings, divisions=ad))
+            rows.append((f"{variant.path} {variant.method} -ad {ad}",
+                         pyrad_render(work, f"{variant.name}_ad{ad}", scene, fewer), None))
     reference = md.reduce(*read_picture(rows[0][1]["picture"]))
     mask = md.object_mask(work, settings)
     for _, mine, theirs in rows:
@@ -158,14 +173,21 @@ def print_table(rows, settings) -> None:
           f"-ad {settings.divisions} -as {settings.divisions // 2}, {settings.probes} probes "
           f"of {settings.probe_size}x{settings.probe_size} a path; RMS relative error over "
           "object pixels against pyrad's reference:")
-    print(f"{'render':24s} {'pyrad s':>8s} {'MiB':>6s} {'rms':>7s}   {'Radiance s':>10s} "
+    print(f"{'render':26s} {'pyrad s':>8s} {'MiB':>6s} {'rms':>7s}   {'Radiance s':>10s} "
           f"{'MiB':>6s} {'rms':>7s} {'ratio':>6s}")
     for label, mine, theirs in rows:
-        line = f"{label:24s} {mine['seconds']:8.1f} {mine['peak']:6.0f} {mine['rms']:7.4f}"
+        line = f"{label:26s} {mine['seconds']:8.1f} {mine['peak']:6.0f} {mine['rms']:7.4f}"
         if theirs is not None:
             line += (f"   {theirs['seconds']:10.1f} {theirs['peak']:6.0f} {theirs['rms']:7.4f} "
                      f"{mine['seconds'] / theirs['seconds']:5.2f}x")
         print(line)
+    by_label = {label: mine for label, mine, _ in rows}
+    projection = by_label.get("straight projection")
+    for label, mine in by_label.items():
+        if projection is None or "mksource" not in label:
+            continue
+        print(f"{label}: error {projection['rms'] / mine['rms']:.2f}x lower than straight "
+              f"projection's in {mine['seconds'] / projection['seconds']:.2f}x its time")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -205,6 +227,9 @@ def main() -> int:
     parser.add_argument("--out", type=Path, default=REPO / "benchmarks" / "out" / "probeseq")
     parser.add_argument("--skip-probes", action="store_true",
                         help="reuse the probes already in --out")
+    parser.add_argument("--mksource-ad", default=",".join(map(str, MKSOURCE_AD)),
+                        help="the mksource scene again at these -ad (comma-separated; "
+                        "'' for none)")
     parser.add_argument("--memory-only", action="store_true")
     parser.add_argument("--skip-memory", action="store_true")
     args = parser.parse_args()
@@ -218,7 +243,8 @@ def main() -> int:
         md.oconv([md.HERE / "yard.rad"], work / "yard.oct")
         if not args.skip_probes:
             md.make_probes(work, settings)
-        print_table(compare_engines(work, settings, Oracle()), settings)
+        extra = tuple(int(ad) for ad in args.mksource_ad.split(",") if ad.strip())
+        print_table(compare_engines(work, settings, Oracle(), extra), settings)
     if args.skip_memory:
         return 0
     memory = memory_case(work)

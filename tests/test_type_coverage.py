@@ -74,6 +74,7 @@ MODIFIER_ARGS = {
     "colordata": "8 noop noop noop d.dat d.dat d.dat f.cal Px 0 0",
     "brightdata": "4 noop d.dat f.cal Px 0 0", "colorpict": "7 r1 g1 b1 p.hdr f.cal u v 0 0",
     "probeseq": "7 r1 g1 b1 s.seq f.cal u v 0 1 1",
+    "probesource": "1 s.txt 0 3 0 0 1",
     "colortext": "2 f.fnt t.txt 0 15 0 0 0 1 0 0 0 1 0 1 1 1 0 0 0",
     "brighttext": "2 f.fnt t.txt 0 11 0 0 0 1 0 0 0 1 0 1 0",
     # mixtures (the sphere's own modifier)
@@ -123,6 +124,7 @@ def scene_dir(tmp_path, monkeypatch):
     (tmp_path / "d.dat").write_text("1\n-10 10 3\n1 1 1\n")
     write_picture(tmp_path / "p.hdr", np.full((4, 4, 3), 0.5, np.float32))
     (tmp_path / "s.seq").write_text("0 0 0 p.hdr\n1 0 0 p.hdr\n")
+    (tmp_path / "s.txt").write_text("0 0 0 1 1 1\n1 0 0 .5 .5 .5\n")
     for name in ("f.fnt", "t.txt", "b.xml", "o.oct", "m.rtm"):
         (tmp_path / name).write_text("stand-in\n")
     monkeypatch.chdir(tmp_path)

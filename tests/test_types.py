@@ -25,7 +25,7 @@ def prim(type_, strings=(), reals=(), ints=()):
     return Primitive("void", type_, "x", tuple(strings), tuple(ints), tuple(reals), "a.rad", 7)
 
 
-PYRAD_TYPES = {"probeseq"}      # pyrad's own types, beyond Radiance's
+PYRAD_TYPES = {"probeseq", "probesource"}      # pyrad's own types, beyond Radiance's
 
 
 def test_every_radiance_type_is_registered():

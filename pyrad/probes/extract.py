@@ -26,6 +26,16 @@ What a render sees inside a source's cone is the source (it hides the environmen
 from every ray, see pyrad.commands.mksource), so the energy of a cap is all in the source and
 the replaced pixels are never counted twice: ``seen_residual`` is the residual without the
 caps, and seen_residual + sources is the original environment exactly (``irradiance``).
+
+A probe sequence (SequenceSources) is done around sources found once, by the same rules, on
+the sequence's envelope (each pixel's brightest value over the probes): a distant source has
+one direction for every probe. Then each probe keeps its own energy in each source's cap
+(split_probe), relative to the strongest probe's: the source's strength along the path, which
+pyrad mksource writes for the probesource pattern; and its own residual. Per probe, source
+plus residual is that probe's energy exactly; where a probe sees only part of the source (a
+penumbra) the visible part's centroid is off the source's one direction, which moves a
+little light between directions (up to 1.6% on an axis-normal's irradiance in the probe-
+sequence ground truth).
 """
 
 from __future__ import annotations
@@ -74,6 +84,7 @@ class Extraction:
     residual: np.ndarray          # (rows, cols, 3) float32, top row first like the input
     claimed: np.ndarray           # (rows, cols) bool: pixels inside a source's cap
     threshold: float
+    caps: tuple = ()              # flat pixel indices of each source's cap
 
 
 def pixel_grid(rows: int, columns: int) -> tuple[np.ndarray, np.ndarray]:
@@ -131,7 +142,8 @@ def extract_sources(picture: np.ndarray, threshold: float | None = None,
     for cap, fill in fills:
         residual[cap] = fill
     return Extraction(sources, residual.reshape(rgb.shape).astype(np.float32),
-                      taken.reshape(rows, cols), float(threshold))
+                      taken.reshape(rows, cols), float(threshold),
+                      tuple(cap for cap, _ in fills))
 
 
 def _grow_cap(seed, dirs, omega, bright, taken, local_threshold, fringe_threshold,
@@ -228,3 +240,88 @@ def irradiance(normals: np.ndarray, picture: np.ndarray | None = None,
 
 
 AXES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], float)
+
+
+# --- a probe sequence ------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SequenceSources:
+    """The sources of a probe sequence (pyrad mksource on a sequence): found once, on the
+    envelope of the probes (each pixel's largest value over the sequence), so every probe
+    shares their directions and cones (a distant source is in the same direction from every
+    point); what varies along the path is how much of each one a probe sees.
+
+    ``energy[k, s]`` (RGB) is the radiance x solid angle probe k holds in source s's cap: the
+    sun in full, half of it behind a slat's edge, or the slat itself in its shadow. Each
+    source's light is the strongest probe's (``strongest[s]``), and ``strength[k, s]`` is
+    probe k's energy relative to it, the values the probesource pattern interpolates."""
+
+    sources: list[Source]
+    caps: tuple
+    threshold: float
+    energy: np.ndarray            # (probes, sources, 3)
+
+    @property
+    def strongest(self) -> np.ndarray:
+        """The probe whose view of each source is the brightest (sources,)."""
+        return np.argmax(brightness(self.energy), axis=0)
+
+    @property
+    def lights(self) -> list[Source]:
+        """Each source with the strongest probe's radiance: what its `light` is."""
+        out = []
+        for s, (src, k) in enumerate(zip(self.sources, self.strongest)):
+            out.append(Source(src.direction, src.solid_angle,
+                              self.energy[k, s] / src.solid_angle, src.pixels))
+        return out
+
+    @property
+    def strength(self) -> np.ndarray:
+        """(probes, sources, 3): each probe's energy over its source's light's (per channel;
+        0 in a channel the strongest probe has none of)."""
+        reference = self.energy[self.strongest, np.arange(len(self.sources))]   # (S, 3)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(reference > 0, self.energy / np.where(reference > 0, reference,
+                                                                   1.0), 0.0)
+
+
+def sequence_envelope(pictures) -> np.ndarray:
+    """Each pixel's brightest value over the pictures (an iterable of (rows, cols, 3)): the
+    colour of the probe where it is brightest (not each channel's largest, which would make
+    a pixel of white sky in one probe and of a red wall in another brighter than both)."""
+    envelope, best = None, None
+    for rgb in pictures:
+        rgb = np.asarray(rgb, np.float64)
+        light = brightness(rgb)
+        if envelope is None:
+            envelope, best = rgb.copy(), light
+            continue
+        brighter = light > best
+        envelope[brighter] = rgb[brighter]
+        best = np.where(brighter, light, best)
+    return envelope
+
+
+def find_sequence_sources(envelope: np.ndarray, threshold: float | None = None,
+                          max_angle: float = DEFAULT_MAX_ANGLE) -> Extraction:
+    """The sources of the sequence whose envelope this is (extract_sources' rules on it)."""
+    return extract_sources(envelope, threshold, max_angle)
+
+
+def split_probe(picture: np.ndarray, found: Extraction) -> tuple[np.ndarray, np.ndarray]:
+    """One probe of the sequence: (the energy (sources, 3) its pixels hold in each source's
+    cap, its residual (rows, cols, 3) float32: the caps replaced by the mean of the ring of
+    this probe's pixels just outside them, as extract_sources does)."""
+    rgb = np.asarray(picture, np.float64)
+    rows, cols = rgb.shape[:2]
+    dirs, omega = pixel_grid(rows, cols)
+    flat_dirs, flat_omega, flat_rgb = dirs.reshape(-1, 3), omega.ravel(), rgb.reshape(-1, 3)
+    bright = brightness(flat_rgb)
+    taken = found.claimed.ravel()
+    spacing = np.pi / max(min(rows, cols) - 1, 1) * 2.0
+    energy = np.zeros((len(found.sources), 3))
+    residual = flat_rgb.copy()
+    for s, (src, cap) in enumerate(zip(found.sources, found.caps)):
+        energy[s] = (flat_rgb[cap] * flat_omega[cap, None]).sum(axis=0)
+        residual[cap] = _ring_fill(cap, flat_dirs, src, flat_rgb, taken, bright,
+                                   found.threshold, spacing)
+    return energy, residual.reshape(rgb.shape).astype(np.float32)

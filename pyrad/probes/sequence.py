@@ -16,6 +16,16 @@ must have the same size. A mistake is one SceneError naming the sequence file an
 The probes are decoded once into one array (N, rows, columns, 3), rows from the bottom as
 colorpict keeps a picture, in float32, or in half floats when float32 would exceed
 HALF_ABOVE bytes (500 probes of 512x512: 786 MiB instead of 1.5 GiB).
+
+A strength file (``read_strengths``, what the probesource pattern reads and pyrad mksource
+writes for a probe sequence) is the same kind of path with a colour instead of a picture:
+
+    # the sun seen from each probe, relative to its light's radiance
+    -2.0 0.0 0.7   1.0 1.0 1.0
+    -1.95 0.0 0.7  0.02 0.02 0.02
+
+one point a line, ``x y z r g b``, in path order, at least two, no two neighbours at the same
+place; the values finite and not negative.
 """
 
 from __future__ import annotations
@@ -128,13 +138,13 @@ def _probe_line(words: list[str], file: str, number: int) -> list[float]:
     return _numbers(words[:3], file, number, "a position x y z")
 
 
-def _check_path(sequence: ProbeSequence) -> None:
+def _check_path(sequence, too_few: str = "a probe sequence needs at least 2 probes",
+                what: str = "probe") -> None:
     if len(sequence) < 2:
-        raise SceneError(f"a probe sequence needs at least 2 probes, found {len(sequence)}",
-                         sequence.file)
+        raise SceneError(f"{too_few}, found {len(sequence)}", sequence.file)
     steps = np.linalg.norm(np.diff(sequence.positions, axis=0), axis=1)
     for k in np.flatnonzero(steps == 0).tolist():
-        raise sequence.error(f"probe at the same position as the one before it (line "
+        raise sequence.error(f"{what} at the same position as the one before it (line "
                              f"{sequence.lines[k]})", k + 1)
 
 
@@ -151,16 +161,11 @@ class ProbeStack:
     def load(cls, sequence: ProbeSequence, read_picture) -> "ProbeStack":
         """Decode every probe (``read_picture(path) -> (rgb, header)``), one at a time."""
         stack, shape, aspect = None, None, None
-        for k, picture in enumerate(sequence.pictures):
-            rgb, header = _read_probe(sequence, k, picture, read_picture)
+        for k, rgb, header in iter_probes(sequence, read_picture):
             if stack is None:
                 shape, aspect = rgb.shape, header.pixaspect
                 dtype = np.float16 if _bytes(len(sequence), shape, 4) > HALF_ABOVE else np.float32
                 stack = np.empty((len(sequence), *shape), dtype)
-            elif rgb.shape != shape:
-                raise sequence.error(f"probe {picture.name} is {rgb.shape[1]}x{rgb.shape[0]}, "
-                                     f"the first is {shape[1]}x{shape[0]}: every probe of a "
-                                     "sequence must have the same size", k)
             stack[k] = rgb[::-1]
         rows, columns = shape[:2]
         if columns <= rows * aspect:
@@ -168,6 +173,22 @@ class ProbeStack:
         else:
             height, width = 1.0, columns / rows / aspect
         return cls(stack, height, width)
+
+
+def iter_probes(sequence: ProbeSequence, read_picture):
+    """(index, rgb (rows, columns, 3) top row first, header) of each probe in path order, read
+    one at a time and checked as a render reads them: a missing or bad picture, or one of
+    another size than the first, is an error naming the sequence file and the probe's line."""
+    shape = None
+    for k, picture in enumerate(sequence.pictures):
+        rgb, header = _read_probe(sequence, k, picture, read_picture)
+        if shape is None:
+            shape = rgb.shape
+        elif rgb.shape != shape:
+            raise sequence.error(f"probe {picture.name} is {rgb.shape[1]}x{rgb.shape[0]}, "
+                                 f"the first is {shape[1]}x{shape[0]}: every probe of a "
+                                 "sequence must have the same size", k)
+        yield k, rgb, header
 
 
 def _bytes(count: int, shape: tuple, itemsize: int) -> int:
@@ -186,3 +207,60 @@ def _read_probe(sequence: ProbeSequence, k: int, picture: Path, read_picture):
     if not np.isfinite(rgb).all():
         raise sequence.error(f"probe picture '{picture}' holds values that are not finite", k)
     return rgb, header
+
+
+@dataclass
+class PathStrengths:
+    """A strength file: positions (N,3) in path order, an RGB value (N,3) at each, and the
+    lines they came from."""
+
+    file: str
+    positions: np.ndarray
+    values: np.ndarray
+    lines: list[int]
+
+    def __len__(self) -> int:
+        return len(self.positions)
+
+    def error(self, message: str, point: int | None = None) -> SceneError:
+        return SceneError(message, self.file, self.lines[point] if point is not None else None)
+
+
+def read_strengths(path: str | Path) -> PathStrengths:
+    """Read and check a strength file (``x y z r g b`` a line)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as err:
+        raise SceneError(f"cannot read strength file: {getattr(err, 'strerror', err)}",
+                         str(path)) from None
+    rows, lines = [], []
+    for number, raw in enumerate(text.splitlines(), start=1):
+        words = _words(raw, str(path), number)
+        if not words:
+            continue
+        if len(words) != 6:
+            raise SceneError(f"expected 'x y z r g b', got {len(words)} words", str(path),
+                             number)
+        values = _numbers(words, str(path), number, "six numbers x y z r g b")
+        if min(values[3:]) < 0:
+            raise SceneError(f"the strength must not be negative, got "
+                             f"{' '.join(words[3:])}", str(path), number)
+        rows.append(values)
+        lines.append(number)
+    table = np.array(rows, np.float64).reshape(-1, 6)
+    strengths = PathStrengths(str(path), table[:, :3].copy(), table[:, 3:].copy(), lines)
+    _check_path(strengths, "a strength file needs at least 2 points", "point")
+    return strengths
+
+
+def write_strengths(path: str | Path, positions: np.ndarray, values: np.ndarray,
+                    comments: list[str] = ()) -> Path:
+    """A strength file that read_strengths reads back."""
+    path = Path(path)
+    lines = [f"# {line}" for line in comments]
+    lines += [f"{x:.6f} {y:.6f} {z:.6f}  {r:.6g} {g:.6g} {b:.6g}"
+              for (x, y, z), (r, g, b) in zip(np.asarray(positions, np.float64),
+                                             np.asarray(values, np.float64))]
+    path.write_text("\n".join(lines) + "\n")
+    return path

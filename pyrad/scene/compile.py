@@ -47,7 +47,8 @@ _WARNINGS_PER_KIND = 20
 
 _FILE_ROLE_WORDS = {"cal": "function file", "data": "data file", "picture": "picture",
                     "font": "font file", "text": "text file", "bsdf": "BSDF file",
-                    "octree": "octree", "mesh": "mesh file", "sequence": "probe sequence"}
+                    "octree": "octree", "mesh": "mesh file", "sequence": "probe sequence",
+                    "strength": "strength file"}
 
 
 class _Warnings:

@@ -89,8 +89,8 @@ class TypeInfo:
     """One primitive type.
 
     ``file_args``: string positions naming files, as (position, role) with role one of 'cal',
-    'data', 'picture', 'font', 'text', 'bsdf', 'octree', 'mesh', 'sequence'; a 'cal' argument
-    of '.' means no file. ``modifier_args``: string positions naming other modifiers ('void'
+    'data', 'picture', 'font', 'text', 'bsdf', 'octree', 'mesh', 'sequence', 'strength'; a
+    'cal' argument of '.' means no file. ``modifier_args``: string positions naming other modifiers ('void'
     allowed); the value ``"all"`` means every string (antimatter). ``text_arg``: position of
     a text file that is a file only when it is the last string (colortext 'fontfile
     textfile').
@@ -223,6 +223,8 @@ _modifier(PATTERN, "brightdata", at_least(4), file_args=((1, "data"), (2, "cal")
 _modifier(PATTERN, "colorpict", at_least(7), file_args=((3, "picture"), (4, "cal")))
 # pyrad's own: a sequence of light probes along a path (pyrad/patterns/probeseq.py)
 _modifier(PATTERN, "probeseq", at_least(7), exactly(1), file_args=((3, "sequence"), (4, "cal")))
+# pyrad's own: a distant source's strength along a probe path (pyrad/patterns/probesource.py)
+_modifier(PATTERN, "probesource", at_least(1), exactly(3), file_args=((0, "strength"),))
 _modifier(PATTERN, "colortext", at_least(2), at_least(15), file_args=((0, "font"),),
           text_arg=1)
 _modifier(PATTERN, "brighttext", at_least(2), at_least(11), file_args=((0, "font"),),
@@ -250,7 +252,7 @@ _flag("virtual_light", "mirror", "prism1", "prism2")
 _flag("function", "texfunc", "texdata", "plastic2", "metal2", "trans2", "plasfunc", "metfunc",
       "brightfunc", "brightdata", "colorpict", "transfunc", "BRTDfunc", "BSDF", "aBSDF",
       "plasdata", "metdata", "transdata", "colorfunc", "colordata", "mixfunc", "mixdata",
-      "mixpict", "prism1", "prism2", "ashik2", "probeseq")
+      "mixpict", "prism1", "prism2", "ashik2", "probeseq", "probesource")
 _flag("transparent", "trans", "trans2", "dielectric", "interface", "mist", "glass", "aBSDF")
 _flag("flips_surface", "plastic", "metal", "trans", "plastic2", "metal2", "trans2", "ashik2",
       "glass", "BRTDfunc", "plasfunc", "metfunc", "transfunc", "plasdata", "metdata",

@@ -10,6 +10,9 @@ writes into DIR (default scenes/probeseq/out/, gitignored):
   mirror/ball_NNN.hdr, mirror.seq        mirror-ball captures at the straight path's positions
   reference.hdr                          the virtual objects in the real yard
   <variant>.hdr                          the objects lit only by probes (VARIANTS)
+  <path>_mksource_residual.seq, <path>_mksource_residual/
+                                         pyrad mksource's residual sequence and strength
+                                         file (the mksource variants)
   checks.txt, errors.txt                 the probe checks and the error table
 
 and prints both tables. The scene files are yard.rad (the real geometry: sun, sky, ground,
@@ -51,6 +54,12 @@ reference and lit renders
     Khoury lights his virtual objects only by the probe data. Two things a capture cannot know
     are left in the reference, and are a floor under every method's error: the objects'
     shadows on the real ground and their light reflected off it.
+mksource variants
+    the projection render's light given to ``pyrad mksource``: the sun seen along the path
+    becomes a distant light source (shadow rays: the objects' shadows on each other sharp,
+    no ambient noise from the sun's few pixels), its strength at a point looked up along the
+    path in the sun's direction (a probesource pattern); the residual sequence, each probe
+    without the sun, lights the ambient rays (probeseq projection). Same render settings.
 errors
     radcompare's relative measure (tests/picture_compare.py, ../shared/DESIGN.md) after
     ``pfilt -1 -r 1 -x 128 -y 128 -pa 1``, over the pixels of the reduced picture that are
@@ -375,10 +384,11 @@ MIRRORBALL_CAL = str(HERE / "mirrorball.cal")
 
 @dataclass(frozen=True)
 class Variant:
-    """Virtual objects lit by probes: a sequence and a probeseq method, or one probe."""
+    """Virtual objects lit by probes: a sequence and a probeseq method, or one probe, or
+    (method "mksource") the sequence's projection with its sun pulled out by pyrad mksource."""
     name: str
     path: str                 # straight, bent, mirror
-    method: str               # single, nearest, projection, reprojection
+    method: str               # single, nearest, projection, reprojection, mksource
 
     def light(self, out: Path, probes: int) -> str:
         cal = MIRRORBALL_CAL if self.path == "mirror" else "angmap.cal"
@@ -386,13 +396,34 @@ class Variant:
             stem = "mirror/ball" if self.path == "mirror" else f"{self.path}/probe"
             picture = out / f"{stem}_{probes // 2:03d}.hdr"
             return COLORPICT_LIGHT.format(picture=picture, cal=cal)
+        if self.method == "mksource":
+            return mksource_light(out, self.path)
         method = ("nearest", "projection", "reprojection").index(self.method)
         return PROBESEQ_LIGHT.format(sequence=out / f"{self.path}.seq", cal=cal, method=method)
 
+    def scene_text(self, out: Path, probes: int) -> str:
+        """The light of the lit render: the probes on a glow on a 360-degree source."""
+        light = self.light(out, probes)
+        return light if self.method == "mksource" else light + ENVIRONMENT
+
+
+def mksource_light(out: Path, path: str) -> str:
+    """pyrad mksource on the projection light of a path's sequence: the sun seen along the
+    path becomes a distant source whose strength at a point is looked up along the path in
+    its own direction (a probesource pattern), and the rest of each probe is the residual
+    sequence <path>_mksource_residual.seq (its pictures and strength file in the folder of
+    that name) on the same probeseq/glow/source. Its defaults: -t the top 2% of the probes'
+    envelope (here the sky), -a 15."""
+    given = out / f"{path}_mksource_input.rad"
+    given.write_text(PROBESEQ_LIGHT.format(sequence=out / f"{path}.seq", cal="angmap.cal",
+                                           method=1) + ENVIRONMENT)
+    residual = out / f"{path}_mksource_residual.seq"
+    return pyrad_command(["mksource", "-o", str(residual), str(given)]).decode()
+
 
 VARIANTS = [Variant(f"{path}_{method}", path, method)
-            for path, methods in (("straight", ("single", "nearest", "projection")),
-                                  ("bent", ("single", "nearest", "projection")),
+            for path, methods in (("straight", ("single", "nearest", "projection", "mksource")),
+                                  ("bent", ("single", "nearest", "projection", "mksource")),
                                   ("mirror", ("single", "projection", "reprojection")))
             for method in methods]
 
@@ -400,7 +431,7 @@ VARIANTS = [Variant(f"{path}_{method}", path, method)
 def lit_scene(out: Path, variant: Variant, probes: int):
     import pyrad
     light = out / f"{variant.name}_light.rad"
-    light.write_text(variant.light(out, probes) + ENVIRONMENT)
+    light.write_text(variant.scene_text(out, probes))
     return pyrad.load_scene([light, HERE / "objects.rad"])
 
 
@@ -572,13 +603,14 @@ def measure(out: Path, settings: Settings, variants=VARIANTS, log=print) -> dict
 def error_table(results: dict, settings: Settings) -> list[str]:
     lines = [f"RMS relative error over object pixels ({settings.size}x{settings.size}, "
              f"-ad {settings.divisions}, {settings.probes} probes of {settings.probe_size}²):",
-             "path       single   nearest  projection  reprojection"]
+             "path       single   nearest  projection  reprojection  mksource"]
     for path in ("straight", "bent", "mirror"):
         cells = []
-        for method in ("single", "nearest", "projection", "reprojection"):
+        for method in ("single", "nearest", "projection", "reprojection", "mksource"):
             value = results.get(f"{path}_{method}")
             cells.append(f"{value[0]:8.4f}" if value else f"{'-':>8s}")
-        lines.append(f"{path:9s} {cells[0]}  {cells[1]}  {cells[2]:>10s}  {cells[3]:>12s}")
+        lines.append(f"{path:9s} {cells[0]}  {cells[1]}  {cells[2]:>10s}  {cells[3]:>12s}  "
+                     f"{cells[4]:>8s}")
     return lines
 
 
