@@ -3,16 +3,16 @@ test).
 
     python benchmarks/bench_probeseq.py [--size 512] [--ad 256] [--probes 81]
                                         [--probe-size 256] [--skip-probes] [--memory-only]
-                                        [--mksource-ad 64,16] [--skip-memory]
+                                        [--ladder 64,16] [--skip-memory]
 
 The probe-sequence ground truth (scenes/probeseq/make_dataset.py: a yard whose slatted fence
 throws oblique bars of sun across the probe path) rendered at --size by separate processes,
 each under GNU time: the reference (the objects in the real yard) and the objects lit by one
 central probe (colorpict), by the straight path's sequence with nearest and projection, by
 pyrad mksource's scene of the straight path (the sun a distant light source whose strength is
-looked up along the path, the residual sequence for the ambient rays; at --ad and again at
-each --mksource-ad, its time and error against projection's printed last; mksource itself,
-a few seconds once, is not in the render's time, as oconv is not), and by
+looked up along the path, the residual sequence for the ambient rays; mksource itself, a few
+seconds once, is not in the render's time, as oconv is not), projection and mksource again at
+each --ladder -ad (their errors and times against each other printed last), and by
 the mirror-ball captures with projection and reprojection (probeseq methods 0, 1, 2). Radiance
 renders what it can render: the reference and the single probe. For each: wall seconds, peak
 resident memory and the RMS relative error over object pixels against pyrad's reference
@@ -131,12 +131,13 @@ BENCH_VARIANTS = [md.Variant("straight_single", "straight", "single"),
                   md.Variant("straight_mksource", "straight", "mksource"),
                   md.Variant("mirror_projection", "mirror", "projection"),
                   md.Variant("mirror_reprojection", "mirror", "reprojection")]
-MKSOURCE_AD = (64, 16)      # the mksource scene again at these -ad (-as half): its ambient
-                            # rays see only the residual, smooth without the sun
+LADDER_AD = (64, 16)        # projection and the mksource scene again at these -ad (-as
+                            # half): equal settings, and so about equal time, with and without
+                            # the sun pulled out (mksource's ambient rays see only the
+                            # residual, smooth without the sun)
 
 
-def compare_engines(work: Path, settings, oracle: Oracle, mksource_ad=MKSOURCE_AD
-                    ) -> list[tuple]:
+def compare_engines(work: Path, settings, oracle: Oracle, ladder=LADDER_AD) -> list[tuple]:
     """(label, pyrad result, Radiance result or None) for the reference and each variant."""
     from pyrad.image import read_picture
     excluded = work / "excluded.txt"
@@ -153,9 +154,9 @@ def compare_engines(work: Path, settings, oracle: Oracle, mksource_ad=MKSOURCE_A
         theirs = radiance_render(oracle, work, variant.name, scene, words) \
             if variant.method == "single" and variant.path != "mirror" else None
         rows.append((f"{variant.path} {variant.method}", mine, theirs))
-        if variant.method != "mksource":
+        if variant.name not in ("straight_projection", "straight_mksource"):
             continue
-        for ad in mksource_ad:
+        for ad in ladder:
             fewer = rpict_words(dataclasses.replace(settings, divisions=ad))
             rows.append((f"{variant.path} {variant.method} -ad {ad}",
                          pyrad_render(work, f"{variant.name}_ad{ad}", scene, fewer), None))
@@ -182,12 +183,15 @@ def print_table(rows, settings) -> None:
                      f"{mine['seconds'] / theirs['seconds']:5.2f}x")
         print(line)
     by_label = {label: mine for label, mine, _ in rows}
-    projection = by_label.get("straight projection")
+    best = by_label.get("straight projection")
     for label, mine in by_label.items():
-        if projection is None or "mksource" not in label:
+        if best is None or "mksource" not in label:
             continue
-        print(f"{label}: error {projection['rms'] / mine['rms']:.2f}x lower than straight "
-              f"projection's in {mine['seconds'] / projection['seconds']:.2f}x its time")
+        same = by_label.get(label.replace("mksource", "projection"))
+        print(f"{label}: error {same['rms'] / mine['rms']:.2f}x lower than projection's at "
+              f"the same settings in {mine['seconds'] / same['seconds']:.2f}x its time; "
+              f"{best['rms'] / mine['rms']:.2f}x lower than projection's at -ad "
+              f"{settings.divisions} in {mine['seconds'] / best['seconds']:.2f}x its time")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -227,9 +231,9 @@ def main() -> int:
     parser.add_argument("--out", type=Path, default=REPO / "benchmarks" / "out" / "probeseq")
     parser.add_argument("--skip-probes", action="store_true",
                         help="reuse the probes already in --out")
-    parser.add_argument("--mksource-ad", default=",".join(map(str, MKSOURCE_AD)),
-                        help="the mksource scene again at these -ad (comma-separated; "
-                        "'' for none)")
+    parser.add_argument("--ladder", default=",".join(map(str, LADDER_AD)),
+                        help="projection and the mksource scene again at these -ad "
+                        "(comma-separated; '' for none)")
     parser.add_argument("--memory-only", action="store_true")
     parser.add_argument("--skip-memory", action="store_true")
     args = parser.parse_args()
@@ -243,7 +247,7 @@ def main() -> int:
         md.oconv([md.HERE / "yard.rad"], work / "yard.oct")
         if not args.skip_probes:
             md.make_probes(work, settings)
-        extra = tuple(int(ad) for ad in args.mksource_ad.split(",") if ad.strip())
+        extra = tuple(int(ad) for ad in args.ladder.split(",") if ad.strip())
         print_table(compare_engines(work, settings, Oracle(), extra), settings)
     if args.skip_memory:
         return 0

@@ -309,12 +309,17 @@ def sunny_reference_scene(ibl_text: str, sun: Sun) -> str:
 
 
 def probeseq_hook(oracle, work: Path):
-    """HOOK(probeseq): the probe-sequence ground truth (scenes/probeseq/, branch `groundtruth`)
-    is not on main yet. When it lands: stage its yard and probes (make_dataset.py), take its
-    reference render as the reference, and add the methods of a scene with a sequence:
-    probeseq's method argument 0, 1 and 2 at the cache and no-cache ladders, and
-    `--diffuse-preview sh|voronoi` (after `pyrad probeseq precompute`), pyrad only (Radiance
-    has no probeseq pattern). Returns the reason it is not measured (None once wired in)."""
+    """HOOK(probeseq): the probe-sequence ground truth (scenes/probeseq/make_dataset.py, on
+    main) is not wired in yet. To wire it: stage its yard and probes (make_dataset.make_probes),
+    take its reference render as the reference, and add the methods of a scene with a
+    sequence: probeseq's method argument 0, 1 and 2 at the cache and no-cache ladders,
+    `--diffuse-preview sh|voronoi` (after `pyrad probeseq precompute`), and the mksource
+    ladder on `pyrad mksource`'s scene of the sequence (make_dataset.mksource_light: the sun a
+    distant source whose strength is looked up along the path by a probesource pattern, the
+    residual sequence for the ambient rays; its time once, as for the sunny scene), pyrad only
+    (Radiance has neither probeseq nor probesource). Until then benchmarks/bench_probeseq.py
+    measures the mksource rows against projection on the same dataset. Returns the reason it
+    is not measured (None once wired in)."""
     if not (SCENES_DIR / "probeseq" / "make_dataset.py").exists():
         return ("not measured: scenes/probeseq/ (branch groundtruth) is not on main; "
                 "see probeseq_hook")

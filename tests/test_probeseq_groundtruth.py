@@ -124,7 +124,10 @@ def test_errors_against_the_ground_truth_come_in_order(probes):
     0.92 / 0.50 / 0.16, bent 0.91 / 0.49 / 0.18, mirror projection 0.33, reprojection 0.19.
     Two seeds of the projection render differ by 0.08; the smallest gap, reprojection against
     projection, is 0.14, and the same order held at three other sizes and sample counts
-    (README, "Probe sequences: the ground truth")."""
+    (README, "Probe sequences: the ground truth"). The mksource variants are rendered too and
+    not checked here: with 64x64 probes their sun is a 10.9-degree source and they are no
+    better than projection (0.167 and 0.196 against 0.163 and 0.185); bench_probeseq.py
+    measures them where the probes are 256x256."""
     results = {name: rms for name, (rms, _) in md.measure(probes, md.QUICK, log=lambda _: None)
                .items()}
     for path in ("straight", "bent"):
