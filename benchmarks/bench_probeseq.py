@@ -13,7 +13,9 @@ pyrad mksource's scene of the straight path (the sun a distant light source whos
 looked up along the path, the residual sequence for the ambient rays; mksource itself, a few
 seconds once, is not in the render's time, as oconv is not), projection and mksource again at
 each --ladder -ad (their errors and times against each other printed last), and by
-the mirror-ball captures with projection and reprojection (probeseq methods 0, 1, 2). Radiance
+the mirror-ball captures with projection and reprojection (probeseq methods 0, 1, 2), and
+the straight path's scene with --diffuse-preview sh (spherical-harmonic irradiance from the
+sequence instead of the ambient calculation). Radiance
 renders what it can render: the reference and the single probe. For each: wall seconds, peak
 resident memory and the RMS relative error over object pixels against pyrad's reference
 (radcompare's measure after the 128x128 reduction; Radiance's reference is itself compared
@@ -137,6 +139,15 @@ LADDER_AD = (64, 16)        # projection and the mksource scene again at these -
                             # residual, smooth without the sun)
 
 
+def sh_preview(work: Path, scene: list[Path], words: list[str]) -> dict:
+    """The straight sequence's scene with --diffuse-preview sh (its coefficients made once
+    beforehand by pyrad probeseq precompute, as a user would; not in the render's time)."""
+    subprocess.run([sys.executable, "-m", "pyrad", "probeseq", "precompute",
+                    str(work / "straight.seq")], check=True, env=pyrad_env(),
+                   capture_output=True)
+    return pyrad_render(work, "straight_sh_preview", scene, [*words, "--diffuse-preview", "sh"])
+
+
 def compare_engines(work: Path, settings, oracle: Oracle, ladder=LADDER_AD) -> list[tuple]:
     """(label, pyrad result, Radiance result or None) for the reference and each variant."""
     from pyrad.image import read_picture
@@ -154,6 +165,8 @@ def compare_engines(work: Path, settings, oracle: Oracle, ladder=LADDER_AD) -> l
         theirs = radiance_render(oracle, work, variant.name, scene, words) \
             if variant.method == "single" and variant.path != "mirror" else None
         rows.append((f"{variant.path} {variant.method}", mine, theirs))
+        if variant.name == "straight_projection":
+            rows.append(("straight SH preview", sh_preview(work, scene, words), None))
         if variant.name not in ("straight_projection", "straight_mksource"):
             continue
         for ad in ladder:
