@@ -254,6 +254,17 @@ def render_words(scene: Scene, words: list[str],
 
 
 # ---------------------------------------------------------------------------------------------
+def _pixels_and_header(picture, header, caller: str):
+    """A Picture's or an array's float32 (height, width, 3) pixels, and the header to use."""
+    if isinstance(picture, Picture):
+        picture, header = picture.rgb, header if header is not None else picture.header
+    pixels = np.asarray(picture, dtype=np.float32)
+    if pixels.ndim != 3 or pixels.shape[2] != 3:
+        raise PyradError(f"{caller} needs a (height, width, 3) array, got shape "
+                         f"{pixels.shape}")
+    return pixels, header
+
+
 def filter_picture(picture: np.ndarray | PathLike, header: Header | None = None, *,
                    passes: int = 2, **options: object) -> Picture:
     """Filter, resize and expose a picture as ``pyrad pfilt`` would; returns
@@ -275,12 +286,7 @@ def filter_picture(picture: np.ndarray | PathLike, header: Header | None = None,
         raise UsageError(f"passes={passes!r}: pfilt makes 1 or 2 passes")
     if isinstance(picture, (str, os.PathLike)):
         picture, header = read_picture(picture)
-    elif isinstance(picture, Picture):
-        picture, header = picture.rgb, header if header is not None else picture.header
-    pixels = np.asarray(picture, dtype=np.float32)
-    if pixels.ndim != 3 or pixels.shape[2] != 3:
-        raise PyradError(f"filter_picture() needs a (height, width, 3) array, got shape "
-                         f"{pixels.shape}")
+    pixels, header = _pixels_and_header(picture, header, "filter_picture()")
     header = header.copy() if header is not None else Header()
 
     def parse_alone(words):
@@ -396,12 +402,7 @@ def write_picture(path, rgb, header: Header | None = None, *, exposure=None,
     from pyrad.image.exposure import exposure_factor
     from pyrad.image.ldr import ldr_bytes
 
-    if isinstance(rgb, Picture):
-        rgb, header = rgb.rgb, header if header is not None else rgb.header
-    pixels = np.asarray(rgb, dtype=np.float32)
-    if pixels.ndim != 3 or pixels.shape[2] != 3:
-        raise PyradError(f"write_picture() needs a (height, width, 3) array, got shape "
-                         f"{pixels.shape}")
+    pixels, header = _pixels_and_header(rgb, header, "write_picture()")
     if not isinstance(path, (str, os.PathLike)) or os.fspath(path) == "-":
         _refuse_exposure(exposure, gamma, "a stream (RGBE)")
         return write_hdr(path, pixels, header)

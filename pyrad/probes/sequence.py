@@ -64,14 +64,18 @@ class ProbeSequence:
         return SceneError(message, self.file, line)
 
 
+def _read_text(path: Path, what: str) -> str:
+    try:
+        return path.read_text()
+    except (OSError, UnicodeDecodeError) as err:
+        raise SceneError(f"cannot read {what}: {getattr(err, 'strerror', err)}",
+                         str(path)) from None
+
+
 def read_sequence(path: str | Path) -> ProbeSequence:
     """Read and check a sequence file (not its pictures: see ProbeStack.load)."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as err:
-        raise SceneError(f"cannot read probe sequence: {getattr(err, 'strerror', err)}",
-                         str(path)) from None
+    text = _read_text(path, "probe sequence")
     sequence = ProbeSequence(str(path), np.zeros((0, 3)), [], [])
     positions = []
     for number, raw in enumerate(text.splitlines(), start=1):
@@ -229,11 +233,7 @@ class PathStrengths:
 def read_strengths(path: str | Path) -> PathStrengths:
     """Read and check a strength file (``x y z r g b`` a line)."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as err:
-        raise SceneError(f"cannot read strength file: {getattr(err, 'strerror', err)}",
-                         str(path)) from None
+    text = _read_text(path, "strength file")
     rows, lines = [], []
     for number, raw in enumerate(text.splitlines(), start=1):
         words = _words(raw, str(path), number)
