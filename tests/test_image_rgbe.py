@@ -199,11 +199,18 @@ def _run_heavy_colrs(rng, h, w):
     return colrs
 
 
+# Both production paths: rgbe_jit's kernels (PYRAD_COMPILED_MIN_PIXELS=1: every picture is
+# "large") and rgbe_numpy's (a threshold no test picture reaches).
+BOTH_PATHS = pytest.mark.parametrize("threshold", ["1", str(10 ** 9)], ids=["jit", "numpy"])
+
+
+@BOTH_PATHS
 @pytest.mark.parametrize("seed", range(6))
-def test_compiled_coder_matches_numpy_reference(seed):
+def test_compiled_coder_matches_numpy_reference(seed, threshold, monkeypatch):
     from pyrad.image import rgbe_reference
     from pyrad.image.rgbe import ScanlineDecoder
 
+    monkeypatch.setenv("PYRAD_COMPILED_MIN_PIXELS", threshold)
     rng = np.random.default_rng(seed)
     h, w = int(rng.integers(1, 12)), int(rng.choice([8, 9, 127, 128, 300, 1000]))
     colrs = _run_heavy_colrs(rng, h, w)
@@ -215,10 +222,12 @@ def test_compiled_coder_matches_numpy_reference(seed):
     assert np.array_equal(ScanlineDecoder(data, 0, w, h, "c").read(h), colrs)
 
 
-def test_compiled_decoder_reads_old_style_like_reference():
+@BOTH_PATHS
+def test_compiled_decoder_reads_old_style_like_reference(threshold, monkeypatch):
     from pyrad.image.rgbe import ScanlineDecoder
     from pyrad.image.rgbe_reference import NumpyScanlineDecoder
 
+    monkeypatch.setenv("PYRAD_COMPILED_MIN_PIXELS", threshold)
     # flat scanlines of 10 with "1 1 1 n" repeats, two markers in a row (n << 8)
     pix = [[10, 20, 30, 130], [1, 1, 1, 3], [5, 6, 7, 128], [1, 1, 1, 5],
            [9, 9, 9, 140], [1, 1, 1, 9], [1, 1, 1, 0]]
@@ -229,15 +238,18 @@ def test_compiled_decoder_reads_old_style_like_reference():
     assert results[1][0, 9].tolist() == [5, 6, 7, 128] and results[1][1, 0].tolist() == [9] * 3 + [140]
 
 
+@BOTH_PATHS
 @pytest.mark.parametrize("damage, message", [
     (lambda d: d[:-7], "truncated"),
     (lambda d: d[:2] + b"\x00\x09" + d[4:], "length mismatch"),
     (lambda d: d[:4] + b"\xff\x01" + d[6:], "overruns"),
 ])
-def test_compiled_decoder_rejects_damage_like_reference(damage, message):
+def test_compiled_decoder_rejects_damage_like_reference(damage, message, threshold,
+                                                          monkeypatch):
     from pyrad.image.rgbe import ScanlineDecoder
     from pyrad.image.rgbe_reference import NumpyScanlineDecoder
 
+    monkeypatch.setenv("PYRAD_COMPILED_MIN_PIXELS", threshold)
     colrs = _run_heavy_colrs(np.random.default_rng(3), 3, 40)
     data = damage(encode_scanlines(colrs))
     for decoder in (NumpyScanlineDecoder, ScanlineDecoder):
@@ -245,11 +257,14 @@ def test_compiled_decoder_rejects_damage_like_reference(damage, message):
             decoder(data, 0, 40, 3, "bad").read(3)
 
 
-def test_compiled_decode_to_float_matches_numpy():
+def test_compiled_decode_to_float_matches_numpy(monkeypatch):
     rng = np.random.default_rng(9)
     colrs = rng.integers(0, 256, (300, 300, 4)).astype(np.uint8)
     colrs[::7, :, 3] = 0
     colrs[1, :, 3] = 1  # denormal scale
-    fast = rgbe_to_float(colrs)           # a large picture: compiled
-    # row by row, rgbe_to_float takes its numpy path (small arrays never load numba)
+    monkeypatch.setenv("PYRAD_COMPILED_MIN_PIXELS", "1")
+    fast = rgbe_to_float(colrs)           # compiled: a "large" picture
+    # row by row (2-d arrays), rgbe_to_float takes its numpy path
     assert np.array_equal(fast, np.stack([rgbe_to_float(row) for row in colrs]))
+    monkeypatch.setenv("PYRAD_COMPILED_MIN_PIXELS", str(10 ** 9))
+    assert np.array_equal(fast, rgbe_to_float(colrs))

@@ -187,10 +187,14 @@ def test_black_picture_cannot_be_exposed(tmp_path):
     dict(ncols=37, nrows=29, radius=0.6, single_pass=True),
 ])
 @pytest.mark.parametrize("wrap", [False, True])
-def test_compiled_filters_match_numpy_reference(options, wrap):
+@pytest.mark.parametrize("threshold", ["1", str(10 ** 9)], ids=["jit", "numpy"])
+def test_compiled_filters_match_numpy_reference(options, wrap, threshold, monkeypatch):
+    """Both streaming paths (pfilt_jit's kernels and pfilt_numpy's, chosen by the picture's
+    size) against the whole-picture numpy filters of pfilt_filters.py."""
     from pyrad.image.pfilt import pfilt, pfilt_colrs
     from pyrad.image.rgbe import float_to_rgbe, rgbe_to_float
 
+    monkeypatch.setenv("PYRAD_COMPILED_MIN_PIXELS", threshold)
     rng = np.random.default_rng(5)
     rgb = (rng.random((120, 160, 3)) * 4).astype(np.float32)
     rgb[40:44, 70:75] = 300.0  # hot: left out of the average

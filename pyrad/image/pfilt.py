@@ -211,12 +211,14 @@ def pfilt_colrs(colrs: np.ndarray, settings: PfiltSettings, info: PictureInfo,
                 writer=None) -> PfiltResult:
     """:func:`pfilt` for the raw pixels of a picture (uint8 (yres, xres, 4), file order).
 
-    Box and Gaussian filters run compiled (pfilt_jit.py), converting to exposed float rows only
-    the band of input rows each band of output rows needs, so memory stays near the size of the
-    raw pixels. Stars and -m need the whole float picture and go through :func:`pfilt`.
+    Box and Gaussian filters run compiled (pfilt_jit.py) for pictures of at least
+    rgbe.COMPILED_MIN_PIXELS pixels, in numpy (pfilt_numpy.py: the same sums in the same order,
+    identical results) below that, converting to exposed float rows only the band of input rows
+    each band of output rows needs, so memory stays near the size of the raw pixels. Stars and
+    -m need the whole float picture and go through :func:`pfilt`.
     """
-    from pyrad.image import pfilt_filters, pfilt_jit, rgbe_jit
-    from pyrad.image.rgbe import rgbe_to_float
+    from pyrad.image import pfilt_filters
+    from pyrad.image.rgbe import compiled_for, kernels, mantissa_steps, rgbe_to_float
 
     if needs_whole_picture(settings):
         result = pfilt(rgbe_to_float(colrs), settings, info)
@@ -226,21 +228,25 @@ def pfilt_colrs(colrs: np.ndarray, settings: PfiltSettings, info: PictureInfo,
         return result
     colrs = np.ascontiguousarray(colrs, dtype=np.uint8)
     yres, xres = colrs.shape[:2]
+    if compiled_for(xres * yres):
+        from pyrad.image import pfilt_jit as filters
+    else:
+        from pyrad.image import pfilt_numpy as filters
+    coder = kernels(xres * yres)
     ncols, nrows = output_size(settings, info)
     geometry = Geometry(xres, yres, ncols, nrows, wrap=info.wrap)
+    steps = mantissa_steps()
     if settings.single_pass:
         exposure = settings.exposure.astype(np.float32)
     else:
-        total, npix = pfilt_jit.brightness_sum(
-            colrs, rgbe_jit.mantissa_steps(), np.array(CIE_RGB_BRIGHT, dtype=np.float64), info.xyz,
+        total, npix = filters.brightness_sum(
+            colrs, steps, np.array(CIE_RGB_BRIGHT, dtype=np.float64), info.xyz,
             float(settings.hot_level * info.exposure), settings.average_hot)
         exposure = exposure_from_average(settings, float(total), int(npix))
 
-    steps = rgbe_jit.mantissa_steps()
-
     def rows(lo: int, hi: int) -> np.ndarray:
         band = np.empty((hi - lo, xres, 3), dtype=np.float32)
-        rgbe_jit.colrs_to_float(colrs[lo:hi], steps, exposure, band)
+        coder.colrs_to_float(colrs[lo:hi], steps, exposure, band)
         return band
 
     radius = filter_radius(settings, geometry)
@@ -250,7 +256,7 @@ def pfilt_colrs(colrs: np.ndarray, settings: PfiltSettings, info: PictureInfo,
         writer.begin(lines, ncols, nrows)
         sink = writer.band
     if radius > FTINY:
-        out = pfilt_filters.compiled_gaussian_filter(rows, geometry, radius, sink)
+        out = pfilt_filters.compiled_gaussian_filter(rows, geometry, radius, sink, filters)
     else:
-        out = pfilt_filters.compiled_box_filter(rows, geometry, sink)
+        out = pfilt_filters.compiled_box_filter(rows, geometry, sink, filters)
     return PfiltResult(out, exposure, lines)

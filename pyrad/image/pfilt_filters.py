@@ -270,9 +270,11 @@ def _stream_bands(g: Geometry, rows, kernel, first_row, last_row, sink=None):
     return None
 
 
-def compiled_box_filter(rows, g: Geometry, sink=None):
-    """box_filter with pfilt_jit's kernel, summing in Radiance's order."""
-    from pyrad.image import pfilt_jit
+def compiled_box_filter(rows, g: Geometry, sink=None, kernels=None):
+    """box_filter with pfilt_jit's kernel (or pfilt_numpy's, the same sums), summing in
+    Radiance's order."""
+    if kernels is None:
+        from pyrad.image import pfilt_jit as kernels
 
     ylo, ycount = box_ranges(g.ycent(), g.yres, g.y_r, g.ybrad, False)
     xlo, xcount = box_ranges(g.xcent(), g.xres, g.x_c, g.xbrad, g.wrap)
@@ -280,15 +282,17 @@ def compiled_box_filter(rows, g: Geometry, sink=None):
     xlo, xcount = xlo.astype(np.int64), xcount.astype(np.int64)
 
     def kernel(band_rows, row0, r0, r1, out_band):
-        pfilt_jit.box_band(band_rows, row0, ylo[r0:r1], ycount[r0:r1], xlo, xcount, out_band)
+        kernels.box_band(band_rows, row0, ylo[r0:r1], ycount[r0:r1], xlo, xcount, out_band)
 
     return _stream_bands(g, rows, kernel, lambda r: int(ylo[r]),
                          lambda r: int(ylo[r] + max(ycount[r], 1) - 1), sink)
 
 
-def compiled_gaussian_filter(rows, g: Geometry, radius: float, sink=None):
-    """gaussian_filter with pfilt_jit's kernel: per-pixel table weights, any size ratio."""
-    from pyrad.image import pfilt_jit
+def compiled_gaussian_filter(rows, g: Geometry, radius: float, sink=None, kernels=None):
+    """gaussian_filter with pfilt_jit's kernel (or pfilt_numpy's, the same sums): per-pixel
+    table weights, any size ratio."""
+    if kernels is None:
+        from pyrad.image import pfilt_jit as kernels
 
     xrad = int(CHECKRAD * radius / g.x_c + 1)
     yrad = int(CHECKRAD * radius / g.y_r + 1)
@@ -299,7 +303,7 @@ def compiled_gaussian_filter(rows, g: Geometry, radius: float, sink=None):
     xvalid = np.ones_like(xin) if g.wrap else xin
 
     def kernel(band_rows, row0, r0, r1, out_band):
-        pfilt_jit.gauss_band(band_rows, row0, ycent[r0:r1], ky, dy2[r0:r1], yin[r0:r1],
+        kernels.gauss_band(band_rows, row0, ycent[r0:r1], ky, dy2[r0:r1], yin[r0:r1],
                              xcent, kx, dx2, xvalid, table, out_band)
 
     return _stream_bands(g, rows, kernel, lambda r: int(ycent[r] - yrad),

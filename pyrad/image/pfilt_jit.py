@@ -84,7 +84,8 @@ def gauss_band(rows, row0, ycent, ky, dy2, yin, xcent, kx, dx2, xin, table,
 
     ``dy2[r, i]``/``yin[r, i]``: squared distance (in filter radii) and validity of input row
     ycent[r] + ky[i] for output row r; likewise ``dx2``/``xin`` for columns (columns outside
-    the picture are valid only when it wraps around, and then taken modulo the width).
+    the picture are valid only when it wraps around, and then taken modulo the width: a
+    filter wider than the picture, enlarging a narrow one, wraps around more than once).
     """
     xres = rows.shape[1]
     last = table.shape[0] - 1
@@ -101,11 +102,7 @@ def gauss_band(rows, row0, ycent, ky, dy2, yin, xcent, kx, dx2, xin, table,
                 for j in range(kx.shape[0]):
                     if not xin[c, j]:
                         continue
-                    x = xcent[c] + kx[j]
-                    if x < 0:
-                        x += xres
-                    elif x >= xres:
-                        x -= xres
+                    x = (xcent[c] + kx[j]) % xres  # a wide filter wraps more than once
                     index = min(np.int64(20.0 * (dy2[r, i] + dx2[c, j]) + 0.5), last)
                     w = table[index]
                     wsum += w

@@ -17,9 +17,11 @@ The writer produces exactly the bytes Radiance's fwritecolrs produces; the reade
 three forms.
 
 Run-length coding is sequential by nature (each token's length says where the next starts).
-The fast path is compiled: rgbe_jit.py's numba kernels walk the bytes as Radiance does (numba
-is imported, and the kernels loaded from its cache, on the first picture read or written).
-rgbe_reference.py codes the same in numpy: the reference the kernels are tested against.
+Pictures of at least ``COMPILED_MIN_PIXELS`` pixels are coded by rgbe_jit.py's numba kernels,
+which walk the bytes as Radiance does; smaller ones by rgbe_numpy.py (plain Python token by
+token, numpy), because numba's import and the loading of its cached kernels (about 0.4 s) cost
+more than such a picture takes to code without them. Both give identical bytes and pixels.
+rgbe_reference.py decodes the same in numpy another way: the reference both are tested against.
 """
 
 from __future__ import annotations
@@ -27,17 +29,33 @@ from __future__ import annotations
 import numpy as np
 
 from pyrad.errors import PyradError
+from pyrad.image.rgbe_base import (  # noqa: F401  (this module's public names)
+    COLXS,
+    COMPILED_MIN_PIXELS,
+    LENGTH_MISMATCH,
+    MAXELEN,
+    MINELEN,
+    MINRUN,
+    OK,
+    PLANE_OVERRUN,
+    SCAN_OVERRUN,
+    TRUNCATED,
+    compiled_for,
+    mantissa_steps,
+)
 
-MINELEN = 8  # shortest scanline written run-length encoded
-MAXELEN = 0x7FFF  # longest
-MINRUN = 4  # shortest run written as a run
-COLXS = 128  # exponent bias
 
-def _jit():
-    """The compiled kernels module."""
-    from pyrad.image import rgbe_jit  # imports numba: only when a picture is first coded
+def kernels(pixels: int):
+    """The kernels module for a picture of ``pixels`` pixels: rgbe_jit (imports numba) or
+    rgbe_numpy; colrs_to_float has the same arguments in both (decode_scanlines takes a
+    numpy array in rgbe_jit, the bytes in rgbe_numpy)."""
+    if compiled_for(pixels):
+        from pyrad.image import rgbe_jit
 
-    return rgbe_jit
+        return rgbe_jit
+    from pyrad.image import rgbe_numpy
+
+    return rgbe_numpy
 
 
 # ---------------------------------------------------------------------------------------------
@@ -70,11 +88,13 @@ def float_to_rgbe(values: np.ndarray) -> np.ndarray:
 def rgbe_to_float(colr: np.ndarray) -> np.ndarray:
     """(..., 4) uint8 -> (..., 3) float32 as Radiance's colr_color ((m + 0.5) * 2**(E-136))."""
     colr = np.asarray(colr, dtype=np.uint8)
-    kernels = _jit() if colr.ndim == 3 and colr.size >= (1 << 18) else None
-    if kernels is not None:  # large pictures: compiled, the same float32 arithmetic
+    if colr.ndim == 3 and compiled_for(colr.shape[0] * colr.shape[1]):
+        # large pictures: compiled (no temporaries), the same float32 arithmetic
+        from pyrad.image import rgbe_jit
+
         out = np.empty(colr.shape[:-1] + (3,), dtype=np.float32)
-        kernels.colrs_to_float(np.ascontiguousarray(colr), kernels.mantissa_steps(),
-                               np.ones(3, dtype=np.float32), out)
+        rgbe_jit.colrs_to_float(np.ascontiguousarray(colr), mantissa_steps(),
+                                np.ones(3, dtype=np.float32), out)
         return out
     exp = colr[..., 3].astype(np.int32)
     scale = np.ldexp(np.float32(1.0), exp - (COLXS + 8)).astype(np.float32)
@@ -91,20 +111,27 @@ def encode_scanlines(colrs: np.ndarray) -> bytes:
     nscans, scanlen = colrs.shape[:2]
     if scanlen < MINELEN or scanlen > MAXELEN:
         return np.ascontiguousarray(colrs, dtype=np.uint8).tobytes()
-    kernels = _jit()
+    if not compiled_for(nscans * scanlen):
+        from pyrad.image import rgbe_numpy
+
+        return rgbe_numpy.encode_scanlines(colrs)
+    from pyrad.image import rgbe_jit
+
     colrs = np.ascontiguousarray(colrs, dtype=np.uint8)
     out = np.empty(nscans * (4 + 4 * (scanlen + scanlen // 128 + 1)), dtype=np.uint8)
-    used = kernels.encode_scanlines(colrs, out)
+    used = rgbe_jit.encode_scanlines(colrs, out)
     return out[:used].tobytes()
 
 
 # ---------------------------------------------------------------------------------------------
 # reading scanlines
 class ScanlineDecoder:
-    """Decodes the scanlines of one picture's pixel data, a block of scanlines at a time."""
+    """Decodes the scanlines of one picture's pixel data, a block of scanlines at a time
+    (compiled for a picture of at least COMPILED_MIN_PIXELS pixels)."""
 
     def __init__(self, data: bytes | memoryview, offset: int, scanlen: int, nscans: int,
                  name: str):
+        self.data = data
         self.buf = np.frombuffer(data, dtype=np.uint8)
         self.pos = offset
         self.scanlen = scanlen
@@ -117,22 +144,27 @@ class ScanlineDecoder:
         """The next ``count`` scanlines as (count, scanlen, 4) uint8."""
         count = min(count, self.nscans - self.done)
         out = np.empty((count, self.scanlen, 4), dtype=np.uint8)
-        self._read_compiled(_jit(), out)
+        if compiled_for(self.scanlen * self.nscans):
+            from pyrad.image import rgbe_jit  # walks a numpy view of the bytes
+
+            result = rgbe_jit.decode_scanlines(self.buf, self.pos, out, self._last)
+        else:
+            from pyrad.image import rgbe_numpy  # slices the bytes themselves
+
+            result = rgbe_numpy.decode_scanlines(self.data, self.pos, out, self._last)
+        self._decoded(*result)
         return out
 
-    def _read_compiled(self, kernels, out: np.ndarray) -> None:
-        last = np.array(self._last, dtype=np.uint8)
-        pos, done, error = kernels.decode_scanlines(self.buf, self.pos, out, last)
+    def _decoded(self, pos: int, done: int, error: int) -> None:
         self.pos = pos
         self.done += done
-        self._last = last
-        if error == kernels.TRUNCATED:
+        if error == TRUNCATED:
             raise self._truncated()
-        if error == kernels.LENGTH_MISMATCH:
+        if error == LENGTH_MISMATCH:
             raise self._corrupt("scanline length mismatch")
-        if error == kernels.PLANE_OVERRUN:
+        if error == PLANE_OVERRUN:
             raise self._corrupt("run overruns a byte plane")
-        if error == kernels.SCAN_OVERRUN:
+        if error == SCAN_OVERRUN:
             raise self._corrupt("run overruns the scanline")
 
     def _truncated(self) -> PyradError:

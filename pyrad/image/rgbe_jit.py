@@ -4,12 +4,12 @@ Run-length decoding is sequential (each token's length says where the next one s
 numpy can only do it scanline by scanline with many small array operations; these kernels walk
 the bytes directly, as Radiance's freadcolrs/fwritecolrs do, and release the GIL.
 
-This module imports numba, which takes about half a second, so rgbe.py imports it only when a
-picture is first read or written; ``cache=True`` keeps the compiled code between runs. The
-pure-numpy functions of rgbe_reference.py are the reference: tests check both give identical
-bytes.
+This module imports numba, which with the first cached kernel takes about 0.4 s, so rgbe.py
+imports it only for pictures of at least rgbe.COMPILED_MIN_PIXELS pixels (smaller ones are
+coded by rgbe_numpy.py); ``cache=True`` keeps the compiled code between runs. Tests check that
+these kernels, rgbe_numpy and the numpy reference of rgbe_reference.py give identical bytes.
 
-``decode_scanlines`` returns one of the error codes below; rgbe.py turns them into messages.
+``decode_scanlines`` returns one of rgbe.py's error codes; rgbe.py turns them into messages.
 """
 
 from __future__ import annotations
@@ -17,15 +17,17 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-OK = 0
-TRUNCATED = 1
-LENGTH_MISMATCH = 2
-PLANE_OVERRUN = 3  # a token runs past the end of one of the first three byte planes
-SCAN_OVERRUN = 4  # a token runs past the end of the last plane
-
-MINELEN = 8
-MAXELEN = 0x7FFF
-MINRUN = 4
+from pyrad.image.rgbe_base import (  # noqa: F401  (mantissa_steps: callers take it from here too)
+    LENGTH_MISMATCH,
+    MAXELEN,
+    MINELEN,
+    MINRUN,
+    OK,
+    PLANE_OVERRUN,
+    SCAN_OVERRUN,
+    TRUNCATED,
+    mantissa_steps,
+)
 
 
 @njit(cache=True, nogil=True)
@@ -183,10 +185,3 @@ def colrs_to_float(colrs, steps, scale, out):  # pragma: no cover - compiled
                 for c in range(3):
                     v = (np.float32(colrs[s, x, c]) + np.float32(0.5)) * f
                     out[s, x, c] = v * scale[c]
-
-
-def mantissa_steps() -> np.ndarray:
-    """float32 2**(e - 136) for each exponent byte e (colr_color's scale), 0 for e = 0."""
-    steps = np.ldexp(np.float32(1.0), np.arange(256, dtype=np.int32) - 136).astype(np.float32)
-    steps[0] = 0.0
-    return steps

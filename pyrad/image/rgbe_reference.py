@@ -1,104 +1,20 @@
-"""The numpy reference of the compiled RGBE run-length coder (rgbe_jit.py).
+"""The numpy reference of the RGBE run-length decoders (rgbe_jit.py and rgbe_numpy.py).
 
-rgbe.py codes scanlines with rgbe_jit's kernels; this is the same coding in numpy, which they
-are tested against (tests/test_image_rgbe.py: identical bytes, pixels and errors). Decoding is
-vectorized within each scanline by pointer doubling (every byte position's "next token"
-computed at once, then jumps of 1, 2, 4, ... tokens mark the token chain in log2(tokens) numpy
-steps), encoding over whole blocks of scanlines. Nothing in pyrad's commands imports this
-module.
+rgbe.py decodes with rgbe_jit's kernels (large pictures) or rgbe_numpy's token loop (small
+ones); this decodes another way, vectorized within each scanline by pointer doubling (every
+byte position's "next token" computed at once, then jumps of 1, 2, 4, ... tokens mark the token
+chain in log2(tokens) numpy steps), and both are tested against it (tests/test_image_rgbe.py:
+identical pixels and errors). The encoder's numpy form is rgbe_numpy.encode_scanlines, the
+path small pictures take, tested byte for byte against rgbe_jit's. Nothing in pyrad's commands
+imports this module.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from pyrad.image.rgbe import MAXELEN, MINELEN, MINRUN, ScanlineDecoder
-
-
-def encode_scanlines(colrs: np.ndarray) -> bytes:
-    """rgbe.encode_scanlines in numpy."""
-    nscans, scanlen = colrs.shape[:2]
-    if scanlen < MINELEN or scanlen > MAXELEN:
-        return np.ascontiguousarray(colrs, dtype=np.uint8).tobytes()
-    block = max(1, (1 << 22) // (4 * scanlen))  # bound the temporary index arrays
-    parts = [_encode_block(colrs[i:i + block]) for i in range(0, nscans, block)]
-    return b"".join(parts)
-
-
-def _encode_block(colrs: np.ndarray) -> bytes:
-    nscans, width = colrs.shape[:2]
-    # One "segment" per (scanline, byte plane), in file order.
-    planes = np.ascontiguousarray(colrs.transpose(0, 2, 1)).reshape(-1)
-    total = planes.size
-
-    # Maximal runs of equal bytes within a segment, then split into chunks of at most 127
-    # (Radiance's run counter stops at 127 and starts again).
-    starts_run = np.ones(total, dtype=bool)
-    starts_run[1:] = planes[1:] != planes[:-1]
-    starts_run[::width] = True
-    run_start = np.flatnonzero(starts_run)
-    run_len = np.diff(np.append(run_start, total))
-    nchunks = (run_len + 126) // 127
-    chunk_run = np.repeat(np.arange(run_start.size), nchunks)
-    chunk_k = np.arange(chunk_run.size) - np.repeat(np.cumsum(nchunks) - nchunks, nchunks)
-    chunk_start = run_start[chunk_run] + 127 * chunk_k
-    chunk_len = np.minimum(127, run_len[chunk_run] - 127 * chunk_k)
-    is_run = chunk_len >= MINRUN
-
-    # Consecutive short chunks in a segment form one literal gap.
-    seg = chunk_start // width
-    gap_begins = ~is_run & np.concatenate(([True], is_run[:-1] | (seg[1:] != seg[:-1])))
-    gap_id = np.cumsum(gap_begins) - 1
-    short = ~is_run
-    gap_start = chunk_start[gap_begins]
-    gap_len = np.bincount(gap_id[short], weights=chunk_len[short],
-                          minlength=gap_start.size).astype(np.int64)
-    gap_chunks = np.bincount(gap_id[short], minlength=gap_start.size)
-    # A gap of 2 or 3 equal bytes (necessarily one chunk) is written as a short run.
-    gap_as_run = (gap_chunks == 1) & (gap_len >= 2) & (gap_len < MINRUN)
-
-    # Literal gaps are split into tokens of at most 128 bytes.
-    lit_gap = ~gap_as_run
-    lg_start, lg_len = gap_start[lit_gap], gap_len[lit_gap]
-    ntok = (lg_len + 127) // 128
-    tok_gap = np.repeat(np.arange(lg_start.size), ntok)
-    tok_k = np.arange(tok_gap.size) - np.repeat(np.cumsum(ntok) - ntok, ntok)
-    lit_start = lg_start[tok_gap] + 128 * tok_k
-    lit_len = np.minimum(128, lg_len[tok_gap] - 128 * tok_k)
-
-    run_tok_start = np.concatenate((chunk_start[is_run], gap_start[gap_as_run]))
-    run_tok_len = np.concatenate((chunk_len[is_run], gap_len[gap_as_run]))
-
-    tok_start = np.concatenate((run_tok_start, lit_start))
-    tok_len = np.concatenate((run_tok_len, lit_len))
-    tok_is_run = np.concatenate((np.ones(run_tok_start.size, bool), np.zeros(lit_start.size, bool)))
-    order = np.argsort(tok_start, kind="stable")
-    tok_start, tok_len, tok_is_run = tok_start[order], tok_len[order], tok_is_run[order]
-
-    tok_size = np.where(tok_is_run, 2, 1 + tok_len)
-    scan_of_tok = tok_start // (4 * width)
-    tok_offset = np.cumsum(tok_size) - tok_size + 4 * (scan_of_tok + 1)
-    out_size = int(tok_size.sum()) + 4 * nscans
-    out = np.empty(out_size, dtype=np.uint8)
-
-    # Scanline headers: 2 2 hi lo, just before the scanline's first token.
-    first_tok = np.searchsorted(tok_start, np.arange(nscans) * 4 * width)
-    head = tok_offset[first_tok] - 4
-    out[head] = 2
-    out[head + 1] = 2
-    out[head + 2] = width >> 8
-    out[head + 3] = width & 0xFF
-
-    out[tok_offset] = np.where(tok_is_run, 128 + tok_len, tok_len).astype(np.uint8)
-    run_off = tok_offset[tok_is_run]
-    out[run_off + 1] = planes[tok_start[tok_is_run]]
-    # Literal bytes: each position of a literal token goes to token offset + 1 + its index.
-    lit = ~tok_is_run
-    l_start, l_len, l_off = tok_start[lit], tok_len[lit], tok_offset[lit]
-    which = np.repeat(np.arange(l_start.size), l_len)
-    inner = np.arange(which.size) - np.repeat(np.cumsum(l_len) - l_len, l_len)
-    out[l_off[which] + 1 + inner] = planes[l_start[which] + inner]
-    return out.tobytes()
+from pyrad.image.rgbe import MAXELEN, MINELEN, ScanlineDecoder
+from pyrad.image.rgbe_numpy import encode_scanlines  # noqa: F401  (the numpy encoder)
 
 
 class NumpyScanlineDecoder(ScanlineDecoder):
