@@ -8,6 +8,7 @@ did wrong; this module turns that into ``pyrad CMD: error: ...`` on stderr and e
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import importlib.util
 import os
@@ -51,7 +52,7 @@ def available_commands() -> list[str]:
 
 
 def _print_overview() -> None:
-    print("usage: pyrad COMMAND [options] [files]\n")
+    print("usage: pyrad COMMAND [options] [files]\n       pyrad --version\n")
     print("Radiance's programs, with Radiance's own options. 'pyrad COMMAND -help' lists a")
     print("command's options.\n\ncommands:")
     for name in available_commands():
@@ -97,13 +98,15 @@ def run_command(command: str, argv: list[str]) -> int:
 def _quiet_floating_point():
     """Overflow and invalid operations are handled where values are used (patterns fall back,
     pictures are clamped), so numpy's own RuntimeWarnings would only be noise on stderr.
-    The warnings filter covers worker threads too (numpy's errstate is per thread)."""
+    The warnings filter covers worker threads too (numpy's errstate is per thread), and the
+    numpy a command imports only inside ``main``. numpy is not imported here: a command that
+    does not need it (getinfo) starts without it."""
     import warnings
 
-    import numpy as np
     warnings.filterwarnings("ignore", category=RuntimeWarning, module=r"numpy(\.|$)")
     warnings.filterwarnings("ignore", category=RuntimeWarning, module=r"pyrad(\.|$)")
-    return np.errstate(all="ignore")
+    numpy = sys.modules.get("numpy")
+    return numpy.errstate(all="ignore") if numpy is not None else contextlib.nullcontext()
 
 
 def _silence_stdout() -> None:
@@ -113,6 +116,11 @@ def _silence_stdout() -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
+    if args and args[0] in ("--version", "-version"):
+        from pyrad.version import __version__
+
+        print(f"pyrad {__version__}")
+        return 0
     if not args or args[0] in ("-h", "-help", "--help"):
         try:
             _print_overview()

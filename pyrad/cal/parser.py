@@ -12,8 +12,6 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
-import lark
-
 from pyrad.errors import SceneError
 
 _GRAMMAR_FILE = Path(__file__).with_name("cal.lark")
@@ -128,12 +126,26 @@ def strip_comments(text: str, filename: str) -> str:
 
 
 @lru_cache(maxsize=1)
-def _lark_parser() -> lark.Lark:
+def _lark_parser() -> "lark.Lark":
+    # lark is imported the first time a .cal text is parsed (not by every command that
+    # imports the .cal machinery: oconv and the picture commands start faster without it)
+    import lark
+
     return lark.Lark(_GRAMMAR_FILE.read_text(), parser="lalr", propagate_positions=True,
                      maybe_placeholders=False)
 
 
-class _ToAst(lark.Transformer):
+@lru_cache(maxsize=1)
+def _ast_builder() -> type:
+    """The lark Transformer class building expression trees (made when lark is first used)."""
+    import lark
+
+    return type("_ToAst", (_AstMethods, lark.Transformer), {})
+
+
+class _AstMethods:
+    """The methods of the Transformer that turns lark's parse tree into expression nodes."""
+
     def __init__(self, filename: str):
         super().__init__()
         self.filename = filename
@@ -205,7 +217,9 @@ def _describe_expected(expected) -> str:
     return ", ".join(words[:-1]) + " or " + words[-1]
 
 
-def _syntax_error(err: lark.exceptions.UnexpectedInput, text: str, filename: str) -> SceneError:
+def _syntax_error(err, text: str, filename: str) -> SceneError:
+    import lark
+
     line = getattr(err, "line", None)
     if isinstance(err, lark.exceptions.UnexpectedToken):
         token = err.token
@@ -222,6 +236,8 @@ def _syntax_error(err: lark.exceptions.UnexpectedInput, text: str, filename: str
 
 def parse_text(text: str, filename: str = "<string>") -> list[Definition]:
     """Parse a whole .cal text into its definitions, in order."""
+    import lark
+
     clean = strip_comments(text, filename)
     try:
         tree = _lark_parser().parse(clean)
@@ -232,7 +248,7 @@ def parse_text(text: str, filename: str = "<string>") -> list[Definition]:
     except lark.exceptions.UnexpectedInput as err:
         raise _syntax_error(err, clean, filename) from None
     try:
-        definitions = _ToAst(filename).transform(tree)
+        definitions = _ast_builder()(filename).transform(tree)
     except lark.exceptions.VisitError as err:
         if isinstance(err.orig_exc, SceneError):
             raise err.orig_exc from None

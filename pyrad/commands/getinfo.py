@@ -1,6 +1,10 @@
 """getinfo: print the information header of Radiance files, or add lines to one.
 
-Follows Radiance's getinfo: the header is every line up to the first empty one.
+Follows Radiance's getinfo: the header is every line up to the first empty one. An OpenEXR
+file has no such header; for one getinfo prints the header pyrad's picture commands read from
+it (pyrad/image: the Radiance header its ``radianceHeader`` attribute carries, as pyrad's
+ra_exr and write_picture store it, without a FORMAT line; only ``#?RADIANCE`` for an EXR
+without one, plus PIXASPECT for non-square pixels), and -d its size as a resolution line.
 """
 
 from __future__ import annotations
@@ -22,6 +26,8 @@ Print the header of each Radiance file (picture or octree), or of the standard i
             line too)
   -a line.. copy the picture on the standard input to the standard output with these lines
             added to its header (quote lines that hold blanks)
+For an OpenEXR file: the Radiance header it carries (pyrad's ra_exr keeps it in the attribute
+'radianceHeader'), as the other commands read it, and with -d its size ('-Y 480 +X 640').
 Not supported (rejected with a message): -c command (run a command on the data),
 -r line (replace header lines).
 """
@@ -60,6 +66,22 @@ def _read_stdin() -> bytes:
     return sys.stdin.buffer.read()
 
 
+# pyrad.image.EXR_MAGIC (importing pyrad.image here would import numpy for every getinfo)
+_EXR_MAGIC = b"\x76\x2f\x31\x01"
+
+
+def _exr_header(data: bytes, name: str) -> tuple[list[bytes], bytes] | None:
+    """An OpenEXR file's header lines and resolution line as the picture commands read them;
+    None for data that is not OpenEXR."""
+    if data[:4] != _EXR_MAGIC and not name.lower().endswith(".exr"):
+        return None
+    from pyrad.image import ExrPicture
+
+    pic = ExrPicture(data, name)
+    lines = [line.encode("latin-1", "replace") + b"\n" for line in pic.header.lines]
+    return lines, pic.resolution.line().encode()
+
+
 def _named_files(files: list[str], dim: int, out) -> int:
     for name in files:
         out.write(name.encode())
@@ -68,6 +90,22 @@ def _named_files(files: list[str], dim: int, out) -> int:
                 data = f.read()
         except OSError:
             out.write(b": cannot open\n")
+            continue
+        try:
+            exr = _exr_header(data, name)
+        except PyradError:
+            if dim < 0:
+                out.write(b": bad header!\n")
+                continue
+            raise
+        if exr is not None:
+            lines, resolution = exr
+            if dim < 0:
+                out.write(b": " + resolution)
+                continue
+            out.write(b":\n\t" + b"".join(line + b"\t" for line in lines) + b"\n")
+            if dim > 0:
+                out.write(b"\t" + resolution)
             continue
         parsed = _split(data)
         if dim < 0:
@@ -85,6 +123,12 @@ def _named_files(files: list[str], dim: int, out) -> int:
         if dim > 0:
             out.write(b"\t" + _dimensions(data, parsed[1]))
     return 0
+
+
+def _refuse_exr(data: bytes, what: str) -> None:
+    if data[:4] == _EXR_MAGIC:
+        raise PyradError(f"<stdin>: an OpenEXR file has no Radiance header to copy around "
+                         f"({what}; pyrad ra_exr -r makes a Radiance picture of it)")
 
 
 def _stdin_split(data: bytes) -> tuple[list[bytes], int]:
@@ -109,6 +153,7 @@ def main(argv: list[str]) -> int:
         return _add_lines(args[1:], out)
     if args == ["-"]:
         data = _read_stdin()
+        _refuse_exr(data, "getinfo - copies the data after a Radiance header")
         lines, offset = _stdin_split(data)
         if dim < 0:
             end = data.find(b"\n", offset)
@@ -126,6 +171,13 @@ def main(argv: list[str]) -> int:
         out.flush()
         return status
     data = _read_stdin()
+    exr = _exr_header(data, "<stdin>")
+    if exr is not None:
+        lines, resolution = exr
+        out.write(resolution if dim < 0 else b"".join(lines) + b"\n"
+                  + (resolution if dim > 0 else b""))
+        out.flush()
+        return 0
     lines, offset = _stdin_split(data)
     if dim < 0:
         out.write(_dimensions(data, offset))
@@ -141,6 +193,7 @@ def _add_lines(new_lines: list[str], out) -> int:
     if not new_lines:
         raise UsageError("option -a needs at least one header line")
     data = _read_stdin()
+    _refuse_exr(data, "getinfo -a adds lines to a Radiance header")
     lines, offset = _stdin_split(data)
     added = []
     for text in new_lines:

@@ -19,7 +19,8 @@ HELP = """\
 usage: pyrad pfilt [options] [picture]
 
 Filter a Radiance picture: anti-alias, resize and set its exposure, as Radiance's pfilt.
-Reads the picture named (or standard input) and writes the result to standard output.
+Reads the picture named (or standard input; an OpenEXR file is read as the RGBE picture of its
+pixels) and writes the result to standard output.
 
   -x res      output x resolution; /N divides the input resolution by N
   -y res      output y resolution; /N divides the input resolution by N

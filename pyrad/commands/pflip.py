@@ -9,7 +9,16 @@ from __future__ import annotations
 
 from pyrad.diagnostics import warn
 from pyrad.errors import UsageError
-from pyrad.image import XDECR, YDECR, YMAJOR, Resolution, colrs_bytes, open_picture, write_bytes
+from pyrad.image import (
+    RGBE_FORMAT,
+    XDECR,
+    YDECR,
+    YMAJOR,
+    Resolution,
+    colrs_bytes,
+    open_picture,
+    write_bytes,
+)
 from pyrad.options import expand_option_files
 
 HELP = """\
@@ -19,8 +28,9 @@ Flip a Radiance picture.
   -h   exchange left and right
   -v   exchange top and bottom
   -c   correct the orientation: move the pixels but keep the recorded scanline order
-The input may be the standard input ('-' or no name) in pyrad, also with -v. The header is
-kept and this command line is added to it.
+The input may be the standard input ('-' or no name) in pyrad, also with -v, and an OpenEXR
+file (written out as the RGBE picture of its pixels). The header is kept and this command line
+is added to it.
 
 Not supported (rejected with a message): none (every pflip option is accepted).
 """
@@ -65,6 +75,8 @@ def main(argv: list[str]) -> int:
     header = pic.header.copy()
     if header.format:  # Radiance's pflip rewrites FORMAT (if there was one) before its line
         header.set_format(header.format)
+    elif pic.is_exr:  # an OpenEXR input is written as the RGBE picture of its pixels
+        header.set_format(RGBE_FORMAT)
     header.add_command(["pflip", *args[:i]])  # Radiance records the options only
     res = pic.resolution
     flags = new_flags(res.flags, horizontal, vertical, correct)

@@ -27,7 +27,7 @@ from pyrad.image import (
     write_bytes,
 )
 from pyrad.image.header import leading_float, leading_floats, parse_resolution, split_header
-from pyrad.image.rgbe import float_to_rgbe, rgbe_to_float
+from pyrad.image.rgbe import float_to_rgbe
 from pyrad.options import expand_option_files
 from pyrad.streams import read_input_bytes
 
@@ -35,8 +35,9 @@ HELP = """\
 usage: pyrad pvalue [options] [picture]
        pyrad pvalue -r [options] [valuefile]
 
-Print the pixels of a Radiance picture, one per line 'x y red green blue' (x, y: position in
-the picture, y = 0 at the bottom), or with -r make a picture from such values.
+Print the pixels of a Radiance picture (or an OpenEXR file: its values as stored), one per
+line 'x y red green blue' (x, y: position in the picture, y = 0 at the bottom), or with -r make
+a picture from such values.
   -h / +h     no header / header (default)
   -H / +H     no resolution line / resolution line (default)
   -o / +o     original values: undo the picture's EXPOSURE and COLORCORR
@@ -287,6 +288,10 @@ def _output_header(s: Settings, header: Header, ncomp: int, res: Resolution) -> 
 
 def _format_ascii(values: np.ndarray, xs, ys, s: Settings) -> bytes:
     """Lines as Radiance's printf formats print them ("%7d %7d " positions, "%15.3e" values)."""
+    if s.format == "a":
+        fast = _format_fixed_width(values, xs, ys, s.dataonly)
+        if fast is not None:
+            return fast
     count, ncol = values.shape
     if s.format == "i":
         numbers = np.trunc(values.astype(np.float64) * 256.0).astype(np.int64)
@@ -304,6 +309,52 @@ def _format_ascii(values: np.ndarray, xs, ys, s: Settings) -> bytes:
     return ((field * count) % tuple(table.ravel().tolist())).encode()
 
 
+POSITION_WIDTH = 7   # "%7d"
+VALUE_WIDTH = 15     # "%15.3e": never longer for a double (at most "-1.234e+308", 11 characters)
+
+
+def _format_fixed_width(values: np.ndarray, xs, ys, dataonly: bool) -> bytes | None:
+    """The lines of _format_ascii's "%15.3e" format, every field of fixed width, assembled as
+    a byte array: each distinct value (a picture of RGBE pixels has few: at most 65536 per
+    channel) is formatted once by Python's own "%15.3e" (the same digits as the C library's
+    printf; values identical bit for bit share the text), positions in integer arithmetic.
+    None when a position does not fit in "%7d"'s width (the general path prints it)."""
+    count, ncol = values.shape
+    numbers = np.ascontiguousarray(values, dtype=np.float64)
+    if not dataonly and count and max(int(xs.max()), int(ys.max())) >= 10 ** POSITION_WIDTH:
+        return None
+    bits, inverse = np.unique(numbers.view(np.int64).reshape(-1), return_inverse=True)
+    distinct = bits.view(np.float64).tolist()
+    text = (("%15.3e" * len(distinct)) % tuple(distinct)).encode()
+    if len(text) != VALUE_WIDTH * len(distinct):
+        return None
+    table = np.frombuffer(text, dtype=np.uint8).reshape(-1, VALUE_WIDTH)
+    positions = 0 if dataonly else 2 * (POSITION_WIDTH + 1)
+    width = positions + ncol * (VALUE_WIDTH + 1)
+    lines = np.full((count, width), ord(" "), dtype=np.uint8)
+    if not dataonly:
+        lines[:, :POSITION_WIDTH] = _right_aligned_digits(xs)
+        lines[:, POSITION_WIDTH + 1:2 * POSITION_WIDTH + 1] = _right_aligned_digits(ys)
+    fields = table[inverse.reshape(count, ncol)]
+    for k in range(ncol):
+        start = positions + k * (VALUE_WIDTH + 1)
+        lines[:, start:start + VALUE_WIDTH] = fields[:, k]
+    lines[:, -1] = ord("\n")
+    return lines.tobytes()
+
+
+def _right_aligned_digits(numbers: np.ndarray) -> np.ndarray:
+    """"%7d" of non-negative integers below 10**7 as (count, 7) ASCII bytes."""
+    numbers = np.asarray(numbers, dtype=np.int64)
+    out = np.full((numbers.size, POSITION_WIDTH), ord(" "), dtype=np.uint8)
+    for k in range(POSITION_WIDTH):
+        place = 10 ** k
+        digit = (numbers // place) % 10 + ord("0")
+        shown = (numbers >= place) | (k == 0)
+        out[:, POSITION_WIDTH - 1 - k] = np.where(shown, digit, ord(" "))
+    return out
+
+
 def _format_binary(values: np.ndarray, s: Settings) -> bytes:
     if s.format in ("f", "d"):
         out = values.astype(_endian_dtype(BINARY[s.format], s.swap))
@@ -318,8 +369,7 @@ def _format_binary(values: np.ndarray, s: Settings) -> bytes:
 def picture_to_values(s: Settings, source) -> None:
     pic = open_picture(source)
     header, res = pic.header, pic.resolution
-    colrs = pic.read_colrs().reshape(-1, 4)
-    rgb = rgbe_to_float(colrs)
+    rgb = pic.read_scanlines().reshape(-1, 3)   # an OpenEXR file's values as stored
     xs, ys = _positions(res)
     if s.uniq:
         prev = np.vstack([np.zeros((1, 3), np.float32), rgb[:-1]])

@@ -22,6 +22,7 @@ from pyrad.render.options_help import (RENDER_NOT_SUPPORTED, RENDER_OPTIONS_HELP
                                       VIEW_OPTIONS_HELP)
 from pyrad.render.option_loop import option_value, read_options
 from pyrad.render.rpict_options import RpictOptions, apply_rpict_option, parse_rpict_args
+from pyrad.version import __version__
 
 HELP = f"""\
 usage: pyrad rview [view, picture and render options] [-pe stops] [-N passes]
@@ -45,7 +46,7 @@ picture and preview options:
   -N passes    stop after this many passes (pyrad; default: up to the full size)
   --png FILE   the preview file (default rview.png)
   --window     insist on a window (a warning if none can be opened); --no-window: PNG only
-  -w[+-]       warnings     @file  read options from file
+  -w[+-]       warnings     @file  read options from file     -version  print the version
 
 {RENDER_OPTIONS_HELP}
 Not supported (rejected with a message): -o dev (display devices: the preview is a PNG and/or
@@ -70,7 +71,7 @@ _REJECTED = {"-o": "-o dev (display devices)", "-R": "-R rfile (rview command fi
 def _parse(argv: list[str]) -> tuple[dict, list[str], str]:
     words = expand_option_files(argv)
     opts = {"exposure": None, "passes": None, "png": "rview.png", "window": None,
-            "xres": 512, "yres": 512}
+            "xres": 512, "yres": 512, "version": False}
     render_words: list[str] = []
 
     def apply(words: list[str], i: int) -> int:
@@ -81,7 +82,9 @@ def _parse(argv: list[str]) -> tuple[dict, list[str], str]:
             render_words.extend(words[i:i + used])
         return used
 
-    i = read_options(words, apply)
+    i = read_options(words, apply, done=lambda: opts["version"])
+    if opts["version"]:
+        return opts, render_words, ""
     _refuse_unsupported_settings(render_words)
     rest = words[i:]
     if len(rest) != 1:
@@ -109,6 +112,9 @@ def _apply_rview_option(opts: dict, words: list[str], i: int) -> int:
         return 2
     if word in ("--window", "--no-window"):
         opts["window"] = word == "--window"
+        return 1
+    if word == "-version":
+        opts["version"] = True
         return 1
     return 0
 
@@ -145,6 +151,9 @@ def main(argv: list[str]) -> int:
     from pyrad.api import load_scene, render_words
 
     opts, words, scene_path = _parse(argv)
+    if opts["version"]:
+        print(f"pyrad {__version__}")
+        return 0
     scene = load_scene(scene_path)
     display = Display(opts["png"], f"rview {scene_path}", opts["window"])
     sizes = pass_sizes(opts["xres"], opts["yres"], opts["passes"])

@@ -27,6 +27,10 @@ Large pictures without extra copies (what pfilt uses):
     ``pic.read_colrs(count)`` -> the raw uint8 (count, scanlen, 4) pixels, ``pic.read_all()`` ->
     the whole picture in display order. For a standard picture the file order is the display
     order, so a block of scanlines is a block of display rows, top first.
+    Every picture command reads through it (or read_picture), so all of them read OpenEXR the
+    same way: an :class:`ExrPicture` is a standard-orientation picture whose header is the one
+    the EXR carries (exr.py), whose floats are its pixels as stored and whose raw pixels are
+    their RGBE encoding (what pflip and pfilt, which write RGBE, work on).
 ``read_picture_stream(stream, name)``: ``read_picture`` for an open binary stream.
 ``PictureWriter(stream, header, width, height)``: ``write_scanlines(rgb_block)`` writes
     display rows top first (standard orientation) as they are produced.
@@ -69,7 +73,8 @@ EXR_MAGIC = b"\x76\x2f\x31\x01"
 
 __all__ = [
     "Header", "Resolution", "PictureFile", "PictureWriter", "read_picture", "write_picture",
-    "read_picture_stream", "open_picture", "file_to_display", "display_to_file",
+    "read_picture_stream", "open_picture", "ExrPicture", "is_exr", "file_to_display",
+    "display_to_file",
     "float_to_rgbe", "rgbe_to_float", "read_header", "RGBE_FORMAT", "XYZE_FORMAT",
     "ORIENTATIONS", "PIXSTANDARD", "XDECR", "YDECR", "YMAJOR", "MAGIC", "format_command",
 ]
@@ -134,7 +139,20 @@ def read_header(data: bytes, name: str) -> tuple[Header, int]:
     return header, offset
 
 
-class PictureFile:
+class _Picture:
+    """What a picture file offers whatever its format: sizes in display and file order."""
+
+    is_exr = False
+    resolution: Resolution
+
+    width = property(lambda self: self.resolution.xres)
+    height = property(lambda self: self.resolution.yres)
+    scanlen = property(lambda self: self.resolution.scanlen)
+    nscans = property(lambda self: self.resolution.nscans)
+    flags = property(lambda self: self.resolution.flags)
+
+
+class PictureFile(_Picture):
     """A Radiance picture whose header is read and whose scanlines are read on demand."""
 
     def __init__(self, data: bytes, name: str, truncated_ok: bool = False):
@@ -155,12 +173,6 @@ class PictureFile:
         self._decoder = ScanlineDecoder(data, end + 1, resolution.scanlen, resolution.nscans,
                                         name)
 
-    width = property(lambda self: self.resolution.xres)
-    height = property(lambda self: self.resolution.yres)
-    scanlen = property(lambda self: self.resolution.scanlen)
-    nscans = property(lambda self: self.resolution.nscans)
-    flags = property(lambda self: self.resolution.flags)
-
     @property
     def scanlines_left(self) -> int:
         return self.nscans - self._decoder.done
@@ -179,6 +191,47 @@ class PictureFile:
         if self.flags != PIXSTANDARD:
             rgb = np.ascontiguousarray(file_to_display(rgb, self.flags))
         return rgb
+
+
+class ExrPicture(_Picture):
+    """An OpenEXR file read as a Radiance picture: standard orientation (its top row first),
+    the header its ``radianceHeader`` attribute carries (without a FORMAT line: the file has
+    none), ``read_scanlines``/``read_all`` its pixels as stored (half or float, as float32),
+    ``read_colrs`` their RGBE encoding."""
+
+    is_exr = True
+
+    def __init__(self, data: bytes, name: str):
+        from pyrad.image.exr import read_exr_bytes
+
+        self.name = name
+        self._rgb, self.header = read_exr_bytes(data, name)
+        self.resolution = Resolution(PIXSTANDARD, self._rgb.shape[1], self._rgb.shape[0])
+        self.header.resolution = self.resolution
+        self.header.orientation = self.resolution.orientation
+        self._done = 0
+
+    @property
+    def scanlines_left(self) -> int:
+        return self.nscans - self._done
+
+    def read_scanlines(self, count: int | None = None) -> np.ndarray:
+        count = self.scanlines_left if count is None else min(count, self.scanlines_left)
+        rows = self._rgb[self._done:self._done + count]
+        self._done += count
+        return rows
+
+    def read_colrs(self, count: int | None = None) -> np.ndarray:
+        return float_to_rgbe(self.read_scanlines(count))
+
+    def read_all(self) -> np.ndarray:
+        return self.read_scanlines()
+
+
+def is_exr(data: bytes, name: str | None = None) -> bool:
+    """OpenEXR data: its magic number, or a name ending in .exr (so a damaged one is reported
+    by the OpenEXR reader)."""
+    return bytes(data[:4]) == EXR_MAGIC or (name is not None and is_exr_name(name))
 
 
 def least_scanline_bytes(scanlen: int) -> int:
@@ -202,12 +255,18 @@ def _check_plausible_size(resolution, available: int, name: str) -> None:
                          f"the file has {max(available, 0)}")
 
 
-def open_picture(source, truncated_ok: bool = False) -> PictureFile:
-    """Open a Radiance picture (path, stream, or None/'-' for stdin); reads the header.
-    ``truncated_ok``: the pixel data may end early (rpict -r reads what an interrupted
-    render wrote, scanline by scanline); otherwise a resolution the data cannot hold is
-    refused before anything is allocated."""
+def open_picture(source, truncated_ok: bool = False) -> PictureFile | ExrPicture:
+    """Open a Radiance picture or an OpenEXR file (path, stream, or None/'-' for stdin);
+    reads the header. ``truncated_ok``: the pixel data may end early (rpict -r reads what an
+    interrupted render wrote, scanline by scanline); otherwise a resolution the data cannot
+    hold is refused before anything is allocated."""
     data, name = _read_all(source)
+    return _open_bytes(data, name, truncated_ok)
+
+
+def _open_bytes(data: bytes, name: str, truncated_ok: bool = False) -> PictureFile | ExrPicture:
+    if is_exr(data, name):
+        return ExrPicture(data, name)
     return PictureFile(data, name, truncated_ok)
 
 
@@ -218,20 +277,12 @@ def read_picture_stream(stream: BinaryIO, name: str = "<stdin>") -> tuple[np.nda
 
 
 def _picture_from_bytes(data: bytes, name: str) -> tuple[np.ndarray, Header]:
-    if data[:4] == EXR_MAGIC:
-        from pyrad.image.exr import read_exr_bytes
-
-        return read_exr_bytes(data, name)
-    pic = PictureFile(data, name)
+    pic = _open_bytes(data, name)
     return pic.read_all(), pic.header
 
 
 def read_picture(source) -> tuple[np.ndarray, Header]:
     """Read a Radiance picture or OpenEXR file: (float32 (H, W, 3) display order, Header)."""
-    if isinstance(source, (str, os.PathLike)) and str(source).lower().endswith(".exr"):
-        from pyrad.image.exr import read_exr
-
-        return read_exr(source)
     data, name = _read_all(source)
     return _picture_from_bytes(data, name)
 

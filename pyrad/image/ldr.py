@@ -1,4 +1,5 @@
-"""8/16-bit pictures (PNG, TIFF) through imageio: exposure, then sRGB or gamma encoding.
+"""8/16-bit pictures (PNG, TIFF): exposure, then sRGB or gamma encoding; written by Pillow,
+read back (-r) through imageio's pillow plugin.
 
 As Radiance's ra_* converters do, a picture is multiplied by the exposure (``-e +1`` is one
 f-stop up, ``-e 2`` a factor), then encoded with the sRGB curve (default) or a plain gamma
@@ -60,14 +61,25 @@ def decode(pixels: np.ndarray, exposure: float, gamma: float | None) -> np.ndarr
 
 def ldr_bytes(rgb, kind: str, exposure: float = 1.0, gamma: float | None = None,
               bits: int = 8) -> bytes:
-    """A PNG or TIFF file (kind 'png' / 'tiff') of ``rgb``."""
-    import imageio.v3 as iio
+    """A PNG or TIFF file (kind 'png' / 'tiff') of ``rgb``.
 
-    pixels = encode(rgb, exposure, gamma, bits)
+    Written by Pillow directly, with the arguments imageio's pillow plugin passes it (none but
+    the format), so the bytes are the ones ``imageio.v3.imwrite(..., plugin="pillow")`` gave;
+    importing only the one format's plugin saves imageio's registry of every Pillow format."""
+    from PIL import Image
+
+    if kind == "png":
+        from PIL import PngImagePlugin  # noqa: F401  (registers the format)
+    else:
+        from PIL import TiffImagePlugin  # noqa: F401
+
+    pixels = np.ascontiguousarray(encode(rgb, exposure, gamma, bits))
+    buffer = io.BytesIO()
     try:
-        return iio.imwrite("<bytes>", pixels, extension="." + kind, plugin="pillow")
+        Image.fromarray(pixels).save(buffer, format={"png": "PNG", "tiff": "TIFF"}[kind])
     except Exception as exc:
         raise PyradError(f"cannot encode {kind.upper()} ({exc})") from None
+    return buffer.getvalue()
 
 
 def read_ldr(data: bytes, name: str, exposure: float = 1.0,

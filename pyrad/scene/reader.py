@@ -1,7 +1,7 @@
 """Reading .rad scene text into Primitive records, as Radiance's readobj() does.
 
 The lexical forms come from rad.lark (compiled by lark, then used here as plain regular
-expressions). The primitives themselves are count-driven (``5 .7 .1 .1 .06 .1``), so a hand loop
+expressions; rad_terminals.py keeps lark's result, so reading needs no lark). The primitives themselves are count-driven (``5 .7 .1 .1 .06 .1``), so a hand loop
 groups words by their counts. Measured on a 100,000-polygon scene (20 MB, 1.8 M words): lark's
 lexer alone takes 4.6 s and its LALR parser 16 s; this scanner reads the whole scene in 0.8 s,
 because the usual header (``mod type id 0 0 n``) and each run of ``n`` numbers are matched by one
@@ -29,24 +29,15 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Iterable, Iterator
 
-from lark import Lark
-
 from pyrad.errors import SceneError
+from pyrad.scene import rad_terminals
 from pyrad.scene.include import allowing_commands, commands_allowed, reading_file
 from pyrad.scene.primitive import Primitive
 from pyrad.scene.reading import SceneReader
 from pyrad.scene.typography import normalize_typography
 
-_GRAMMAR_PATH = Path(__file__).with_name("rad.lark")
-
-
-def _load_terminals() -> dict[str, str]:
-    # Lexer-only mode keeps every terminal, including INTEGER and REAL that no rule uses.
-    parser = Lark(_GRAMMAR_PATH.read_text(), parser=None, lexer="basic")
-    return {t.name: t.pattern.to_regexp() for t in parser.terminals}
-
-
-_T = _load_terminals()
+# rad.lark's terminals as lark compiles them (kept in rad_terminals.py: no lark at start-up)
+_T = rad_terminals.terminals()
 _SPACE = "[ \t\n\r\f\v]"
 _END = "(?=[ \t\n\r\f\v]|\\Z)"          # a word ends at white space or the end of the text
 

@@ -214,7 +214,8 @@ def check_families(arrays: dict, surface_types: tuple[str, ...]) -> None:
         rows = arrays[f"{family}_surface"]
         if not np.isin(types[rows], codes).all():
             raise InvalidScene(f"{family}_surface lists a surface of another kind")
-        if len(np.unique(rows)) != len(rows) or \
+        ordered = np.sort(rows)      # (np.unique's first call imports numpy.ma: 20 ms)
+        if bool((ordered[1:] == ordered[:-1]).any()) or \
                 int(np.count_nonzero(np.isin(types, codes))) != len(rows):
             raise InvalidScene(f"the {family} table does not list each {family} surface once")
     polygon = surface_types.index("polygon")
