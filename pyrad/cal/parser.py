@@ -11,8 +11,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pyrad.errors import SceneError
+
+if TYPE_CHECKING:
+    import lark
 
 _GRAMMAR_FILE = Path(__file__).with_name("cal.lark")
 
@@ -126,7 +130,7 @@ def strip_comments(text: str, filename: str) -> str:
 
 
 @lru_cache(maxsize=1)
-def _lark_parser() -> "lark.Lark":
+def _lark_parser() -> lark.Lark:
     # lark is imported the first time a .cal text is parsed (not by every command that
     # imports the .cal machinery: oconv and the picture commands start faster without it)
     import lark
