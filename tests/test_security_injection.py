@@ -261,3 +261,22 @@ def test_probe_sequence_names_never_run_as_code(tmp_path, name):
     if name in ODD_NAMES:           # harmless names: the scene must render
         assert len(results) == 2 and results[1].returncode == 0, results[-1].stderr
     assert_safe(tmp_path, *results)
+
+
+@pytest.mark.parametrize("name", INJECTIONS[:3] + ODD_NAMES[:3])
+def test_probe_source_strength_file_names_never_run_as_code(tmp_path, name):
+    """probesource's strength file (mksource's output for a sequence) is read as data only:
+    the scene renders, or fails with one line."""
+    (tmp_path / (name + ".txt")).write_text("0 0 0 1 1 1\n1 0 0 0.5 0.5 0.5\n")
+    strength = f'"{name}.txt"' if '"' not in name else f"{name}.txt"
+    (tmp_path / "s.rad").write_text(
+        f"void probesource sun_strength\n1 {strength}\n0\n3 0 0 1\n"
+        "sun_strength light sun_light 0 0 3 1 1 1\nsun_light source sun 0 0 4 0 0 1 1\n")
+    oconv = run_pyrad("oconv", "s.rad", cwd=tmp_path)
+    results = [oconv]
+    if oconv.returncode == 0:
+        (tmp_path / "s.oct").write_bytes(oconv.stdout)
+        results.append(trace(tmp_path))
+    if name in ODD_NAMES:           # harmless names: the scene must render
+        assert len(results) == 2 and results[1].returncode == 0, results[-1].stderr
+    assert_safe(tmp_path, *results)
