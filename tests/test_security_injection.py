@@ -233,6 +233,19 @@ def test_terminal_escapes_in_names_are_printed_escaped(tmp_path):
     assert error.stderr.count(b"\n") == 1
 
 
+def assert_renders_or_one_line(tmp_path, name: str) -> None:
+    """s.rad through oconv and rtrace: a harmless name renders, any other fails with one line;
+    no code runs either way."""
+    oconv = run_pyrad("oconv", "s.rad", cwd=tmp_path)
+    results = [oconv]
+    if oconv.returncode == 0:
+        (tmp_path / "s.oct").write_bytes(oconv.stdout)
+        results.append(trace(tmp_path))
+    if name in ODD_NAMES:           # harmless names: the scene must render
+        assert len(results) == 2 and results[1].returncode == 0, results[-1].stderr
+    assert_safe(tmp_path, *results)
+
+
 @pytest.mark.parametrize("name", INJECTIONS[:3] + ODD_NAMES[:3])
 def test_probe_sequence_names_never_run_as_code(tmp_path, name):
     """probeseq's sequence file, the pictures it names and its mapping .cal reach the .cal
@@ -253,14 +266,7 @@ def test_probe_sequence_names_never_run_as_code(tmp_path, name):
     (tmp_path / "s.rad").write_text(
         f"void probeseq env\n7 red green blue {sequence} {cal} uu vv\n0\n1 1\n"
         "env glow g 0 0 4 1 1 1 0\ng source sky 0 0 4 0 0 1 360\n")
-    oconv = run_pyrad("oconv", "s.rad", cwd=tmp_path)
-    results = [oconv]
-    if oconv.returncode == 0:
-        (tmp_path / "s.oct").write_bytes(oconv.stdout)
-        results.append(trace(tmp_path))
-    if name in ODD_NAMES:           # harmless names: the scene must render
-        assert len(results) == 2 and results[1].returncode == 0, results[-1].stderr
-    assert_safe(tmp_path, *results)
+    assert_renders_or_one_line(tmp_path, name)
 
 
 @pytest.mark.parametrize("name", INJECTIONS[:3] + ODD_NAMES[:3])
@@ -272,11 +278,4 @@ def test_probe_source_strength_file_names_never_run_as_code(tmp_path, name):
     (tmp_path / "s.rad").write_text(
         f"void probesource sun_strength\n1 {strength}\n0\n3 0 0 1\n"
         "sun_strength light sun_light 0 0 3 1 1 1\nsun_light source sun 0 0 4 0 0 1 1\n")
-    oconv = run_pyrad("oconv", "s.rad", cwd=tmp_path)
-    results = [oconv]
-    if oconv.returncode == 0:
-        (tmp_path / "s.oct").write_bytes(oconv.stdout)
-        results.append(trace(tmp_path))
-    if name in ODD_NAMES:           # harmless names: the scene must render
-        assert len(results) == 2 and results[1].returncode == 0, results[-1].stderr
-    assert_safe(tmp_path, *results)
+    assert_renders_or_one_line(tmp_path, name)
