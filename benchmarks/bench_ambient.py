@@ -25,9 +25,7 @@ its most expensive functions.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import io
-import os
 import pstats
 import statistics
 import subprocess
@@ -43,30 +41,6 @@ import ibl_probe as ibl            # noqa: E402  (tests/ helpers: the probe, the
 import picture_compare as pc       # noqa: E402
 import timing                      # noqa: E402  (benchmarks/timing.py)
 
-
-
-class Oracle:
-    """Radiance's binaries from pyradiance, the same way tests/conftest.py runs them."""
-
-    def __init__(self):
-        spec = importlib.util.find_spec("pyradiance")
-        if spec is None or spec.origin is None:
-            sys.exit("pyradiance is not installed: no Radiance rpict to compare with")
-        base = Path(spec.origin).parent
-        self.bindir, self.libdir = base / "bin", base / "lib"
-
-    def env(self) -> dict[str, str]:
-        env = dict(os.environ)
-        env["RAYPATH"] = os.pathsep.join([".", str(self.libdir), str(REPO / "cal")])
-        env["PATH"] = f"{self.bindir}{os.pathsep}{env.get('PATH', '')}"
-        return env
-
-    def run(self, program, *args, cwd=None, input=None):
-        result = subprocess.run([str(self.bindir / program), *map(str, args)], cwd=cwd,
-                                input=input, capture_output=True, env=self.env())
-        if result.returncode != 0:
-            sys.exit(f"Radiance {program} failed: {result.stderr.decode(errors='replace')}")
-        return result
 
 
 def timed_render(command: list[str], output: Path, cwd: Path, env=None) -> dict:
@@ -166,7 +140,7 @@ def main() -> None:
     parser.add_argument("--keep", type=Path, help="work in this directory and keep it (a "
                         "reference.hdr there is reused: same --ref-size and probe!)")
     args = parser.parse_args()
-    oracle = Oracle()
+    oracle = timing.Oracle()
     with tempfile.TemporaryDirectory() as tmp:
         work = args.keep or Path(tmp)
         work.mkdir(parents=True, exist_ok=True)

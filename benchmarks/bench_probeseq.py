@@ -61,31 +61,6 @@ def load_dataset_module():
 md = load_dataset_module()
 
 
-class Oracle:
-    """Radiance's binaries from pyradiance, as tests/conftest.py runs them."""
-
-    def __init__(self):
-        spec = importlib.util.find_spec("pyradiance")
-        if spec is None or spec.origin is None:
-            sys.exit("pyradiance is not installed: no Radiance to compare with")
-        base = Path(spec.origin).parent
-        self.bindir, self.libdir = base / "bin", base / "lib"
-
-    def env(self) -> dict[str, str]:
-        env = dict(os.environ)
-        env["RAYPATH"] = os.pathsep.join([".", str(self.libdir), str(REPO / "cal")])
-        env["PATH"] = f"{self.bindir}{os.pathsep}{env.get('PATH', '')}"
-        return env
-
-    def oconv(self, files, octree: Path) -> Path:
-        result = subprocess.run([str(self.bindir / "oconv"), *map(str, files)],
-                                capture_output=True, env=self.env(), cwd=octree.parent)
-        if result.returncode != 0:
-            sys.exit(f"Radiance oconv failed: {result.stderr.decode(errors='replace')}")
-        octree.write_bytes(result.stdout)
-        return octree
-
-
 def pyrad_env() -> dict[str, str]:
     return dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO),
                                                         os.environ.get("PYTHONPATH", "")]))
@@ -108,7 +83,8 @@ def pyrad_render(work: Path, name: str, scene_files: list[Path], words: list[str
                  work / f"{name}.hdr", work, pyrad_env())
 
 
-def radiance_render(oracle: Oracle, work: Path, name: str, scene_files: list[Path],
+def radiance_render(oracle: timing.Oracle, work: Path, name: str,
+                    scene_files: list[Path],
                     words: list[str]) -> dict:
     octree = oracle.oconv(scene_files, work / f"radiance_{name}.oct")
     return timed([str(oracle.bindir / "rpict"), *words, octree.name],
@@ -148,7 +124,8 @@ def sh_preview(work: Path, scene: list[Path], words: list[str]) -> dict:
     return pyrad_render(work, "straight_sh_preview", scene, [*words, "--diffuse-preview", "sh"])
 
 
-def compare_engines(work: Path, settings, oracle: Oracle, ladder=LADDER_AD) -> list[tuple]:
+def compare_engines(work: Path, settings, oracle: timing.Oracle,
+                    ladder=LADDER_AD) -> list[tuple]:
     """(label, pyrad result, Radiance result or None) for the reference and each variant."""
     from pyrad.image import read_picture
     excluded = work / "excluded.txt"
@@ -261,7 +238,7 @@ def main() -> int:
         if not args.skip_probes:
             md.make_probes(work, settings)
         extra = tuple(int(ad) for ad in args.ladder.split(",") if ad.strip())
-        print_table(compare_engines(work, settings, Oracle(), extra), settings)
+        print_table(compare_engines(work, settings, timing.Oracle(), extra), settings)
     if args.skip_memory:
         return 0
     memory = memory_case(work)
