@@ -70,7 +70,7 @@ sys.path.insert(0, str(REPO / "benchmarks"))
 import ibl_probe as ibl                          # noqa: E402  (tests/: probe, settings)
 import picture_compare as pc                     # noqa: E402
 import timing                                    # noqa: E402
-from bench_ambient import Oracle, reduce_like    # noqa: E402
+from bench_ambient import reduce_like             # noqa: E402
 from pyrad.commands.demo import PROBE_FLIP, PROBE_VIEW, scene_with_probe  # noqa: E402
 
 SCENES_DIR = REPO / "scenes"
@@ -800,7 +800,7 @@ def main() -> None:
         redraw(args.out)
         return
     started = time.time()
-    oracle = Oracle()
+    oracle = timing.Oracle()
     engines = Engines(oracle)
     meta = {"command": "python " + " ".join(["benchmarks/speed_accuracy.py", *sys.argv[1:]]),
             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "machine": machine(),
