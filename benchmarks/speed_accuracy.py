@@ -136,22 +136,7 @@ METHODS = (
 # south-east, behind the tutorial camera's left shoulder (the camera looks west), so the balls'
 # lit sides and shadows are in view. gensky's axes: x east, y north, z up.
 SUNNY_GENSKY = ["-ang", "35", "-45", "+s"]
-SKY_GLOWS = """
-skyfunc glow sky_glow
-0
-0
-4 1 1 1 0
-
-sky_glow source sky
-0
-0
-4 0 0 1 180
-
-sky_glow source ground
-0
-0
-4 0 0 -1 180
-"""
+SKY_GLOWS = "\n" + ibl.SKY_GLOWS
 SUN_SAMPLES = 4096           # directions over the sun's disc to spread its energy
 
 

@@ -25,14 +25,8 @@ from pyrad.commands.demo import PROBE_FLIP, PROBE_VIEW, scene_with_probe
 REPO = Path(__file__).resolve().parent.parent
 SCENES = REPO / "scenes"
 
-# gensky's world: x east, y north, z up. -c: CIE overcast sky (its distribution depends on
-# altitude only, so the probe is symmetric about the tutorial's y axis); gensky wants a sun
-# position even for -c (it sets the default brightness; -b 1 overrides it: zenith radiance 1,
-# probe values between 0.16 (ground) and 1 like a photographed probe's).
-OVERCAST_SKY = """\
-# CIE overcast sky for the ambient conformance probe (gensky's axes: x east, y north, z up)
-!gensky -ang 45 0 -c -b 1
-
+# gensky's skyfunc on a glow over two 180-degree sources: the sky above, the ground below
+SKY_GLOWS = """\
 skyfunc glow sky_glow
 0
 0
@@ -48,6 +42,13 @@ sky_glow source ground
 0
 4 0 0 -1 180
 """
+
+# gensky's world: x east, y north, z up. -c: CIE overcast sky (its distribution depends on
+# altitude only, so the probe is symmetric about the tutorial's y axis); gensky wants a sun
+# position even for -c (it sets the default brightness; -b 1 overrides it: zenith radiance 1,
+# probe values between 0.16 (ground) and 1 like a photographed probe's).
+OVERCAST_SKY = ("# CIE overcast sky for the ambient conformance probe (gensky's axes: x east, "
+                "y north, z up)\n!gensky -ang 45 0 -c -b 1\n\n" + SKY_GLOWS)
 PROBE_NAME = "overcast_probe.hdr"
 PROBE_SIZE = 512
 IBL_SCENE = "scene_ibl_overcast.rad"

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+import ibl_probe as ibl
 from pyrad.commands.demo import PROBE_FLIP, PROBE_VIEW, scene_with_probe
 from pyrad.image import read_picture, write_picture
 from pyrad.probes.extract import pixel_grid
@@ -25,24 +26,7 @@ from pyrad.probes.mappings import direction_to_angular
 
 REPO = Path(__file__).resolve().parent.parent
 GENSKY = "gensky -ang 35 60 +s"
-SKY = f"""\
-!{GENSKY}
-
-skyfunc glow sky_glow
-0
-0
-4 1 1 1 0
-
-sky_glow source sky
-0
-0
-4 0 0 1 180
-
-sky_glow source ground
-0
-0
-4 0 0 -1 180
-"""
+SKY = f"!{GENSKY}\n\n" + ibl.SKY_GLOWS
 PROBE_NAME = "sunny_probe.hdr"
 SCENE_NAME = "scene_ibl_sunny.rad"
 
