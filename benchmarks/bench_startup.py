@@ -6,7 +6,7 @@ Radiance's program doing the same (a script, not a test; issue 17).
 Shell scripts of many pfilt/pflip/pvalue/getinfo lines pay each command's start-up on every
 line. For every command this runs pyrad (``python -m pyrad ...``, a fresh process, as a shim or
 the console script would) and Radiance's binary (pyradiance's bin/, found as
-tests/conftest.py's _radiance_dirs finds it) in turn, ``--repeat`` times, and prints the
+timing.Oracle finds it) in turn, ``--repeat`` times, and prints the
 medians of the wall time and of the CPU time (user + system, of the child alone: steadier than
 the wall time when other work shares the machine), and the ratios pyrad/Radiance. Pictures
 (64x64 and 512x512 by default) are made by Radiance's pcomb; the scene is a small one (two
@@ -21,8 +21,6 @@ The first lines are the floors: the interpreter alone, and the interpreter impor
 from __future__ import annotations
 
 import argparse
-import importlib.util
-import os
 import resource
 import statistics
 import subprocess
@@ -30,6 +28,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import timing                      # benchmarks/timing.py
 
 SCENE = """\
 void plastic red 0 0 5 .7 .1 .1 0 0
@@ -71,14 +71,6 @@ COMMANDS = [
      ["rpict", *VIEW, "-x", "64", "-y", "64", "-ab", "0", "{oct}"], False),
 ]
 RAY = b"0 -8 2 0 1 -0.2\n"
-
-
-def radiance_dirs() -> tuple[Path, Path]:
-    spec = importlib.util.find_spec("pyradiance")
-    if spec is None or spec.origin is None:
-        sys.exit("pyradiance is not installed: no Radiance programs to compare with")
-    base = Path(spec.origin).parent
-    return base / "bin", base / "lib"
 
 
 def timed(command: list[str], cwd: Path, env: dict, stdin: bytes | None) -> tuple[float, float]:
@@ -130,10 +122,9 @@ def main() -> None:
     parser.add_argument("--only", default="", help="only commands whose label contains this")
     args = parser.parse_args()
     sizes = [int(s) for s in args.sizes.split(",") if s]
-    bindir, libdir = radiance_dirs()
-    env = dict(os.environ)
+    oracle = timing.Oracle()
+    bindir, env = oracle.bindir, oracle.env()
     env.pop("PYTHONDONTWRITEBYTECODE", None)
-    env["RAYPATH"] = os.pathsep.join([".", str(libdir)])
     python = [sys.executable]
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
