@@ -36,6 +36,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -115,12 +116,19 @@ LADDER_AD = (64, 16)        # projection and the mksource scene again at these -
                             # residual, smooth without the sun)
 
 
+def precompute_diffuse(sequence: Path) -> float:
+    """`pyrad probeseq precompute` of a sequence (NAME.diffuse.npz beside it, what
+    --diffuse-preview reads), as a user would run it once before the renders: its seconds."""
+    started = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "pyrad", "probeseq", "precompute", str(sequence)],
+                   check=True, env=pyrad_env(), capture_output=True)
+    return time.perf_counter() - started
+
+
 def sh_preview(work: Path, scene: list[Path], words: list[str]) -> dict:
     """The straight sequence's scene with --diffuse-preview sh (its coefficients made once
     beforehand by pyrad probeseq precompute, as a user would; not in the render's time)."""
-    subprocess.run([sys.executable, "-m", "pyrad", "probeseq", "precompute",
-                    str(work / "straight.seq")], check=True, env=pyrad_env(),
-                   capture_output=True)
+    precompute_diffuse(work / "straight.seq")
     return pyrad_render(work, "straight_sh_preview", scene, [*words, "--diffuse-preview", "sh"])
 
 

@@ -3,8 +3,10 @@ not a test; issue 16 item 3).
 
     python benchmarks/speed_accuracy.py [--quick] [--repeat N] [--seeds N] [--size N]
                                         [--cache DIR] [--out DIR] [--scenes a,b]
+                                        [--methods a,b] [--append | --redraw]
 
-For each scene and each method and setting, both engines render the same picture (--size,
+For each scene and each method and setting, both engines (on probeseq, pyrad alone for the
+methods Radiance lacks) render the same picture (--size,
 default 256x256, -vf camera.vp, so 256x171) in fresh processes, alternately, --repeat times
 (default 3) with a fresh random seed each time (-u+), --seeds times (default 5) at each
 method's spread setting (the tutorial's cache settings; no cache -ad 64); each render's
@@ -20,13 +22,37 @@ Scenes (SCENES):
   overcast     the tutorial's IBL scene lit by Radiance's overcast probe (tests/ibl_probe.py)
   sunny        the same lit by a clear sky with its sun inside the probe (gensky +s,
                SUNNY_GENSKY; make_sunny_probe)
-  probeseq     the probe-sequence ground truth: HOOK, not wired in yet (probeseq_hook below)
+  probeseq     the probe-sequence ground truth (scenes/probeseq/make_dataset.py: a yard whose
+               slatted fence throws bars of sun across a path of probes; virtual objects lit
+               by the probes only), its own reference, settings and measure (below)
 
 Methods (METHODS), the tutorial's other settings (-ab 1 -ar 5000 -st 0 -ss 1 -lw 0 -lr 8):
   cache        the irradiance cache at a ladder of -aa/-ad/-as (the tutorial's among them)
   no cache     -aa 0 at a ladder of -ad
   mksource     the cache ladder on `pyrad mksource`'s scene: the probe's sun pulled out as
                distant light sources (sunny scene only; mksource_scene below)
+
+The probeseq scene (stage_probeseq; the dataset's functions through bench_probeseq.py): 81
+angular-map probes of 256x256 along the straight path (made once in --cache, kept while
+yard.rad and their settings are the same: about a minute), the objects (objects.rad) lit by
+them, rendered at --size x --size (its camera is square: 256x256 by default, 160x160 with
+--quick; the dataset's own renders are 256x256 too) with the dataset's settings (-ps 1 -ab 1
+-av 0.8 -dj 1, -ar 5000) and each ladder's -aa -ad -as. Its methods (PROBESEQ_METHODS), one
+curve each: the single central probe (colorpict) at the cache and no-cache ladders, by both
+engines; pyrad only (Radiance has neither probeseq nor probesource): the sequence's
+projection at both ladders, nearest at the tutorial's cache point, --diffuse-preview sh and
+voronoi (one point each; `pyrad probeseq precompute` once beforehand, its time noted), and
+`pyrad mksource`'s scene of the sequence at the cache ladder (the sun a distant source looked
+up along the path, the residual sequence for the ambient rays; mksource's time noted once).
+Its reference is the dataset's: the objects in the real yard (make_dataset.reference_picture,
+pyrad, 512x512 -aa 0 -ad 1024, -aE the ground and the fence; PROBESEQ_REFERENCE), made once
+and kept under a key of the scene files and the settings, and Radiance's render at the same
+settings is compared with it (the engines' references differ by 0.035 RMS). Its error is the
+dataset's: radcompare's RMS over the reduced pixels wholly object (make_dataset.object_rms;
+the probes cannot know the objects' shadows on the ground, a floor under every method near
+0.08). 109 renders, 28 of them Radiance's, at 256x256: measured 16 minutes on a busy
+2-core machine once the dataset was cached (the dataset and its references first, once:
+about 4 minutes); with --quick about 4 minutes (8 with the dataset).
 
 The reference: Radiance, no cache (-aa 0 -ad 256 -as 0 -lw 1e-4 -ss 8, 6x supersampled, its
 direct part 16x; REFERENCE_*), made once and kept in --cache
@@ -39,8 +65,10 @@ sun as a distant light source; see sunny_reference_scene for what that leaves ou
 
 Outputs in --out (default benchmarks/results/): speed_accuracy.png (one panel per scene, log
 time against log error, one curve per engine and method), speed_accuracy.md (the tables,
-the machine, the summary) and speed_accuracy.json (every render). --quick: 160x160, two
-points a curve, two repeats, three seeds (about 5 minutes on a quiet 2-core machine once the
+the machine, the summary; a method only pyrad renders has "—" in Radiance's columns) and
+speed_accuracy.json (every render). --append adds this run's scenes and methods to --out's
+JSON (e.g. `--scenes probeseq --append`) and redraws from the whole; --redraw only redraws.
+--quick: 160x160, two points a curve, two repeats, three seeds (about 5 minutes on a quiet 2-core machine once the
 references are cached; the references, six renders a scene, take about 15 minutes a scene
 on a busy one). matplotlib draws the chart (pip install -e '.[bench]').
 """
@@ -48,6 +76,7 @@ on a busy one). matplotlib draws the chart (pip install -e '.[bench]').
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import hashlib
 import json
 import math
@@ -67,11 +96,15 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "tests"))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
+import bench_probeseq as bp                      # noqa: E402  (its make_dataset: bp.md)
 import ibl_probe as ibl                          # noqa: E402  (tests/: probe, settings)
 import picture_compare as pc                     # noqa: E402
 import timing                                    # noqa: E402
 from bench_ambient import reduce_like             # noqa: E402
+from pyrad.api import option_words             # noqa: E402
 from pyrad.commands.demo import PROBE_FLIP, PROBE_VIEW, scene_with_probe  # noqa: E402
+
+md = bp.md                                       # scenes/probeseq/make_dataset.py
 
 SCENES_DIR = REPO / "scenes"
 DEFAULT_CACHE = Path.home() / ".cache" / "pyrad-speed-accuracy"
@@ -156,6 +189,12 @@ class Staged:
     notes: list = field(default_factory=list)
     start_up: dict = field(default_factory=dict)
     mksource_file: str | None = None
+    # a scene of its own kind (probeseq): its methods, each (Ladder, {engine: scene file}),
+    # the words every render of it shares instead of COMMON, and its error measure (picture
+    # -> {"rms", "max"}) instead of compare_arrays over the whole picture
+    methods: list | None = None
+    common: list = field(default_factory=lambda: list(COMMON))
+    error: object = None
 
 
 def stage_traditional(oracle, work: Path) -> Staged:
@@ -293,23 +332,145 @@ def sunny_reference_scene(ibl_text: str, sun: Sun) -> str:
             f"{sun.radiance:.6g}\n\nsolar source sun\n0\n0\n4 {x:.6f} {y:.6f} {z:.6f} 0.5\n")
 
 
-def probeseq_hook(oracle, work: Path):
-    """HOOK(probeseq): the probe-sequence ground truth (scenes/probeseq/make_dataset.py, on
-    main) is not wired in yet. To wire it: stage its yard and probes (make_dataset.make_probes),
-    take its reference render as the reference, and add the methods of a scene with a
-    sequence: probeseq's method argument 0, 1 and 2 at the cache and no-cache ladders,
-    `--diffuse-preview sh|voronoi` (after `pyrad probeseq precompute`), and the mksource
-    ladder on `pyrad mksource`'s scene of the sequence (make_dataset.mksource_light: the sun a
-    distant source whose strength is looked up along the path by a probesource pattern, the
-    residual sequence for the ambient rays; its time once, as for the sunny scene), pyrad only
-    (Radiance has neither probeseq nor probesource). Until then benchmarks/bench_probeseq.py
-    measures the mksource rows against projection on the same dataset. Returns the reason it
-    is not measured (None once wired in)."""
-    if not (SCENES_DIR / "probeseq" / "make_dataset.py").exists():
-        return ("not measured: scenes/probeseq/ (branch groundtruth) is not on main; "
-                "see probeseq_hook")
-    return ("not measured: scenes/probeseq/ is on main but not wired into this script yet; "
-            "see probeseq_hook")
+# The probe-sequence ground truth (scenes/probeseq/make_dataset.py, through
+# bench_probeseq.py's helpers): its straight path of probes, the dataset's render settings
+# (-ps 1 -ab 1 -av 0.8 -dj 1, no -st/-lw/-lr of COMMON: the reference's own) with each
+# ladder's -aa -ad -as, and its own converged reference and measure (object pixels only).
+PROBESEQ_PROBES = md.FULL           # 81 angular-map probes of 256x256, 0.05 m apart
+PROBESEQ_REFERENCE = dataclasses.replace(md.FULL, size=512, divisions=1024)
+PROBESEQ_COMMON = [*option_words({k: v for k, v in md.FULL.render_options.items()
+                                  if k not in ("aa", "ad", "as_", "u", "x", "y")}),
+                   "-ar", "5000"]
+PREVIEW = "--diffuse-preview"
+PROBESEQ_METHODS = (           # (Ladder, variant, engines); single points as one-point ladders
+    (dataclasses.replace(METHODS[0], family="single cache"), "straight_single",
+     ("pyrad", "Radiance")),
+    (dataclasses.replace(METHODS[1], family="single no cache"), "straight_single",
+     ("pyrad", "Radiance")),
+    (dataclasses.replace(METHODS[0], family="projection cache"), "straight_projection",
+     ("pyrad",)),
+    (dataclasses.replace(METHODS[1], family="projection no cache"), "straight_projection",
+     ("pyrad",)),
+    (Ladder("nearest cache", full=(TUTORIAL_POINT,), quick=(TUTORIAL_POINT,),
+            spread=TUTORIAL_POINT), "straight_nearest", ("pyrad",)),
+    (Ladder("SH preview", full=([PREVIEW, "sh"],), quick=([PREVIEW, "sh"],), spread=[]),
+     "straight_projection", ("pyrad",)),
+    (Ladder("voronoi preview", full=([PREVIEW, "voronoi"],), quick=([PREVIEW, "voronoi"],),
+            spread=[]), "straight_projection", ("pyrad",)),
+    (dataclasses.replace(METHODS[0], family="mksource"), "straight_mksource", ("pyrad",)),
+)
+
+
+def stage_probeseq(engines, work: Path, log) -> tuple[Staged, np.ndarray, dict]:
+    """The probe-sequence ground truth staged in ``work``: the straight path's probes (made
+    once, kept while their key holds), one scene file a variant (its light and objects.rad),
+    pyrad mksource's scene and the previews' diffuse data (both made each run: their time is
+    noted once), the dataset's reference (pyrad, made once and kept under a key of the
+    scene files and the settings) reduced to 128, and Radiance's converged render at the same
+    settings against it. Returns the staged scene, the reduced reference and the scene's
+    converged-render entries of the report."""
+    from pyrad.image import read_picture, write_picture
+    shutil.copyfile(md.HERE / "camera.vp", work / "camera.vp")
+    (work / "excluded.txt").write_text("\n".join(md.EXCLUDED) + "\n")
+    notes = []
+    probes = stage_probes(work, PROBESEQ_PROBES, log)
+    notes.append(f"dataset: {probes} (make_dataset.make_angular_probes); the lit renders hold "
+                 "objects.rad and the probes' light only (a glow on a 360-degree source)")
+    files = {}
+    for variant in dict.fromkeys(v for _, v, _ in PROBESEQ_METHODS):
+        v = next(x for x in bp.BENCH_VARIANTS if x.name == variant)
+        started = time.perf_counter()
+        light = bp.light_file(work, v, PROBESEQ_PROBES.probes)
+        seconds = time.perf_counter() - started
+        files[variant] = f"probeseq_{variant}.rad"
+        (work / files[variant]).write_text(light.read_text() + "\n"
+                                           + (md.HERE / "objects.rad").read_text())
+        if v.method == "mksource":
+            sources = light.read_text().count(" source mksource_source")
+            notes.append(f"mksource: `pyrad mksource -o straight_mksource_residual.seq "
+                         f"straight_mksource_input.rad` (make_dataset.mksource_light, its "
+                         f"defaults: -t the top 2% of the probes' envelope, -a 15): the sun a "
+                         f"distant source looked up along the path (probesource), the "
+                         f"residual sequence for the ambient rays; {sources} source(s), {seconds:.1f} s once")
+    seconds = bp.precompute_diffuse(work / "straight.seq")
+    notes.append(f"previews: `pyrad probeseq precompute straight.seq` (SH coefficients and "
+                 f"voronoi radiance, straight.diffuse.npz) {seconds:.1f} s once, then the "
+                 f"projection scene with {PREVIEW} sh|voronoi (-aa -ad -as unused)")
+    reference_words = bp.rpict_words(PROBESEQ_REFERENCE)
+    digest = ibl.scene_digest(md.HERE, ["yard.rad", "objects.rad", "camera.vp"])
+    key = hashlib.sha256((digest + " ".join(map(str, reference_words))).encode()
+                         ).hexdigest()[:16]
+    picture = work / f"reference_pyrad_{key}.hdr"
+    reference_seconds = 0.0
+    if not picture.exists():
+        log(f"  probeseq: the dataset's reference, pyrad {' '.join(reference_words)} -aE "
+            f"(once)")
+        started = time.perf_counter()
+        rgb, header = md.reference_picture(work, PROBESEQ_REFERENCE)
+        reference_seconds = time.perf_counter() - started
+        write_picture(work / "reference.part", rgb, header)
+        (work / "reference.part").replace(picture)
+    reference = md.reduce(*read_picture(picture)).astype(np.float64)
+    mask = md.object_mask(work, PROBESEQ_REFERENCE)
+    radiance = work / f"radiance_converged_{key}.hdr"
+    if not radiance.exists():
+        log("  probeseq: Radiance's rpict at the reference's settings (once)")
+        bp.radiance_render(engines.oracle, work, f"converged_{key}",
+                           [md.HERE / "yard.rad", md.HERE / "objects.rad"],
+                           [*reference_words, "-aE", "excluded.txt"])
+    check = probeseq_error(radiance, reference, mask)
+    r = PROBESEQ_REFERENCE
+    notes.append(f"reference: the dataset's, the objects in the real yard "
+                 f"(make_dataset.reference_picture: pyrad, {r.size}x{r.size} -ab 1 -aa 0 -ad "
+                 f"{r.divisions} -as {r.divisions // 2} -av {md.AMBIENT_VALUE:g} -dj 1 -u-, "
+                 f"-aE the ground and the fence); error: RMS over the {int(mask.sum())} "
+                 f"reduced pixels wholly object (make_dataset.object_rms; the probes cannot "
+                 f"know the objects' shadows on the ground, a floor under every method)")
+    notes.append(f"settings: `{' '.join(PROBESEQ_COMMON)}` (the dataset's) with each "
+                 f"ladder's -aa -ad -as, --size x --size (-vf scenes/probeseq/camera.vp is "
+                 f"square: 256x256 at the default --size); "
+                 f"Radiance renders the single probe only (it has neither probeseq nor "
+                 f"probesource)")
+    methods = [(ladder, {e: files[variant] for e in engines_of})
+               for ladder, variant, engines_of in PROBESEQ_METHODS]
+    staged = Staged("probeseq", "probe-sequence ground truth (scenes/probeseq)", work,
+                    files["straight_single"], "", notes=notes, methods=methods,
+                    common=list(PROBESEQ_COMMON),
+                    error=lambda picture: probeseq_error(picture, reference, mask))
+    info = {"converged_engine": "Radiance", "converged_rms": check["rms"],
+            "converged_max": check["max"], "reference_seconds": reference_seconds}
+    return staged, reference, info
+
+
+def stage_probes(work: Path, settings, log) -> str:
+    """The straight path's probes in ``work`` (make_dataset.make_angular_probes), made unless
+    those there were made from the same yard.rad and settings: what they are."""
+    what = (f"{settings.probes} angular-map probes of {settings.probe_size}x"
+            f"{settings.probe_size} along the straight path")
+    inputs = repr((what, md.PROBE_VIEW, md.AMBIENT_VALUE, md.SUN_SAMPLES, md.SUN_RADIANCE))
+    key = hashlib.sha256((md.HERE / "yard.rad").read_bytes() + inputs.encode()
+                         ).hexdigest()[:16]
+    stamp = work / "straight.key"
+    pictures = [work / f"straight/probe_{k:03d}.hdr" for k in range(settings.probes)]
+    if stamp.exists() and stamp.read_text().strip() == key and \
+            (work / "straight.seq").exists() and all(p.exists() for p in pictures):
+        return what
+    log(f"  probeseq: {what} (make_dataset, once)")
+    stamp.unlink(missing_ok=True)
+    md.oconv([md.HERE / "yard.rad"], work / "yard.oct")
+    md.make_angular_probes(work, "straight", md.straight_path(settings.probes),
+                           settings.probe_size)
+    stamp.write_text(key + "\n")
+    return what
+
+
+def probeseq_error(picture: Path, reference: np.ndarray, mask: np.ndarray) -> dict:
+    """The dataset's measure of a picture against its reduced reference: radcompare's RMS
+    relative error over the object pixels after the 128x128 reduction, and the largest."""
+    from pyrad.image import read_picture
+    test = md.reduce(*read_picture(picture))
+    return {"rms": md.object_rms(reference, test, mask),
+            "max": float(md.relative_differences(reference, test)[mask].max())}
 
 
 def mksource_scene(staged: Staged, log):
@@ -465,33 +626,41 @@ def start_up(engines: Engines, staged: Staged, octrees: dict, repeat: int = 3) -
 
 
 def measure_scene(engines: Engines, staged: Staged, ref_values, args, log) -> list[Point]:
-    """Every method and setting of the scene, both engines alternately at each setting and
-    repeat (a shared machine drifts in speed within minutes: alternation spreads it evenly)."""
+    """Every method and setting of the scene, the engines that render it alternately at each
+    setting and repeat (a shared machine drifts in speed within minutes: alternation spreads
+    it evenly)."""
     octrees = {e: engines.octree(staged, e, staged.scene_file) for e in ("pyrad", "Radiance")}
     staged.start_up = start_up(engines, staged, octrees)
     log(f"  start-up (8x8 -ab 0): pyrad {staged.start_up['pyrad']:.2f} s, Radiance "
         f"{staged.start_up['Radiance']:.2f} s")
     points = []
     size = ["-x", str(args.size), "-y", str(args.size), "-vf", "camera.vp"]
-    methods = [(ladder, octrees) for ladder in METHODS]
-    if staged.mksource_file:
-        methods.append((MKSOURCE, {e: engines.octree(staged, e, staged.mksource_file)
-                                   for e in octrees}))
-    for ladder, octrees in methods:
+    if staged.methods is not None:
+        methods = [(ladder, {e: engines.octree(staged, e, name) for e, name in files.items()})
+                   for ladder, files in staged.methods]
+    else:
+        methods = [(ladder, octrees) for ladder in METHODS]
+        if staged.mksource_file:
+            methods.append((MKSOURCE, {e: engines.octree(staged, e, staged.mksource_file)
+                                       for e in octrees}))
+    for ladder, scene_octrees in methods:
         if args.methods and ladder.family not in args.methods:
             continue
         for settings in (ladder.quick if args.quick else ladder.full):
-            pair = [Point(staged.name, e, ladder.family, settings) for e in octrees]
+            pair = [Point(staged.name, e, ladder.family, settings) for e in scene_octrees]
             renders = max(args.repeat, args.seeds) if settings == ladder.spread else args.repeat
             for repeat in range(renders):
                 for point in pair:
-                    words = [*COMMON, *settings, *size, "-u+", "-t", "100000"]
+                    words = [*staged.common, *settings, *size, "-u+", "-t", "100000"]
                     out = staged.work / f"render_{point.engine}.hdr"
-                    r = engines.render(point.engine, words, octrees[point.engine],
+                    r = engines.render(point.engine, words, scene_octrees[point.engine],
                                        staged.work, out)
-                    reduced = reduce_like(engines.oracle, out, ref_values, staged.work)
-                    error = pc.compare_arrays(ref_values, reduced)
-                    r.update(rms=error.rms, max=error.max)
+                    if staged.error is not None:
+                        r.update(staged.error(out))
+                    else:
+                        reduced = reduce_like(engines.oracle, out, ref_values, staged.work)
+                        error = pc.compare_arrays(ref_values, reduced)
+                        r.update(rms=error.rms, max=error.max)
                     point.renders.append(r)
             log(side_by_side(pair))
             points += pair
@@ -499,12 +668,19 @@ def measure_scene(engines: Engines, staged: Staged, ref_values, args, log) -> li
 
 
 def side_by_side(pair: list[Point]) -> str:
-    ours, theirs = (p.summary() for p in pair)
-    return (f"  {pair[0].family:9} {pair[0].label:32} pyrad {ours['seconds']:6.2f} s "
-            f"RMS {ours['rms']:.4f} ({ours['rms_min']:.4f}-{ours['rms_max']:.4f}) | Radiance "
-            f"{theirs['seconds']:6.2f} s RMS {theirs['rms']:.4f} ({theirs['rms_min']:.4f}-"
-            f"{theirs['rms_max']:.4f}) | time x{ours['seconds'] / theirs['seconds']:.2f} "
-            f"error x{ours['rms'] / theirs['rms']:.2f}")
+    """One setting's line of the log: each engine's median time and error, and their ratios
+    when both rendered it."""
+    cells = []
+    for point in pair:
+        s = point.summary()
+        cells.append(f"{point.engine} {s['seconds']:6.2f} s RMS {s['rms']:.4f} "
+                     f"({s['rms_min']:.4f}-{s['rms_max']:.4f})")
+    line = f"  {pair[0].family:9} {pair[0].label:32} " + " | ".join(cells)
+    if len(pair) == 2:
+        ours, theirs = (p.summary() for p in pair)
+        line += (f" | time x{ours['seconds'] / theirs['seconds']:.2f} "
+                 f"error x{ours['rms'] / theirs['rms']:.2f}")
+    return line
 
 
 # ---------------------------------------------------------------------------------------------
@@ -573,6 +749,8 @@ def appended(path: Path, meta: dict, points: list[Point]) -> tuple[dict, list[Po
             for r in old.pop("points")
             if (r["scene"], r["engine"], r["method"], r["settings"]) not in new_keys]
     for name, info in meta["scenes"].items():
+        if old["scenes"].get(name, {}).get("hook"):     # a scene measured for the first time
+            old["scenes"][name] = info
         merged = old["scenes"].setdefault(name, info)
         # a note of the new run replaces the old one on the same subject ("mksource: ...")
         subjects = {note.split(":")[0] for note in info["notes"]}
@@ -592,53 +770,88 @@ def write_json(path: Path, meta: dict, points: list[Point]) -> None:
 
 
 def scene_table(scene: str, points: list[Point]) -> list[str]:
+    """One row a method and setting; an engine that does not render it (pyrad's sequence
+    methods: Radiance has no probeseq) shows "—"."""
     lines = ["| method | settings | pyrad s | pyrad RMS (seeds min-max) | Radiance s | "
              "Radiance RMS (seeds min-max) | time ratio | error ratio |",
              "|---|---|---|---|---|---|---|---|"]
     mine = [p for p in points if p.scene == scene]
-    for ours in (p for p in mine if p.engine == "pyrad"):
-        theirs = next(p for p in mine if p.engine == "Radiance" and p.family == ours.family
-                      and p.settings == ours.settings)
-        a, b = ours.summary(), theirs.summary()
-        lines.append(f"| {ours.family} | `{ours.label}` | {a['seconds']:.2f} | {a['rms']:.4f} "
-                     f"({a['rms_min']:.4f}-{a['rms_max']:.4f}) | {b['seconds']:.2f} | "
-                     f"{b['rms']:.4f} ({b['rms_min']:.4f}-{b['rms_max']:.4f}) | "
-                     f"{a['seconds'] / b['seconds']:.2f} | {a['rms'] / b['rms']:.2f} |")
+    for family, label in dict.fromkeys((p.family, p.label) for p in mine):
+        cells, found = [], {}
+        for engine in ("pyrad", "Radiance"):
+            point = next((p for p in mine if p.engine == engine and p.family == family
+                          and p.label == label), None)
+            if point is None:
+                cells += ["—", "—"]
+                continue
+            found[engine] = a = point.summary()
+            cells += [f"{a['seconds']:.2f}",
+                      f"{a['rms']:.4f} ({a['rms_min']:.4f}-{a['rms_max']:.4f})"]
+        if len(found) == 2:
+            a, b = found["pyrad"], found["Radiance"]
+            cells += [f"{a['seconds'] / b['seconds']:.2f}", f"{a['rms'] / b['rms']:.2f}"]
+        else:
+            cells += ["—", "—"]
+        lines.append(f"| {family} | `{label}` | " + " | ".join(cells) + " |")
     return lines
 
 
+LADDERS = (*METHODS, MKSOURCE, *(ladder for ladder, _, _ in PROBESEQ_METHODS))
+
+
 def summary_lines(scene: str, points: list[Point]) -> list[str]:
-    """The best point of each engine and pyrad's error against Radiance's at equal time."""
+    """The best point of each engine and pyrad's error against Radiance's at equal time (over
+    all methods, and over the methods both render when pyrad has more)."""
     mine = [p for p in points if p.scene == scene]
     ours = [p for p in mine if p.engine == "pyrad"]
     theirs = [p for p in mine if p.engine == "Radiance"]
     lines = []
     for name, group in (("pyrad", ours), ("Radiance", theirs)):
+        if not group:
+            lines.append(f"- best {name}: — (no render)")
+            continue
         best = min(group, key=lambda p: p.summary()["rms"])
         s = best.summary()
         lines.append(f"- best {name}: {best.family} `{best.label}`, {s['seconds']:.2f} s, "
                      f"RMS {s['rms']:.4f}")
-    ratios = equal_time_ratios(ours, theirs)
-    if ratios:
-        text = ", ".join(f"{r:.2f} at {t:.1f} s" for t, r in ratios)
-        geo = math.exp(statistics.mean(math.log(r) for _, r in ratios))
-        lines.append(f"- pyrad's error / Radiance's at equal time (lower envelopes, log-log "
-                     f"interpolated): {text}; geometric mean {geo:.2f}")
-    else:
-        lines.append("- pyrad's fastest point is faster than all of Radiance's: no equal-time "
-                     "comparison")
-    for ladder in (*METHODS, MKSOURCE):
-        pair = [p for p in mine if p.family == ladder.family and p.settings == ladder.spread]
-        if len(pair) == 2:
-            a, b = (p.summary() for p in sorted(pair, key=lambda p: p.engine != "pyrad"))
-            ratio = a["rms_std"] / b["rms_std"] if b["rms_std"] > 0 else math.inf
-            verdict = "not above" if ratio <= 1 else "above"
-            lines.append(f"- seed spread, {ladder.family} `{' '.join(ladder.spread)}` over "
-                         f"{len(pair[0].renders)} seeds: pyrad RMS {a['rms_min']:.4f}-"
-                         f"{a['rms_max']:.4f} (std {a['rms_std']:.4f}), Radiance "
-                         f"{b['rms_min']:.4f}-{b['rms_max']:.4f} (std {b['rms_std']:.4f}): "
-                         f"pyrad's std {verdict} Radiance's, x{ratio:.2f} (a std of five "
-                         f"values is itself uncertain by about +-35%)")
+    shared = {p.family for p in theirs}
+    comparisons = [("", ours)]
+    if {p.family for p in ours} - shared:
+        comparisons = [("; all of pyrad's methods against Radiance's", ours),
+                       (f"; only the methods both render, {', '.join(sorted(shared))}",
+                        [p for p in ours if p.family in shared])]
+    for what, group in comparisons:
+        ratios = equal_time_ratios(group, theirs) if theirs else []
+        if ratios:
+            text = ", ".join(f"{r:.2f} at {t:.1f} s" for t, r in ratios)
+            geo = math.exp(statistics.mean(math.log(r) for _, r in ratios))
+            lines.append(f"- pyrad's error / Radiance's at equal time (lower envelopes, "
+                         f"log-log interpolated{what}): {text}; geometric mean {geo:.2f}")
+        elif theirs:
+            lines.append(f"- pyrad's fastest point{what.replace(';', ',')} is faster than all "
+                         "of Radiance's: no equal-time comparison")
+    for family in dict.fromkeys(p.family for p in mine):
+        ladder = next((x for x in LADDERS if x.family == family and x.spread), None)
+        if ladder is None:
+            continue
+        found = {p.engine: p for p in mine
+                 if p.family == ladder.family and p.settings == ladder.spread}
+        if "pyrad" not in found:
+            continue
+        a = found["pyrad"].summary()
+        text = (f"- seed spread, {ladder.family} `{' '.join(ladder.spread)}` over "
+                f"{len(found['pyrad'].renders)} seeds: pyrad RMS {a['rms_min']:.4f}-"
+                f"{a['rms_max']:.4f} (std {a['rms_std']:.4f}), Radiance ")
+        if "Radiance" not in found:
+            lines.append(text + "— (not rendered)")
+            continue
+        b = found["Radiance"].summary()
+        ratio = a["rms_std"] / b["rms_std"] if b["rms_std"] > 0 else math.inf
+        verdict = "not above" if ratio <= 1 else "above"
+        n = len(found["pyrad"].renders)
+        lines.append(text + f"{b['rms_min']:.4f}-{b['rms_max']:.4f} (std {b['rms_std']:.4f}): "
+                     f"pyrad's std {verdict} Radiance's, x{ratio:.2f} (a std of {n} values "
+                     f"is itself uncertain by about +-{100 / math.sqrt(2 * (n - 1)):.0f}%)")
     return lines
 
 
@@ -664,8 +877,9 @@ def write_markdown(path: Path, meta: dict, points: list[Point], staged: dict) ->
         if info.get("hook"):
             lines += [f"- {info['hook']}", ""]
             continue
-        lines += [f"- pyrad's converged render against the reference: RMS "
-                  f"{info['converged_rms']:.4f} (max {info['converged_max']:.3f})",
+        lines += [f"- {info.get('converged_engine', 'pyrad')}'s converged render against the "
+                  f"reference: RMS {info['converged_rms']:.4f} (max "
+                  f"{info['converged_max']:.3f})",
                   f"- start-up, an 8x8 -ab 0 picture: pyrad "
                   f"{info['start_up_seconds']['pyrad']:.2f} s, Radiance "
                   f"{info['start_up_seconds']['Radiance']:.2f} s"]
@@ -674,7 +888,12 @@ def write_markdown(path: Path, meta: dict, points: list[Point], staged: dict) ->
 
 
 STYLE = {"cache": ("tab:blue", "o"), "no cache": ("tab:orange", "s"),
-         "mksource": ("tab:green", "^")}
+         "mksource": ("tab:green", "^"),
+         # probeseq: a colour a probe method, a marker a ladder
+         "single cache": ("tab:red", "o"), "single no cache": ("tab:red", "s"),
+         "projection cache": ("tab:blue", "o"), "projection no cache": ("tab:blue", "s"),
+         "nearest cache": ("tab:purple", "o"), "SH preview": ("tab:brown", "D"),
+         "voronoi preview": ("tab:pink", "D")}
 
 
 def write_chart(path: Path, meta: dict, points: list[Point]) -> None:
@@ -722,14 +941,19 @@ def plot_scene(ax, points: list[Point]) -> None:
                         label=f"{engine} {family}")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    from matplotlib.ticker import FormatStrFormatter
-    for axis in (ax.xaxis, ax.yaxis):       # plain numbers: "2", "0.1", not 2x10^0
-        axis.set_major_formatter(FormatStrFormatter("%g"))
-        axis.set_minor_formatter(FormatStrFormatter("%g"))
+    from matplotlib.ticker import FormatStrFormatter, FuncFormatter
+    for axis, limits in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())):
+        axis.set_major_formatter(FormatStrFormatter("%g"))   # "2", "0.1", not 2x10^0
+        # every minor tick labelled on a short axis; on one spanning more than 4x only the
+        # 2s and 5s (the rest would overlap)
+        wide = max(limits) / min(limits) > 4
+        axis.set_minor_formatter(FuncFormatter(
+            lambda v, _, wide=wide: "" if wide and round(v / 10 ** math.floor(math.log10(v)))
+            not in (2, 5) else f"{v:g}"))
     ax.set_xlabel("wall seconds")
     ax.set_ylabel("RMS relative error")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8 if len(ax.get_legend_handles_labels()[1]) <= 6 else 6.5)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -747,7 +971,8 @@ def parse_args():
     parser.add_argument("--scenes", default=",".join([*SCENES, "probeseq"]),
                         help="comma-separated subset of " + ", ".join([*SCENES, "probeseq"]))
     parser.add_argument("--methods", type=lambda text: text.split(","), help="only these "
-                        "methods (comma-separated: cache, no cache, mksource)")
+                        "methods (comma-separated: cache, no cache, mksource; on probeseq "
+                        + ", ".join(ladder.family for ladder, _, _ in PROBESEQ_METHODS) + ")")
     parser.add_argument("--append", action="store_true", help="add to --out's "
                         "speed_accuracy.json (its other scenes and methods are kept) and "
                         "redraw the chart and tables from the whole")
@@ -757,6 +982,9 @@ def parse_args():
                         "scenes and the converged references are kept between runs")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args()
+    unknown = set(args.scenes.split(",")) - {*SCENES, "probeseq"}
+    if unknown:
+        parser.error(f"--scenes: unknown {', '.join(sorted(unknown))}")
     args.size = args.size or (160 if args.quick else 256)
     args.seeds = args.seeds or (3 if args.quick else 5)
     args.repeat = args.repeat or (2 if args.quick else 3)
@@ -796,11 +1024,17 @@ def main() -> None:
     for name in args.scenes.split(","):
         work = args.cache / name
         work.mkdir(parents=True, exist_ok=True)
+        scene_started = time.time()
         if name == "probeseq":
-            reason = probeseq_hook(oracle, work)
-            meta["scenes"][name] = {"title": "probe-sequence ground truth", "notes": [],
-                                    "hook": reason}
-            log(f"probeseq: HOOK, {reason}")
+            log("probeseq: the probe-sequence ground truth")
+            s, ref_values, info = stage_probeseq(engines, work, log)
+            log(f"  Radiance's converged render against the dataset's reference: RMS "
+                f"{info['converged_rms']:.4f} (max {info['converged_max']:.3f})")
+            staged[name] = s
+            meta["scenes"][name] = {"title": s.title, "notes": s.notes, **info}
+            points += measure_scene(engines, s, ref_values, args, log)
+            meta["scenes"][name]["start_up_seconds"] = s.start_up
+            log(f"  probeseq: {(time.time() - scene_started) / 60:.1f} min")
             continue
         s = SCENES[name](oracle, work)
         reason = mksource_scene(s, log)
@@ -818,10 +1052,11 @@ def main() -> None:
                                 "pyrad_converged_seconds": our_seconds}
         points += measure_scene(engines, s, ref_values, args, log)
         meta["scenes"][name]["start_up_seconds"] = s.start_up
+        log(f"  {name}: {(time.time() - scene_started) / 60:.1f} min")
     meta["elapsed_minutes"] = (time.time() - started) / 60
     meta["load_end"] = " ".join(f"{x:.1f}" for x in os.getloadavg())
     args.out.mkdir(parents=True, exist_ok=True)
-    if args.append:
+    if args.append and (args.out / "speed_accuracy.json").exists():
         meta, points = appended(args.out / "speed_accuracy.json", meta, points)
     write_json(args.out / "speed_accuracy.json", meta, points)
     write_markdown(args.out / "speed_accuracy.md", meta, points, staged)

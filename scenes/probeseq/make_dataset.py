@@ -465,9 +465,10 @@ REL_MIN = 0.007
 
 
 def reduce(rgb: np.ndarray, header) -> np.ndarray:
-    """pfilt -1 -r 1 -x 128 -y 128 -pa 1, the reduction before radcompare's measure."""
+    """pfilt -1 -r 1 -x 128 -y 128 -pa 1, the reduction before radcompare's measure (p=1:
+    pfilt reads -pa as -p, and pyrad's filter_picture warns of it)."""
     import pyrad
-    return pyrad.filter_picture(rgb, header, passes=1, r=1, x=128, y=128, pa=1)[0]
+    return pyrad.filter_picture(rgb, header, passes=1, r=1, x=128, y=128, p=1)[0]
 
 
 def relative_differences(reference: np.ndarray, test: np.ndarray) -> np.ndarray:
