@@ -50,9 +50,10 @@ and kept under a key of the scene files and the settings, and Radiance's render 
 settings is compared with it (the engines' references differ by 0.035 RMS). Its error is the
 dataset's: radcompare's RMS over the reduced pixels wholly object (make_dataset.object_rms;
 the probes cannot know the objects' shadows on the ground, a floor under every method near
-0.08). 109 renders, 28 of them Radiance's, at 256x256: measured 16 minutes on a busy
-2-core machine once the dataset was cached (the dataset and its references first, once:
-about 4 minutes); with --quick about 4 minutes (8 with the dataset).
+0.08). 109 renders, 28 of them Radiance's, at 256x256: 16.2 minutes measured on a 2-core
+machine busy with other work (load 5-7) once the dataset was cached (the dataset and the two
+references first, once: about 3.5 minutes); with --quick 160x160, 42 renders, about 5
+minutes (7.9 with the dataset).
 
 The reference: Radiance, no cache (-aa 0 -ad 256 -as 0 -lw 1e-4 -ss 8, 6x supersampled, its
 direct part 16x; REFERENCE_*), made once and kept in --cache
@@ -68,9 +69,10 @@ time against log error, one curve per engine and method), speed_accuracy.md (the
 the machine, the summary; a method only pyrad renders has "—" in Radiance's columns) and
 speed_accuracy.json (every render). --append adds this run's scenes and methods to --out's
 JSON (e.g. `--scenes probeseq --append`) and redraws from the whole; --redraw only redraws.
---quick: 160x160, two points a curve, two repeats, three seeds (about 5 minutes on a quiet 2-core machine once the
-references are cached; the references, six renders a scene, take about 15 minutes a scene
-on a busy one). matplotlib draws the chart (pip install -e '.[bench]').
+--quick: 160x160, two points a curve, two repeats, three seeds (about 5 minutes on a quiet
+2-core machine once the references are cached, and 5 more for probeseq; the references, six
+renders a scene, take about 15 minutes a scene on a busy one). matplotlib draws the chart
+(pip install -e '.[bench]').
 """
 
 from __future__ import annotations
@@ -391,20 +393,25 @@ def stage_probeseq(engines, work: Path, log) -> tuple[Staged, np.ndarray, dict]:
                          f"straight_mksource_input.rad` (make_dataset.mksource_light, its "
                          f"defaults: -t the top 2% of the probes' envelope, -a 15): the sun a "
                          f"distant source looked up along the path (probesource), the "
-                         f"residual sequence for the ambient rays; {sources} source(s), {seconds:.1f} s once")
+                         f"residual sequence for the ambient rays; {sources} source(s), "
+                         f"{seconds:.1f} s once")
     seconds = bp.precompute_diffuse(work / "straight.seq")
     notes.append(f"previews: `pyrad probeseq precompute straight.seq` (SH coefficients and "
                  f"voronoi radiance, straight.diffuse.npz) {seconds:.1f} s once, then the "
                  f"projection scene with {PREVIEW} sh|voronoi (-aa -ad -as unused)")
     reference_words = bp.rpict_words(PROBESEQ_REFERENCE)
     digest = ibl.scene_digest(md.HERE, ["yard.rad", "objects.rad", "camera.vp"])
-    key = hashlib.sha256((digest + " ".join(map(str, reference_words))).encode()
+    # the key: the files' contents, the settings (the view file by name, not by where the
+    # checkout is) and the surfaces left out of the ambient calculation
+    settings = " ".join(map(str, reference_words)).replace(str(md.HERE / "camera.vp"),
+                                                            "camera.vp")
+    key = hashlib.sha256(f"{digest} {settings} -aE {' '.join(md.EXCLUDED)}".encode()
                          ).hexdigest()[:16]
     picture = work / f"reference_pyrad_{key}.hdr"
     reference_seconds = 0.0
     if not picture.exists():
         log(f"  probeseq: the dataset's reference, pyrad {' '.join(reference_words)} -aE "
-            f"(once)")
+            f"excluded.txt (once)")
         started = time.perf_counter()
         rgb, header = md.reference_picture(work, PROBESEQ_REFERENCE)
         reference_seconds = time.perf_counter() - started
@@ -870,7 +877,9 @@ def write_markdown(path: Path, meta: dict, points: list[Point], staged: dict) ->
              f"Common settings: `{' '.join(COMMON)}`; reference: Radiance, the 128x128 "
              f"reductions of `{' '.join(reference_words())}` less the same at -ab 0 (the "
              f"ambient part) plus `{' '.join(reference_words('0', DIRECT_SUPERSAMPLE, '0.67'))}`"
-             f" (the direct part: the light source's sub-pixel images in the balls).", ""]
+             f" (the direct part: the light source's sub-pixel images in the balls); the "
+             f"probe-sequence scene has its own settings, reference and measure (its notes).",
+             ""]
     for name, info in meta["scenes"].items():
         lines += [f"## {info['title']}", ""]
         lines += [f"- {note}" for note in info["notes"]]
@@ -1053,7 +1062,7 @@ def main() -> None:
         points += measure_scene(engines, s, ref_values, args, log)
         meta["scenes"][name]["start_up_seconds"] = s.start_up
         log(f"  {name}: {(time.time() - scene_started) / 60:.1f} min")
-    meta["elapsed_minutes"] = (time.time() - started) / 60
+    meta["elapsed_minutes"] = elapsed = (time.time() - started) / 60
     meta["load_end"] = " ".join(f"{x:.1f}" for x in os.getloadavg())
     args.out.mkdir(parents=True, exist_ok=True)
     if args.append and (args.out / "speed_accuracy.json").exists():
@@ -1062,7 +1071,7 @@ def main() -> None:
     write_markdown(args.out / "speed_accuracy.md", meta, points, staged)
     write_chart(args.out / "speed_accuracy.png", meta, points)
     log((args.out / "speed_accuracy.md").read_text())
-    log(f"wrote {args.out}/speed_accuracy.png, .md, .json in {meta['elapsed_minutes']:.1f} min")
+    log(f"wrote {args.out}/speed_accuracy.png, .md, .json; this run {elapsed:.1f} min")
 
 
 if __name__ == "__main__":
