@@ -12,8 +12,12 @@ wall time (the whole command, pyrad's start-up included) and its RMS relative er
 converged reference after the 128x128 reduction (radcompare's measure, tests/picture_compare.py;
 the render reduced to exactly the reference's reduced size, as benchmarks/bench_ambient.py
 does). A point of the chart is the median time and median error of its repeats; the spread of
-the errors over the seeds (min-max) is its error bar and a column of the table. A start-up
-time (an 8x8 -ab 0 picture) is measured per scene and engine.
+the errors over the seeds (min-max) is its error bar and a column of the table. Whether
+pyrad's spread over the seeds (the errors' standard deviation) is above Radiance's is decided
+by tests/seed_statistics.compare_spreads: an F test at compare_means' 0.135 % level, which with
+five seeds each calls a ratio above only beyond x6.8 (equal engines reach x2.5 one time in
+twenty); benchmarks/seed_spread.py measures one setting with as many seeds as it takes. A
+start-up time (an 8x8 -ab 0 picture) is measured per scene and engine.
 
 Scenes (SCENES):
   traditional  the tutorial with its light source (scenes/scene.rad), -ab 1
@@ -69,6 +73,7 @@ sys.path.insert(0, str(REPO / "benchmarks"))
 
 import ibl_probe as ibl                          # noqa: E402  (tests/: probe, settings)
 import picture_compare as pc                     # noqa: E402
+import seed_statistics                           # noqa: E402
 import timing                                    # noqa: E402
 from bench_ambient import reduce_like             # noqa: E402
 from pyrad.commands.demo import PROBE_FLIP, PROBE_VIEW, scene_with_probe  # noqa: E402
@@ -630,15 +635,16 @@ def summary_lines(scene: str, points: list[Point]) -> list[str]:
     for ladder in (*METHODS, MKSOURCE):
         pair = [p for p in mine if p.family == ladder.family and p.settings == ladder.spread]
         if len(pair) == 2:
-            a, b = (p.summary() for p in sorted(pair, key=lambda p: p.engine != "pyrad"))
-            ratio = a["rms_std"] / b["rms_std"] if b["rms_std"] > 0 else math.inf
-            verdict = "not above" if ratio <= 1 else "above"
+            ours, theirs = sorted(pair, key=lambda p: p.engine != "pyrad")
+            a, b = ours.summary(), theirs.summary()
+            spread = seed_statistics.compare_spreads([r["rms"] for r in ours.renders],
+                                                     [r["rms"] for r in theirs.renders])
             lines.append(f"- seed spread, {ladder.family} `{' '.join(ladder.spread)}` over "
-                         f"{len(pair[0].renders)} seeds: pyrad RMS {a['rms_min']:.4f}-"
-                         f"{a['rms_max']:.4f} (std {a['rms_std']:.4f}), Radiance "
-                         f"{b['rms_min']:.4f}-{b['rms_max']:.4f} (std {b['rms_std']:.4f}): "
-                         f"pyrad's std {verdict} Radiance's, x{ratio:.2f} (a std of five "
-                         f"values is itself uncertain by about +-35%)")
+                         f"{spread.seeds[0]} and {spread.seeds[1]} seeds: pyrad RMS "
+                         f"{a['rms_min']:.4f}-{a['rms_max']:.4f} (std {a['rms_std']:.4f}), "
+                         f"Radiance {b['rms_min']:.4f}-{b['rms_max']:.4f} (std "
+                         f"{b['rms_std']:.4f}): x{spread.ratio:.2f}, pyrad's std "
+                         f"{spread.verdict()}")
     return lines
 
 

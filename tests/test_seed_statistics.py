@@ -39,3 +39,48 @@ def test_an_engine_twenty_percent_worse_fails():
     # the time, 15 % worse ~3 %, 20 % worse practically never
     passes = five_seed_trials(np.random.default_rng(2), ours_mean=0.114 * 1.2)
     assert np.mean(passes) < 0.005
+
+
+@pytest.mark.parametrize("p", [0.5, 0.9, 0.99, 1 - stats.SPREAD_LEVEL])
+def test_f_quantile_matches_the_closed_forms(p):
+    # F(2, 2) = X / (1 - X) with X uniform: P(F <= f) = f / (1 + f)
+    assert stats.f_quantile(p, 2, 2) == pytest.approx(p / (1 - p), rel=1e-6)
+    # F(4, 4): x = f / (1 + f) is Beta(2, 2), whose distribution function is x^2 (3 - 2x)
+    x = stats.f_quantile(p, 4, 4) / (1 + stats.f_quantile(p, 4, 4))
+    assert x * x * (3 - 2 * x) == pytest.approx(p, rel=1e-6)
+
+
+def test_f_quantile_matches_the_tables():
+    assert stats.f_quantile(0.99, 9, 9) == pytest.approx(5.351, abs=1e-3)
+    assert stats.f_quantile(0.95, 4, 10) == pytest.approx(3.478, abs=1e-3)
+    with pytest.raises(ValueError):
+        stats.f_quantile(0.9, 1, 4)
+
+
+def spread_trials(rng, ratio, seeds, trials=20000):
+    """Fractions of simulated experiments (``seeds`` values an engine, pyrad's spread
+    ``ratio`` times Radiance's) that compare_spreads calls above."""
+    ours = rng.normal(0.85, 0.005 * ratio, (trials, seeds))
+    theirs = rng.normal(0.85, 0.005, (trials, seeds))
+    return np.mean([stats.compare_spreads(o, t).above for o, t in zip(ours, theirs)])
+
+
+def test_equal_spreads_are_rarely_called_above():
+    # the level is 0.135 %: 27 of 20000 expected
+    assert spread_trials(np.random.default_rng(3), 1.0, 5) < 0.003
+
+
+def test_a_spread_three_times_radiances_is_found_with_thirty_seeds():
+    # the limit is x1.78 at 29 and 29 degrees of freedom: x3 passes it with probability
+    # P(F(29, 29) < 9 / 1.78^2) = 0.997
+    assert spread_trials(np.random.default_rng(4), 3.0, 30, trials=2000) > 0.99
+
+
+def test_five_seeds_cannot_tell_the_sunny_scenes_ratio_from_chance():
+    # speed_accuracy.md's no-cache row of the sunny scene: x4.63 over five seeds each, which
+    # equal engines give about one time in two hundred (30 seeds each measured x1.04)
+    ours = [0.8419, 0.8564, 0.8610, 0.8489, 0.8560]
+    theirs = [0.8534, 0.8535, 0.8504, 0.8547, 0.8538]
+    result = stats.compare_spreads(ours, theirs)
+    assert result.ratio == pytest.approx(4.6, abs=0.05)       # (the values rounded)
+    assert not result.above and result.limit == pytest.approx(6.77, abs=0.01)
