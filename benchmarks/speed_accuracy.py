@@ -14,8 +14,12 @@ wall time (the whole command, pyrad's start-up included) and its RMS relative er
 converged reference after the 128x128 reduction (radcompare's measure, tests/picture_compare.py;
 the render reduced to exactly the reference's reduced size, as benchmarks/bench_ambient.py
 does). A point of the chart is the median time and median error of its repeats; the spread of
-the errors over the seeds (min-max) is its error bar and a column of the table. A start-up
-time (an 8x8 -ab 0 picture) is measured per scene and engine.
+the errors over the seeds (min-max) is its error bar and a column of the table. Whether
+pyrad's spread over the seeds (the errors' standard deviation) is above Radiance's is decided
+by tests/seed_statistics.compare_spreads: an F test at compare_means' 0.135 % level, which with
+five seeds each calls a ratio above only beyond x6.8 (equal engines reach x2.5 one time in
+twenty); benchmarks/seed_spread.py measures one setting with as many seeds as it takes. A
+start-up time (an 8x8 -ab 0 picture) is measured per scene and engine.
 
 Scenes (SCENES):
   traditional  the tutorial with its light source (scenes/scene.rad), -ab 1
@@ -101,6 +105,7 @@ sys.path.insert(0, str(REPO / "benchmarks"))
 import bench_probeseq as bp                      # noqa: E402  (its make_dataset: bp.md)
 import ibl_probe as ibl                          # noqa: E402  (tests/: probe, settings)
 import picture_compare as pc                     # noqa: E402
+import seed_statistics                           # noqa: E402
 import timing                                    # noqa: E402
 from bench_ambient import reduce_like             # noqa: E402
 from pyrad.api import option_words             # noqa: E402
@@ -853,12 +858,11 @@ def summary_lines(scene: str, points: list[Point]) -> list[str]:
             lines.append(text + "— (not rendered)")
             continue
         b = found["Radiance"].summary()
-        ratio = a["rms_std"] / b["rms_std"] if b["rms_std"] > 0 else math.inf
-        verdict = "not above" if ratio <= 1 else "above"
-        n = len(found["pyrad"].renders)
-        lines.append(text + f"{b['rms_min']:.4f}-{b['rms_max']:.4f} (std {b['rms_std']:.4f}): "
-                     f"pyrad's std {verdict} Radiance's, x{ratio:.2f} (a std of {n} values "
-                     f"is itself uncertain by about +-{100 / math.sqrt(2 * (n - 1)):.0f}%)")
+        spread = seed_statistics.compare_spreads([r["rms"] for r in found["pyrad"].renders],
+                                                 [r["rms"] for r in found["Radiance"].renders])
+        lines.append(text + f"{b['rms_min']:.4f}-{b['rms_max']:.4f} (std {b['rms_std']:.4f}) "
+                     f"over {spread.seeds[1]} seeds: x{spread.ratio:.2f}, pyrad's std "
+                     f"{spread.verdict()}")
     return lines
 
 
