@@ -22,10 +22,12 @@ import numpy as np
 from pyrad.cal import library
 from pyrad.cal.compiler import GENERATED_FILENAME, RAY_VARIABLES, EvalEnv, Linker
 from pyrad.cal.parser import Definition, parse_text
+from pyrad.disk_cache import cached
 from pyrad.errors import SceneError
 from pyrad.searchpath import find_file
 
 RAYINIT = "rayinit.cal"
+PARSER_SOURCES = ("cal/cal.lark", "cal/parser.py")     # what a parsed file depends on
 
 
 class RayEnv:
@@ -52,6 +54,15 @@ class RayEnv:
 @lru_cache(maxsize=64)
 def _parse_cached(text: str, filename: str) -> tuple[Definition, ...]:
     return tuple(parse_text(text, filename))
+
+
+@lru_cache(maxsize=64)
+def _parse_file_cached(text: str, filename: str) -> tuple[Definition, ...]:
+    """A function file's definitions, parsed once per text and parser (kept on disk:
+    pyrad.disk_cache); texts given inline are parsed again by every process."""
+    key = [s.encode("utf-8", "surrogatepass") for s in (filename, text)]
+    return cached("cal", PARSER_SOURCES, key, lambda: _parse_cached(text, filename),
+                  lambda value: isinstance(value, tuple))
 
 
 def _flatten_inputs(variables: Mapping, args: Sequence, extra: Sequence = ()):
@@ -161,7 +172,7 @@ class CalContext:
             text = Path(path).read_text(encoding="utf-8", errors="replace")
         except OSError as err:
             raise SceneError(f"cannot read function file \"{name}\": {err.strerror}") from None
-        self._add(_parse_cached(text, str(path) if name != RAYINIT else RAYINIT))
+        self._add(_parse_file_cached(text, str(path) if name != RAYINIT else RAYINIT))
         self._files_loaded.append(str(path))
 
     def load_text(self, text: str, filename: str = "<string>", *,

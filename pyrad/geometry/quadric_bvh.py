@@ -31,6 +31,9 @@ BOX_PAD = 1e-5   # relative padding: box tests run in float32, and must never lo
 # to build that way, 1.86M spheres over 300 s (issue 12). The nearest hit does not depend
 # on the tree (ties go to the first primitive listed), only the time to find it.
 SAH_BUILD_LIMIT = 50_000
+# From this many quadrics the SAH tree is kept in pyrad's disk cache (pyrad.disk_cache): the
+# tutorial's genworm (about 600 spheres and cones) takes 0.1 s to build, a millisecond to read.
+CACHE_MIN_QUADRICS = 64
 
 
 @dataclass(frozen=True)
@@ -68,30 +71,15 @@ class QuadricIndex:
             *tree, self.depth = _morton_build(lo, hi)
             self._store(*tree)
             return
-        node_lo, node_hi, left, right, first, count = [], [], [], [], [], []
-        order = np.arange(len(lo))
-        self.depth = 0
-        centroid = 0.5 * (lo + hi)
-        if len(lo):
-            stack = [(0, len(lo), None, False, 1)]   # (start, end, parent, is_right, depth)
-            while stack:
-                start, end, parent, is_right, depth = stack.pop()
-                self.depth = max(self.depth, depth)
-                idx = order[start:end]
-                node = len(node_lo)
-                node_lo.append(lo[idx].min(axis=0))
-                node_hi.append(hi[idx].max(axis=0))
-                left.append(-1), right.append(-1), first.append(start), count.append(end - start)
-                if parent is not None:
-                    (right if is_right else left)[parent] = node
-                split = _split(idx, lo, hi, centroid, depth)
-                if split is None:
-                    continue
-                order[start:end], mid = split[0], start + split[1]
-                count[node] = 0   # interior
-                stack.append((mid, end, node, True, depth + 1))
-                stack.append((start, mid, node, False, depth + 1))
-        self._store(node_lo, node_hi, left, right, first, count, order)
+        if len(lo) < CACHE_MIN_QUADRICS:
+            *tree, self.depth = _sah_build(lo, hi)
+        else:       # the same boxes give the same tree: built once, kept on disk
+            from pyrad.disk_cache import cached
+            *tree, self.depth = cached(
+                "quadric_bvh", ("geometry/quadric_bvh.py",),
+                (np.ascontiguousarray(lo).tobytes(), np.ascontiguousarray(hi).tobytes()),
+                lambda: _sah_build(lo, hi), lambda value: isinstance(value, tuple))
+        self._store(*tree)
 
     def _store(self, node_lo, node_hi, left, right, first, count, order) -> None:
         # Boxes are tested in float32 (half the memory traffic of the traversal's gathers);
@@ -270,6 +258,38 @@ def _morton_build(lo: np.ndarray, hi: np.ndarray):
         ends = np.stack([mids, ends[split]], axis=1).reshape(-1)
     return (np.concatenate(node_lo), np.concatenate(node_hi), np.concatenate(left),
             np.concatenate(right), np.concatenate(first), np.concatenate(count), order, depth)
+
+
+def _sah_build(lo: np.ndarray, hi: np.ndarray):
+    """(node_lo, node_hi, left, right, first, count, order, depth) of the surface area
+    heuristic tree (Python per node: up to SAH_BUILD_LIMIT quadrics)."""
+    node_lo, node_hi, left, right, first, count = [], [], [], [], [], []
+    order = np.arange(len(lo))
+    tree_depth = 0
+    centroid = 0.5 * (lo + hi)
+    if len(lo):
+        stack = [(0, len(lo), None, False, 1)]   # (start, end, parent, is_right, depth)
+        while stack:
+            start, end, parent, is_right, depth = stack.pop()
+            tree_depth = max(tree_depth, depth)
+            idx = order[start:end]
+            node = len(node_lo)
+            node_lo.append(lo[idx].min(axis=0))
+            node_hi.append(hi[idx].max(axis=0))
+            left.append(-1), right.append(-1), first.append(start), count.append(end - start)
+            if parent is not None:
+                (right if is_right else left)[parent] = node
+            split = _split(idx, lo, hi, centroid, depth)
+            if split is None:
+                continue
+            order[start:end], mid = split[0], start + split[1]
+            count[node] = 0   # interior
+            stack.append((mid, end, node, True, depth + 1))
+            stack.append((start, mid, node, False, depth + 1))
+    return (np.array(node_lo, np.float64).reshape(-1, 3),
+            np.array(node_hi, np.float64).reshape(-1, 3), np.array(left, np.int64),
+            np.array(right, np.int64), np.array(first, np.int64), np.array(count, np.int64),
+            order, tree_depth)
 
 
 def _split(idx, lo, hi, centroid, depth):
