@@ -59,7 +59,7 @@ def _parse_cached(text: str, filename: str) -> tuple[Definition, ...]:
 @lru_cache(maxsize=64)
 def _parse_file_cached(text: str, filename: str) -> tuple[Definition, ...]:
     """A function file's definitions, parsed once per text and parser (kept on disk:
-    pyrad.disk_cache); texts given inline are parsed again by every process."""
+    pyrad.disk_cache); other texts given inline are parsed again by every process."""
     key = [s.encode("utf-8", "surrogatepass") for s in (filename, text)]
     return cached("cal", PARSER_SOURCES, key, lambda: _parse_cached(text, filename),
                   lambda value: isinstance(value, tuple))
@@ -176,9 +176,12 @@ class CalContext:
         self._files_loaded.append(str(path))
 
     def load_text(self, text: str, filename: str = "<string>", *,
-                  warn_redefinitions: bool = True) -> None:
-        """Load definitions given as text (e.g. a generator's -e expressions)."""
-        self._add(_parse_cached(text, filename), warn_redefinitions)
+                  warn_redefinitions: bool = True, keep: bool = False) -> None:
+        """Load definitions given as text (e.g. a generator's -e expressions). ``keep``: the
+        text comes back in every render of a scene (a pattern's expressions): its parse is
+        kept on disk, as a function file's is."""
+        parse = _parse_file_cached if keep else _parse_cached
+        self._add(parse(text, filename), warn_redefinitions)
 
     def _add(self, definitions, warn_redefinitions: bool = True) -> None:
         for definition in definitions:

@@ -106,7 +106,8 @@ class FunctionModifier:
             name = f"{EXPRESSION_PREFIX}{position + 1}"
             try:
                 self.cal.load_text(f"{name} = {text};",
-                                   filename=f"{self.record.where()} (string {position + 1})")
+                                   filename=f"{self.record.where()} (string {position + 1})",
+                                   keep=True)
             except SceneError as err:
                 raise self.error(f"bad expression '{text}': {err.bare_message}") from None
             names.append(name)
