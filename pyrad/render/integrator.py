@@ -288,8 +288,9 @@ class RenderContext:
             shadow = (rays.crtype[index] & np.uint8(SHADOW)) != 0
             order = modifier_order(modifiers, shadow)
             index, modifiers = index[order], modifiers[order]
-            shading = Shading(rays.subset(index), *(take_rows(a, index) for a in (
-                hits.point, hits.normal, hits.t, hits.surface, hits.uv)))
+            shading = Shading(rays.subset(index), hits.point.take(index, 0),
+                              hits.normal.take(index, 0), hits.t.take(index),
+                              hits.surface.take(index), hits.uv.take(index, 0))
             self._shade_sorted(shading, modifiers)
 
     def _shade_misses(self, rays: RayBatch, rows: np.ndarray) -> None:

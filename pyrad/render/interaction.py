@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pyrad.diagnostics import warn
-from pyrad.render.rays import RayBatch, selection, take_rows
+from pyrad.render.rays import RayBatch, selection
 
 FTINY = 1e-6
 
@@ -77,10 +77,20 @@ class Shading:
         """The rows selected by a mask or index array (copies) or a slice (views); a mask
         selecting every row counts as a slice."""
         index = selection(index)
-        sub = Shading(self.rays.subset(index), *(take_rows(a, index) for a in (
-            self.point, self.normal, self.t, self.surface, self.uv, self.pcol, self.pert)))
-        if self._rod is not None:
-            sub._rod = take_rows(self._rod, index)
+        sub = _new_shading(Shading)
+        if isinstance(index, slice):      # spelled out: thousands of small groups a picture
+            sub.__dict__.update(
+                rays=self.rays.subset(index), point=self.point[index],
+                normal=self.normal[index], t=self.t[index], surface=self.surface[index],
+                uv=self.uv[index], pcol=self.pcol[index], pert=self.pert[index],
+                _rod=None if self._rod is None else self._rod[index])
+        else:
+            sub.__dict__.update(
+                rays=self.rays.subset(index), point=self.point.take(index, 0),
+                normal=self.normal.take(index, 0), t=self.t.take(index),
+                surface=self.surface.take(index), uv=self.uv.take(index, 0),
+                pcol=self.pcol.take(index, 0), pert=self.pert.take(index, 0),
+                _rod=None if self._rod is None else self._rod.take(index))
         return sub
 
     def apart(self) -> "Shading":
@@ -98,6 +108,9 @@ class Shading:
         return Shading(rays, *(np.concatenate([getattr(p, name) for p in parts])
                                for name in ("point", "normal", "t", "surface", "uv", "pcol",
                                             "pert")))
+
+
+_new_shading = object.__new__
 
 
 def raynormal(normal: np.ndarray, pert: np.ndarray, direction: np.ndarray,

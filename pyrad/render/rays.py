@@ -71,26 +71,50 @@ class RayBatch:
         """The rays selected by a boolean mask or an index array (copies), or by a slice
         (views of this batch's arrays: cheap, but writing into them writes into this batch).
         A mask that selects every ray is taken as a slice: no copy."""
+        # Spelled out field by field, without __init__: a work list makes thousands of
+        # subsets of a few rays each, where the calls around the copies cost most.
         index = selection(index)
-        return RayBatch(*(take_rows(getattr(self, name), index) for name in FIELD_NAMES))
+        if isinstance(index, slice):
+            return _batch(self.origin[index], self.direction[index], self.tmax[index],
+                          self.coef[index], self.weight[index], self.depth[index],
+                          self.rtype[index], self.crtype[index], self.slot[index],
+                          self.source[index], self.cext[index])
+        return _batch(self.origin.take(index, 0), self.direction.take(index, 0),
+                      self.tmax.take(index), self.coef.take(index, 0),
+                      self.weight.take(index), self.depth.take(index),
+                      self.rtype.take(index), self.crtype.take(index),
+                      self.slot.take(index), self.source.take(index),
+                      self.cext.take(index, 0))
 
     def apart(self) -> "RayBatch":
         """The same rays with slots of their own (their row numbers) and coefficients 1:
         traced apart, nothing they find reaches the original rays' sums."""
-        rays = self.subset(slice(None))
-        rays.slot = np.arange(len(rays), dtype=np.int64)
-        rays.coef = np.ones((len(rays), 3))
-        return rays
+        n = len(self.slot)
+        return _batch(self.origin, self.direction, self.tmax, np.ones((n, 3)), self.weight,
+                      self.depth, self.rtype, self.crtype, np.arange(n, dtype=np.int64),
+                      self.source, self.cext)
 
     @staticmethod
     def concatenate(batches: list["RayBatch"]) -> "RayBatch":
         if len(batches) == 1:
             return batches[0]
-        return RayBatch(*(np.concatenate([getattr(b, name) for b in batches])
-                          for name in FIELD_NAMES))
+        return _batch(*(np.concatenate([getattr(b, name) for b in batches])
+                        for name in FIELD_NAMES))
 
 
 FIELD_NAMES = tuple(f.name for f in fields(RayBatch))
+_new_batch = object.__new__
+
+
+def _batch(origin, direction, tmax, coef, weight, depth, rtype, crtype, slot, source,
+           cext) -> RayBatch:
+    """RayBatch(...) of arrays already of the right types and shapes (cext included),
+    without the dataclass's __init__ and __post_init__ (a few microseconds a batch)."""
+    rays = _new_batch(RayBatch)
+    rays.__dict__.update(origin=origin, direction=direction, tmax=tmax, coef=coef,
+                         weight=weight, depth=depth, rtype=rtype, crtype=crtype, slot=slot,
+                         source=source, cext=cext)
+    return rays
 
 
 def selection(index):
@@ -153,9 +177,11 @@ def spawn(parent: RayBatch, parent_t: np.ndarray, rtype: int, origin: np.ndarray
     n = len(parent)
     rw = np.minimum(intensity(coef), 1.0)
     weight = parent.weight * rw
-    weight = weight * _extinction_estimate(parent.cext, parent_t)
+    if parent.cext.any():       # else the estimate is 1 everywhere (x * 1 is x exactly)
+        weight = weight * _extinction_estimate(parent.cext, parent_t)
     reflects = bool(rtype & RAYREFL)
-    depth = parent.depth + (1 if reflects else 0)
+    depth = (parent.depth + 1 if reflects else parent.depth.copy()).astype(np.int16,
+                                                                             copy=False)
     if tmax is None:
         if reflects:
             tmax = np.full(n, np.inf)
@@ -166,13 +192,13 @@ def spawn(parent: RayBatch, parent_t: np.ndarray, rtype: int, origin: np.ndarray
     keep = weight > 0.0
     if not (crtype & SHADOW).all():
         keep &= _survives(weight, depth, child_coef, crtype, max_depth, min_weight, rng)
-    child = RayBatch(np.asarray(origin, np.float64), np.asarray(direction, np.float64),
-                     np.asarray(tmax, np.float64), child_coef, weight, depth.astype(np.int16),
-                     np.full(n, rtype, np.uint8), crtype, parent.slot,
-                     _child_source(parent, reflects) if source is None
-                     else np.asarray(source, np.int32),
-                     parent.cext if cext is None else np.asarray(cext, np.float64))
-    return child.subset(keep)
+    child = _batch(np.asarray(origin, np.float64), np.asarray(direction, np.float64),
+                   np.asarray(tmax, np.float64), child_coef, weight, depth,
+                   np.full(n, rtype, np.uint8), crtype, parent.slot,
+                   _child_source(parent, reflects) if source is None
+                   else np.asarray(source, np.int32),
+                   parent.cext if cext is None else np.asarray(cext, np.float64))
+    return child if keep.all() else child.subset(keep)
 
 
 def _child_source(parent: RayBatch, reflects: bool) -> np.ndarray:
