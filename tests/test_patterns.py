@@ -419,8 +419,9 @@ def _grid_position(coordinate: np.ndarray, extent: float, count: int):
     return i, x
 
 
-@pytest.mark.parametrize("lookup", [PictureData.lookup, lookup_numpy],
-                         ids=["lookup", "lookup_numpy"])
+@pytest.mark.parametrize("lookup", [PictureData.lookup, PictureData.lookup_compiled,
+                                    PictureData.lookup_numpy, lookup_numpy],
+                         ids=["lookup", "lookup_compiled", "pyrad_lookup_numpy", "lookup_numpy"])
 def test_picture_interpolation_rules(lookup):
     """data.c: pixel k of n at k/(n-1); linear inside and one spacing beyond; harmonic
     taper (2*y1 - y0)/(x - (i-1)) farther out."""
@@ -449,7 +450,33 @@ def test_picture_kernel_is_the_numpy_reference(rows, columns, aspect, seed):
     u = rng.uniform(-3.0, 3.0, 500) * data.width
     v = rng.uniform(-3.0, 3.0, 500) * data.height
     u[:4], v[:4] = [0.0, data.width, -1e30, 1e30], [data.height, 0.0, 1e30, -1e30]
-    np.testing.assert_array_equal(data.lookup(u, v), lookup_numpy(data, u, v))
+    expected = lookup_numpy(data, u, v)
+    np.testing.assert_array_equal(data.lookup_compiled(u, v), expected)
+    np.testing.assert_array_equal(data.lookup_numpy(u, v), expected)
+
+
+def test_picture_lookup_goes_compiled_once_it_pays(monkeypatch):
+    """Numpy for the first lookups of a process without compiled kernels (a small picture
+    need not import numba), the kernel once enough values were looked up or a kernel module
+    is loaded anyway; the same numbers either way."""
+    import sys
+    from pyrad.patterns import picture as picture_module
+    rng = np.random.default_rng(3)
+    data = PictureData.from_picture(rng.random((5, 6, 3)).astype(np.float32), 1.0)
+    u, v = rng.uniform(-1, 2, 300), rng.uniform(-1, 2, 300)
+    calls = []
+    monkeypatch.setattr(PictureData, "lookup_compiled",
+                        lambda self, a, b: calls.append("compiled") or lookup_numpy(self, a, b))
+    for name in picture_module._KERNEL_MODULES:
+        monkeypatch.delitem(sys.modules, name, raising=False)
+    monkeypatch.setattr(picture_module, "_numpy_effort", 0)
+    monkeypatch.setattr(picture_module, "COMPILED_SWITCH_VALUES", 1000)
+    first = data.lookup(u, v)                      # 550 of 1000
+    assert calls == []
+    second = data.lookup(u, v)                     # 1100: the kernel from now on
+    assert calls == ["compiled"]
+    np.testing.assert_array_equal(first, second)
+    np.testing.assert_array_equal(first, lookup_numpy(data, u, v))
 
 
 # ----- bad input ---------------------------------------------------------------------------------

@@ -24,6 +24,7 @@ Each picture is read once per RenderContext (shared by the colorpicts naming it)
 
 from __future__ import annotations
 
+import sys
 import weakref
 from dataclasses import dataclass
 
@@ -64,12 +65,63 @@ class PictureData:
         return cls(pixels, height, width)
 
     def lookup(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Interpolated (N,3) values at picture coordinates (u, v) (finite inputs), compiled
-        (picture_kernels; its numpy reference is lookup_numpy in tests/test_patterns.py)."""
+        """Interpolated (N,3) values at picture coordinates (u, v) (finite inputs): compiled
+        (picture_kernels), or in numpy (the same numbers) while too few values have been
+        looked up to pay for loading numba (see _compiled_lookup)."""
+        u = np.ascontiguousarray(u, np.float64)
+        v = np.ascontiguousarray(v, np.float64)
+        if _compiled_lookup(len(u)):
+            return self.lookup_compiled(u, v)
+        return self.lookup_numpy(u, v)
+
+    def lookup_compiled(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """lookup() by the numba kernel (its numpy reference is lookup_numpy in
+        tests/test_patterns.py)."""
         from pyrad.patterns import picture_kernels
         return picture_kernels.lookup(self.pixels, float(self.height), float(self.width),
                                       np.ascontiguousarray(u, np.float64),
                                       np.ascontiguousarray(v, np.float64))
+
+    def lookup_numpy(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """lookup() in numpy: the kernel's arithmetic, four neighbours gathered per value and
+        every branch of datavalue()'s step evaluated, the one that applies kept."""
+        u = np.asarray(u, np.float64)
+        v = np.asarray(v, np.float64)
+        rows, columns = self.pixels.shape[:2]
+        iy, y = _grid_position(v, self.height, rows)
+        ix, x = _grid_position(u, self.width, columns)
+        p = self.pixels
+        below = datavalue_step(p[iy, ix], p[iy, ix + 1], ix, x)
+        above = datavalue_step(p[iy + 1, ix], p[iy + 1, ix + 1], ix, x)
+        return datavalue_step(below, above, iy, y)
+
+
+# A process that has loaded no compiled kernel yet looks pictures up in numpy until it has
+# looked up this many values, each call counting COMPILED_QUERY_VALUES more (numpy's fixed
+# cost a call): importing numba and loading its first kernel costs about 0.6 s, which a small
+# picture never earns back (rpict's 8x8 start-up picture of the tutorial's IBL scene looks up
+# a few hundred values and then imports nothing of numba). Both paths give identical numbers.
+COMPILED_SWITCH_VALUES = 100_000
+COMPILED_QUERY_VALUES = 250
+# any of these loaded: numba's start-up is paid, the kernel costs a few milliseconds
+_KERNEL_MODULES = ("pyrad.patterns.picture_kernels", "pyrad.render.trace_kernels")
+_numpy_effort = 0
+
+
+def _compiled_lookup(n: int) -> bool:
+    global _numpy_effort
+    if any(name in sys.modules for name in _KERNEL_MODULES):
+        return True
+    _numpy_effort += n + COMPILED_QUERY_VALUES
+    return _numpy_effort >= COMPILED_SWITCH_VALUES
+
+
+def _grid_position(coordinate: np.ndarray, extent: float, count: int):
+    """Cell index i (0..count-2, C's truncation then clamping) and position x in pixel units
+    (picture_kernels.cell for arrays)."""
+    x = coordinate / extent * (count - 1)
+    i = np.clip(np.trunc(x), 0, count - 2).astype(np.intp)
+    return i, x
 
 
 def datavalue_step(y0: np.ndarray, y1: np.ndarray, i: np.ndarray, x: np.ndarray) -> np.ndarray:
