@@ -376,7 +376,8 @@ def start_farm(make_chunk_tracer: Callable[[], ChunkTracer], params, pixels: int
                fresh_start: Callable[[], ChunkTracer] | None = None) -> LocalFarm | None:
     """Worker processes for a picture of ``pixels`` pixels, or None when it is rendered in
     this process (see the module text for when). Forked from this process when that is safe
-    (``prepare()`` runs first, loading what they would each load otherwise), else started
+    (``prepare()`` runs first, loading what they would each load otherwise; it runs too for
+    a picture rendered here that is as large as one workers would share), else started
     afresh with ``fresh_start`` (a picklable tasks.WorkerStart), which builds each worker's
     integrator itself."""
     workers = worker_count()
@@ -385,6 +386,10 @@ def start_farm(make_chunk_tracer: Callable[[], ChunkTracer], params, pixels: int
                 else MIN_PARALLEL_PIXELS)
     if (workers < 2 or pixels < smallest
             or (shared and not hemispheres_leave_cache_alone(params))):
+        if pixels >= smallest:
+            # rendered here, and large enough to load the compiled kernels anyway: now,
+            # rather than after its first hundred thousand rays were traced in numpy
+            prepare()
         return None
     if fork_is_safe():
         prepare()
