@@ -128,16 +128,20 @@ def ray_variables(shading, frame: FunctionFrame) -> dict:
     m = frame.inverse
     scale = frame.scale
     far = distant_rows(shading.t)
+    some_far = far.any()
+    all_far = some_far and far.all()     # the environment's lookups: no point at all
     if frame.is_identity:
         direction, normal = shading.rays.direction, shading.normal
-        point = shading.point.copy() if far.any() else shading.point
+        point = shading.point.copy() if some_far and not all_far else shading.point
     else:
         rot = m[:3, :3]
         direction = times_matrix(shading.rays.direction, rot) / scale
         normal = times_matrix(shading.normal, rot) / scale
-        point = times_matrix(shading.point, rot) + m[3, :3]
+        point = None if all_far else times_matrix(shading.point, rot) + m[3, :3]
     distance = np.where(far, FHUGE, shading.t) * scale
-    if far.any():
+    if all_far:
+        point = np.zeros((len(far), 3))
+    elif some_far:
         point[far] = 0.0
     rdot = np.clip(shading.rod, -1.0, 1.0)
     variables = {
