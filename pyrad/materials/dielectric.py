@@ -34,7 +34,8 @@ from pyrad.errors import SceneError
 from pyrad.render.context import ShadingContext
 from pyrad.render.interaction import Shading, raynormal as radiance_normal
 from pyrad.scene.types import implements
-from pyrad.render.rays import AMBIENT, REFLECTED, REFRACTED, SHADOW, TRANS, extinction
+from pyrad.render.rays import (AMBIENT, REFLECTED, REFRACTED, SHADOW, TRANS, all_true, any_true,
+                               extinction)
 
 FTINY = 1e-6
 MEAN_LAMBDA = 500.0          # nm, where Radiance evaluates Hartmann's equation
@@ -61,7 +62,7 @@ def extinction_of(transmission: np.ndarray) -> np.ndarray:
 
 def _rows(shading: Shading, rows: np.ndarray) -> Shading:
     """The shading restricted to rows (itself when that is all of them: no copy)."""
-    return shading if rows.all() else shading.subset(rows)
+    return shading if all_true(rows) else shading.subset(rows)
 
 
 def _check_reals(record, allowed: tuple[int, ...]) -> np.ndarray:
@@ -145,7 +146,7 @@ class Dielectric:
         was started in, and let its children inherit the new medium."""
         rays = shading.rays
         changed = rows & np.any(rays.cext != cext, axis=1)
-        if not changed.any():
+        if not any_true(changed):
             return
         t = shading.t[changed]
         old = extinction(rays.cext[changed], t)
@@ -158,7 +159,7 @@ class Dielectric:
 
     @staticmethod
     def _refract(ctx: ShadingContext, shading, rows, refl, cos1, cos2, ratio, dnorm, tex_sign, beyond):
-        if not rows.any():
+        if not any_true(rows):
             return
         sub = _rows(shading, rows)
         r, c1, c2 = ratio[rows], cos1[rows], cos2[rows]
@@ -168,7 +169,7 @@ class Dielectric:
         direction = r[:, None] * sub.direction + bend[:, None] * dn
         # a perturbed normal may send the ray back out: refract by the true normal then
         accidental = (ts != 0) & (_dot(direction, sub.normal) * ts >= -FTINY)
-        if accidental.any():
+        if any_true(accidental):
             plain = r[:, None] * sub.direction + (bend * ts)[:, None] * sub.normal
             direction = np.where(accidental[:, None], plain, direction)
         ctx.spawn(sub, REFRACTED, _normalize(direction), np.repeat(trans[:, None], 3, axis=1),
@@ -177,14 +178,14 @@ class Dielectric:
     @staticmethod
     def _reflect(ctx: ShadingContext, shading, refl, cos1, dnorm, tex_sign, rod):
         rows = (shading.rays.crtype & SHADOW) == 0
-        if not rows.any():
+        if not any_true(rows):
             return
         sub = _rows(shading, rows)
         direction = sub.direction + 2.0 * cos1[rows, None] * dnorm[rows]
         ts = tex_sign[rows]
         # a perturbed normal may send the reflection into the surface: use the true one then
         accidental = (ts != 0) & (_dot(direction, sub.normal) * ts <= FTINY)
-        if accidental.any():
+        if any_true(accidental):
             plain = sub.direction + 2.0 * rod[rows, None] * sub.normal
             direction = np.where(accidental[:, None], plain, direction)
         ctx.spawn(sub, REFLECTED, _normalize(direction), np.repeat(refl[rows, None], 3, axis=1))
@@ -208,16 +209,16 @@ class Glass:
         rod = shading.rod
         if not ctx.params.back_visible:
             back = rod <= 0.0
-            if back.any():        # -bv-: the back of a pane is not there (raytrans)
+            if any_true(back):        # -bv-: the back of a pane is not there (raytrans)
                 sub = shading.subset(back)
                 ctx.spawn(sub, TRANS, sub.direction, np.ones((len(sub), 3)))
-                if back.all():
+                if all_true(back):
                     return
                 shading = shading.subset(~back)
                 rod = rod[~back]
         shadow = (shading.rays.crtype & SHADOW) != 0
-        if not self.has_trans and shadow.any():    # opaque: shadow rays stop here
-            if shadow.all():
+        if not self.has_trans and any_true(shadow):    # opaque: shadow rays stop here
+            if all_true(shadow):
                 return
             shading = shading.subset(~shadow)
             rod = rod[~shadow]
@@ -242,7 +243,7 @@ class Glass:
                      + 0.5 * (1 - r1m) ** 2 * d / (1 - r1m * r1m * d * d)) * shading.pcol
             self._transmit(ctx, shading, trans, pert, textured)
         keep = ~shadow
-        if not keep.any():
+        if not any_true(keep):
             return
         d2 = d * d
         refl = (0.5 * r1e * (1 + (1 - 2 * r1e) * d2) / (1 - r1e * r1e * d2)
@@ -255,11 +256,11 @@ class Glass:
         rays = shading.rays
         direction = rays.direction
         bent = textured & ((rays.crtype & (SHADOW | AMBIENT)) == 0)
-        if bent.any():
+        if any_true(bent):
             moved = direction + 2.0 * (1.0 - self.index) * pert
             length = np.linalg.norm(moved, axis=1)
             bad = bent & (length == 0.0)
-            if bad.any():
+            if any_true(bad):
                 warn(f"glass '{self.record.name}': bad perturbation")
             use = bent & ~bad
             direction = np.where(use[:, None], _normalize(moved), direction)

@@ -37,7 +37,8 @@ from pyrad.errors import SceneError
 from pyrad.render.context import ShadingContext
 from pyrad.render.interaction import Shading
 from pyrad.scene.types import implements
-from pyrad.render.rays import REFLECTED, SHADOW, SPECULAR, TRANS, selection, spawn, take_rows
+from pyrad.render.rays import (REFLECTED, SHADOW, SPECULAR, TRANS, all_true, any_true, selection,
+                               spawn, take_rows)
 
 FTINY = 1e-6
 FRESNEL_THRESHOLD = 0.017999     # Radiance's FRESTHRESH: least specularity for the estimate
@@ -78,12 +79,12 @@ def oriented_normal(shading: Shading, flip: np.ndarray):
     has_texture = np.einsum("ij,ij->i", pert, pert) > FTINY * FTINY
     pnorm = ron.copy()
     pdot = rod.copy()
-    if has_texture.any():
+    if any_true(has_texture):
         t = np.flatnonzero(has_texture)
         n = ron[t] + pert[t]
         length = np.linalg.norm(n, axis=1)
         bad = length == 0.0          # Radiance warns "illegal normal perturbation", keeps ron
-        if bad.any():
+        if any_true(bad):
             warn(f"illegal normal perturbation on {int(bad.sum())} hit(s): the texture cancels "
                  "the surface normal; the unperturbed normal is used")
         n[~bad] /= length[~bad, None]
@@ -128,7 +129,7 @@ class _NormalData:
         lit = ldot > FTINY                      # opaque: light from behind gives nothing
         lrdiff = self.rdiff[rows]
         fresnel = self.fresnel[rows]
-        if fresnel.any():
+        if any_true(fresnel):
             # the diffuse part loses what the Fresnel estimate gives the specular part
             scale = 1.0 - fresnel_estimate(np.abs(ldot))
             lrdiff = np.where(fresnel & (lrdiff > FTINY), lrdiff * scale, lrdiff)
@@ -137,7 +138,7 @@ class _NormalData:
             (ldot * omega * lrdiff / math.pi)[diffuse, None]
         if not self.pure:
             glossy = lit & self.reflects[rows]
-            if glossy.any():
+            if any_true(glossy):
                 coef[glossy] += self._gaussian_lobe(rows[glossy], ldir[glossy], omega[glossy],
                                                     ldot[glossy])
         return coef
@@ -232,13 +233,13 @@ class NormalParameters:
 def shade_normal(ctx: ShadingContext, shading: Shading, par: NormalParameters) -> None:
     """Radiance's m_normal for hits whose materials' arguments are ``par`` (per row)."""
     opaque_to_shadows = (shading.rays.crtype & np.uint8(SHADOW)) != 0
-    if opaque_to_shadows.all():
+    if all_true(opaque_to_shadows):
         return
-    if opaque_to_shadows.any():
+    if any_true(opaque_to_shadows):
         keep = selection(~opaque_to_shadows)       # once for both subsets
         shading, par = shading.subset(keep), par.subset(keep)
     back = shading.rod < 0.0
-    if back.any() and not ctx.params.back_visible:
+    if any_true(back) and not ctx.params.back_visible:
         passing = shading.subset(back)
         ctx.spawn(passing, TRANS, passing.rays.direction, np.ones((len(passing), 3)))
         front = selection(~back)
@@ -249,7 +250,7 @@ def shade_normal(ctx: ShadingContext, shading: Shading, par: NormalParameters) -
     nd = _normal_data(ctx, shading, back, par)
     if par.pure:
         _mirror(ctx, nd)
-        if not (nd.rdiff > FTINY).any():
+        if not any_true(nd.rdiff > FTINY):
             return                                  # 100% pure specular
     else:
         _sample_lobe(ctx, nd)
@@ -263,7 +264,7 @@ def _normal_data(ctx: ShadingContext, shading: Shading, back: np.ndarray, par: N
     mcolor = par.color * shading.pcol
     n = len(shading)
     fresnel = np.full(n, par.pure) & (par.specularity >= FRESNEL_THRESHOLD)
-    fest = np.where(fresnel, fresnel_estimate(pdot), 0.0) if fresnel.any() else np.zeros(n)
+    fest = np.where(fresnel, fresnel_estimate(pdot), 0.0) if any_true(fresnel) else np.zeros(n)
     rspec = par.specularity + fest * (1.0 - par.specularity)
     reflects = rspec > FTINY
     scolor = _specular_color(par, mcolor, rspec, fest)
@@ -280,7 +281,7 @@ def _normal_data(ctx: ShadingContext, shading: Shading, back: np.ndarray, par: N
 def _specular_color(par: NormalParameters, mcolor, rspec, fest) -> np.ndarray:
     """White for plastic; for metal the material colour, tending to white at grazing."""
     white = np.repeat(rspec[:, None], 3, axis=1)
-    if not par.is_metal.any():
+    if not any_true(par.is_metal):
         return white
     grazing = fest > FTINY
     metal = np.where(grazing[:, None],
@@ -300,7 +301,7 @@ def _reflection(nd: _NormalData) -> np.ndarray:
 
 def _mirror(ctx: ShadingContext, nd: _NormalData) -> None:
     rows = nd.reflects
-    if not rows.any():
+    if not any_true(rows):
         return
     rows = selection(rows)
     sub = nd.shading.subset(rows)
@@ -309,10 +310,10 @@ def _mirror(ctx: ShadingContext, nd: _NormalData) -> None:
 
 def _ambient(ctx: ShadingContext, nd: _NormalData) -> None:
     rows = nd.rdiff > FTINY
-    if not rows.any():
+    if not any_true(rows):
         return
     coef = nd.mcolor * nd.rdiff[:, None]
-    if nd.below_threshold.any():
+    if any_true(nd.below_threshold):
         coef = coef + np.where((nd.reflects & nd.below_threshold)[:, None], nd.scolor, 0.0)
     rows = selection(rows)
     sub = nd.shading.subset(rows)
@@ -350,7 +351,7 @@ def _sample_lobe(ctx: ShadingContext, nd: _NormalData) -> None:
     batch = probe.subset(sample_row)
     batch.direction = directions
     many = wanted[sample_row] > 1
-    if many.any():
+    if any_true(many):
         # W-G-M-D adjustment and the final weighting by wanted / attempts
         r = rows[sample_row[many]]
         factor = (2.0 / (1.0 + nd.rod[r] / cosines[many])) / attempts[sample_row[many]]
@@ -387,7 +388,7 @@ def _lobe_directions(ctx: ShadingContext, nd: _NormalData, rows, wanted, jitter)
         cos_out = np.einsum("ij,ij->i", sdir, ron[active])
         attempts[active] += 1
         good = cos_out > FTINY
-        if good.any():
+        if any_true(good):
             g = active[good]
             length = np.linalg.norm(sdir[good], axis=1)
             out_dirs.append(sdir[good] / length[:, None])

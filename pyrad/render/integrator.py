@@ -22,8 +22,8 @@ from pyrad.render.interaction import Shading
 from pyrad.render.params import RenderParams
 from pyrad.render.plugins import implementation, make_model, refuse_unrendered, unsupported
 from pyrad.render.progress import NULL_METER
-from pyrad.render.rays import (PRIMARY, SHADOW, TRANS, RayBatch, extinction, spawn,
-                               take_rows)
+from pyrad.render.rays import (PRIMARY, SHADOW, TRANS, RayBatch, all_true, any_true, extinction,
+                               spawn, take_rows)
 from pyrad.render.trace import Tracer
 from pyrad.scene.chains import ModifierChain, modifier_chain
 from pyrad.scene.compiled import ModifierRecord, Scene
@@ -275,13 +275,13 @@ class RenderContext:
 
     def _shade_step(self, rays: RayBatch, hits) -> None:
         hit = hits.hit
-        if rays.cext.any():     # absorbing medium along the ray (Radiance's rayparticipate)
+        if any_true(rays.cext):     # absorbing medium along the ray (Radiance's rayparticipate)
             rays.coef = rays.coef * extinction(rays.cext, np.where(hit, hits.t, np.inf))
-        if not hit.all() and self.sources.has_distant:
-            self._shade_misses(rays, np.flatnonzero(~hit))
-        if hit.any():
+        if not all_true(hit) and self.sources.has_distant:
+            self._shade_misses(rays, (~hit).nonzero()[0])
+        if any_true(hit):
             # one gather puts the hits in modifier order: every group is then a slice (views)
-            index = np.flatnonzero(hit)
+            index = hit.nonzero()[0]
             modifiers = self.scene.arrays["surface_modifier"][hits.surface[index]]
             # shadow rays after the others within each modifier's group: materials treat
             # them apart, and one run of rows is a view, not a copy (rays.selection)
@@ -315,11 +315,11 @@ class RenderContext:
         source = rays.source if rows is None else rays.source[rows]
         surface = self.sources.distant_surfaces(direction, source)
         seen = surface >= 0
-        if not seen.any():
+        if not any_true(seen):
             return
         if rows is not None:
             rays, surface = rays.subset(rows[seen]), surface[seen]
-        elif not seen.all():
+        elif not all_true(seen):
             rays, surface = rays.subset(seen), surface[seen]
         n = len(rays)
         shading = Shading(rays, rays.origin + FHUGE * rays.direction, -rays.direction,
@@ -328,7 +328,7 @@ class RenderContext:
         self._shade_groups(shading, modifiers)
 
     def _shade_groups(self, shading: Shading, modifiers: np.ndarray) -> None:
-        if len(modifiers) > 1 and (modifiers[1:] < modifiers[:-1]).any():
+        if len(modifiers) > 1 and any_true(modifiers[1:] < modifiers[:-1]):
             order = modifier_order(modifiers)
             shading, modifiers = shading.subset(order), modifiers[order]
         self._shade_sorted(shading, modifiers)
@@ -337,7 +337,7 @@ class RenderContext:
         """Shade hits sorted by modifier, one contiguous group (a view) per modifier."""
         if not len(modifiers):
             return
-        bounds = np.flatnonzero(modifiers[1:] != modifiers[:-1]) + 1
+        bounds = (modifiers[1:] != modifiers[:-1]).nonzero()[0] + 1
         if not len(bounds):
             self._shade_chain(shading, int(modifiers[0]))
             return
@@ -411,7 +411,7 @@ class RenderContext:
         as Radiance's white Lambertian "Lamb", so pixels are irradiance values."""
         crtype = shading.rays.crtype
         eligible = (crtype & ~np.uint8(PRIMARY | TRANS)) == 0
-        if not eligible.any():
+        if not any_true(eligible):
             return False
         info = TYPES[self.scene.modifiers[chain.material].type]
         model = self.model(chain.material)
@@ -423,7 +423,7 @@ class RenderContext:
         else:
             self.lambertian().shade(self, shading.subset(eligible))
         rest = ~eligible
-        if rest.any():
+        if any_true(rest):
             sub = shading.subset(rest)
             for index in chain.patterns:
                 self.model(index).apply(self, sub)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pyrad.diagnostics import warn
-from pyrad.render.rays import RayBatch, selection
+from pyrad.render.rays import RayBatch, any_true, selection
 
 FTINY = 1e-6
 
@@ -121,12 +121,12 @@ def raynormal(normal: np.ndarray, pert: np.ndarray, direction: np.ndarray,
     A perturbation that would turn the surface around as seen by the ray is mirrored back
     (raynormal's orientation fix); one that cancels the normal is ignored with a warning."""
     textured = np.einsum("ij,ij->i", pert, pert) > FTINY * FTINY
-    if not textured.any():
+    if not any_true(textured):
         return normal, rod, textured
     n = normal + pert
     length = np.linalg.norm(n, axis=1)
     bad = textured & (length == 0.0)
-    if bad.any():
+    if any_true(bad):
         what = f" of {record.type} '{record.name}'" if record is not None else ""
         warn(f"illegal normal perturbation{what}")
     n = np.where(textured[:, None] & ~bad[:, None], n / np.where(length > 0, length, 1)[:, None],

@@ -123,9 +123,9 @@ def selection(index):
     "every ray but the few that ..." and "the shadow rays", which the integrator puts
     together in each group of hits)."""
     if isinstance(index, np.ndarray) and index.dtype == np.bool_:
-        if index.all():
+        if all_true(index):
             return slice(None)
-        rows = np.flatnonzero(index)
+        rows = index.nonzero()[0]      # flatnonzero of a 1-D mask, without its wrappers
         if len(rows) and rows[-1] - rows[0] + 1 == len(rows):
             return slice(int(rows[0]), int(rows[-1]) + 1)    # one run of rows: views too
         return rows
@@ -139,6 +139,18 @@ def take_rows(array: np.ndarray, index) -> np.ndarray:
     if isinstance(index, slice):
         return array[index]
     return array.take(index, axis=0)
+
+
+def any_true(a: np.ndarray) -> bool:
+    """a.any(): whether any element is nonzero (true). count_nonzero skips the reduction
+    machinery that costs a.any() and a.all() ~2 us, most of their time on the few rays of
+    a work list's later steps, where shading tests a dozen masks a group."""
+    return np.count_nonzero(a) != 0
+
+
+def all_true(a: np.ndarray) -> bool:
+    """a.all() (see any_true)."""
+    return np.count_nonzero(a) == a.size
 
 
 def intensity(color: np.ndarray) -> np.ndarray:
@@ -177,7 +189,7 @@ def spawn(parent: RayBatch, parent_t: np.ndarray, rtype: int, origin: np.ndarray
     n = len(parent)
     rw = np.minimum(intensity(coef), 1.0)
     weight = parent.weight * rw
-    if parent.cext.any():       # else the estimate is 1 everywhere (x * 1 is x exactly)
+    if any_true(parent.cext):       # else the estimate is 1 everywhere (x * 1 is x exactly)
         weight = weight * _extinction_estimate(parent.cext, parent_t)
     reflects = bool(rtype & RAYREFL)
     depth = (parent.depth + 1 if reflects else parent.depth.copy()).astype(np.int16,
@@ -190,7 +202,7 @@ def spawn(parent: RayBatch, parent_t: np.ndarray, rtype: int, origin: np.ndarray
     crtype = parent.crtype | np.uint8(rtype)
     child_coef = parent.coef * coef
     keep = weight > 0.0
-    if not (crtype & SHADOW).all():
+    if not all_true(crtype & SHADOW):
         keep &= _survives(weight, depth, child_coef, crtype, max_depth, min_weight, rng)
     child = _batch(np.asarray(origin, np.float64), np.asarray(direction, np.float64),
                    np.asarray(tmax, np.float64), child_coef, weight, depth,
@@ -198,7 +210,7 @@ def spawn(parent: RayBatch, parent_t: np.ndarray, rtype: int, origin: np.ndarray
                    _child_source(parent, reflects) if source is None
                    else np.asarray(source, np.int32),
                    parent.cext if cext is None else np.asarray(cext, np.float64))
-    return child if keep.all() else child.subset(keep)
+    return child if all_true(keep) else child.subset(keep)
 
 
 def _child_source(parent: RayBatch, reflects: bool) -> np.ndarray:
@@ -210,10 +222,10 @@ def _child_source(parent: RayBatch, reflects: bool) -> np.ndarray:
 def _extinction_estimate(cext: np.ndarray, t: np.ndarray) -> np.ndarray:
     """rayorigin()'s weight factor: exp(-re) with re = smallest cext times the parent's
     length, applied only when re > 0.1 (0 beyond 92)."""
-    if not cext.any():
+    if not any_true(cext):
         return np.ones(len(t))
     least = np.minimum(np.minimum(cext[:, 0], cext[:, 1]), cext[:, 2])
-    if not (least > 0).any():
+    if not any_true(least > 0):
         return np.ones(len(t))
     re = np.where(least > 0, least * np.where(np.isfinite(t), t, 1e10), 0.0)
     return np.where(re > 92.0, 0.0, np.where(re > 0.1, np.exp(-np.minimum(re, 92.0)), 1.0))
@@ -230,7 +242,7 @@ def _survives(weight, depth, child_coef, crtype, max_depth, min_weight, rng):
     if max_depth < 0:
         keep &= depth <= -max_depth
     light = (weight < min_weight) & ~is_shadow & keep
-    if light.any():
+    if any_true(light):
         draw = rng.random(int(light.sum()))
         survive = draw <= weight[light] / min_weight
         idx = np.flatnonzero(light)

@@ -51,6 +51,7 @@ from pyrad.geometry.quadratic import FTINY, dot3
 from pyrad.geometry.quadric_bvh import QuadricIndex
 from pyrad.geometry.ring import Rings
 from pyrad.geometry.sphere import Spheres
+from pyrad.render.rays import all_true, any_true
 
 MISS, TRIANGLE, SPHERE, CONE, RING = -1, 0, 1, 2, 3
 RETRY_PUSH = (1e-6, 1e-5, 1e-4)
@@ -214,7 +215,7 @@ class Tracer:
         dirs = np.ascontiguousarray(dirs, np.float64).reshape(-1, 3)
         if len(origins) != len(dirs):
             raise PyradError(f"Tracer: {len(origins)} origins but {len(dirs)} directions")
-        if not (np.isfinite(origins).all() and np.isfinite(dirs).all()):
+        if not (all_true(np.isfinite(origins)) and all_true(np.isfinite(dirs))):
             raise PyradError("Tracer: ray origins and directions must be finite")
         # read-only input would make numba compile (and cache) a second copy of each kernel
         origins = origins if origins.flags.writeable else origins.copy()
@@ -251,11 +252,11 @@ class Tracer:
         tri = kind == TRIANGLE
         normal[tri] = self.report_normal[prim[tri]]
         surface[tri] = self.triangle_surface[prim[tri]]
-        if tri.any():
+        if any_true(tri):
             uv[tri] = _barycentric(self.vertices, self.indices, prim[tri], point[tri])
         for k, table in zip((SPHERE, CONE, RING), self._quadric_tables):
             sel = kind == k
-            if sel.any():
+            if any_true(sel):
                 normal[sel] = table.normals(prim[sel], point[sel])
                 surface[sel] = table.surface[prim[sel]]
         hits.kind[s], hits.primitive[s], hits.surface[s] = kind, prim, surface
@@ -288,7 +289,7 @@ class Tracer:
             t_best[todo[good]] = t_exact[good]
             tri_best[todo[good]] = prim[good]
             retry = hit & ~good & ~(t_exact > tmax[todo])
-            if attempt == len(RETRY_PUSH) or not retry.any():
+            if attempt == len(RETRY_PUSH) or not any_true(retry):
                 break
             across[todo[retry]] = off_plane(self.tri_normal[prim[retry]], d[retry],
                                             RETRY_PUSH[attempt] * scale[todo[retry]])
