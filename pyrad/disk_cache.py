@@ -19,7 +19,6 @@ from __future__ import annotations
 import hashlib
 import os
 import pickle
-import tempfile
 from functools import lru_cache
 from pathlib import Path
 from typing import Callable, Iterable
@@ -80,6 +79,7 @@ def cached(kind: str, sources: tuple[str, ...], parts: Iterable[bytes],
 
 
 def _store(path: Path, value: object) -> None:
+    import tempfile         # only when an entry is written (its import costs ~20 ms)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         handle, temporary = tempfile.mkstemp(dir=path.parent, suffix=".tmp")

@@ -13,7 +13,6 @@ import os
 import shutil
 import stat
 import sys
-import tempfile
 from pathlib import Path
 from typing import BinaryIO, Iterator
 
@@ -88,6 +87,7 @@ class SafeOutput:
             self.stream = _open_or_fail(self.name, lambda: open(self.target, "wb"))
             return
         remove_stale_parts(self.target)
+        import tempfile     # here: its import (random, shutil) costs every command ~20 ms
         try:
             fd, self.tmp = tempfile.mkstemp(prefix=f".{self.target.name}.{os.getpid()}.",
                                             suffix=".part", dir=self.target.parent)

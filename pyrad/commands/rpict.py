@@ -20,7 +20,6 @@ import contextlib
 import os
 import signal
 import sys
-import tempfile
 import time
 from glob import escape as glob_escape
 from pathlib import Path
@@ -346,6 +345,7 @@ def _prepare_recovery(opts: RpictOptions) -> Recovery | None:
         if not source.exists():
             warn(f"new output file '{source}'")
             return None
+        import tempfile     # only for -ro: its import costs every render ~20 ms
         fd, name = tempfile.mkstemp(prefix="rf", dir=str(source.parent or "."))
         os.close(fd)
         os.replace(source, name)       # never write over what we are recovering from

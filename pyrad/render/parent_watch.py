@@ -10,8 +10,6 @@ of parent.
 
 from __future__ import annotations
 
-import ctypes
-import ctypes.util
 import multiprocessing
 import os
 import signal
@@ -57,8 +55,15 @@ def _wait_for_parent(parent) -> None:
 def _parent_death_signal() -> bool:
     if not sys.platform.startswith("linux"):
         return False
+    # imported here, glibc's name tried first: ctypes.util (shutil, tempfile) and its search
+    # for the C library cost every rpict ~30 ms of start-up, though only workers call this
+    import ctypes
     try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        try:
+            libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        except OSError:
+            import ctypes.util
+            libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
         return libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
     except (OSError, AttributeError):
         return False

@@ -35,7 +35,7 @@ from typing import Callable, Iterator, Protocol, runtime_checkable
 import numpy as np
 
 from pyrad.render.progress import NULL_METER
-from pyrad.render.rays import RayBatch
+from pyrad.render.rays import RayBatch, distinct
 from pyrad.render.view import PreparedView
 
 FTINY = 1e-6
@@ -225,7 +225,7 @@ class _Band:
 
     def ensure(self, index: np.ndarray) -> None:
         """Trace the pixels at flat indices that are not cached yet."""
-        missing = np.unique(index[~self.have[index]])
+        missing = distinct(index[~self.have[index]])
         if len(missing):
             y = self.y_top - missing // self.hres
             x = missing % self.hres

@@ -153,6 +153,18 @@ def all_true(a: np.ndarray) -> bool:
     return np.count_nonzero(a) == a.size
 
 
+def distinct(values: np.ndarray) -> np.ndarray:
+    """np.unique(values) of a 1-D integer array (its sorted distinct values), without
+    np.unique's first call importing numpy.ma (~20 ms of every render's start-up)."""
+    ordered = np.sort(values)
+    if len(ordered) < 2:
+        return ordered
+    keep = np.empty(len(ordered), bool)
+    keep[0] = True
+    np.not_equal(ordered[1:], ordered[:-1], out=keep[1:])
+    return ordered[keep]
+
+
 def intensity(color: np.ndarray) -> np.ndarray:
     """Radiance's intens(): the largest component of each colour (N,3) -> (N,)."""
     return np.maximum(np.maximum(color[..., 0], color[..., 1]), color[..., 2])

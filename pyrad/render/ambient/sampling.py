@@ -32,7 +32,7 @@ import numpy as np
 
 from pyrad.render.interaction import Shading
 from pyrad.render.ambient.records import AVGREFL
-from pyrad.render.rays import AMBIENT, intensity, spawn
+from pyrad.render.rays import AMBIENT, distinct, intensity, spawn
 
 FTINY = 1e-6
 FHUGE = 1e10
@@ -198,7 +198,7 @@ def sample_hemispheres(ctx, shading: Shading, normal: np.ndarray, rcol: np.ndarr
 def _hemisphere_batches(n: np.ndarray) -> list[list[tuple[int, np.ndarray]]]:
     """The hemispheres as batches of (division count, rows) whose first samples number at
     most SAMPLE_BATCH (a single hemisphere may exceed it); one batch when all fit."""
-    groups = [(int(ns), np.flatnonzero(n == ns)) for ns in np.unique(n[n > 0])]
+    groups = [(int(ns), np.flatnonzero(n == ns)) for ns in distinct(n[n > 0])]
     if sum(ns * ns * len(rows) for ns, rows in groups) <= SAMPLE_BATCH:
         return [groups] if groups else []
     batches, current, size = [], [], 0

@@ -48,7 +48,6 @@ import sys
 import threading
 import traceback
 from collections import deque
-from multiprocessing.connection import wait
 from typing import Callable
 
 import numpy as np
@@ -214,6 +213,9 @@ class ProcessFarm(LocalFarm):
         waiting = [c for c, n in self.busy.items() if n]
         if not waiting:
             raise PyradError("internal error: waiting for tasks no worker is doing")
+        # here, not at the top: multiprocessing.connection (socket, tempfile) costs every
+        # render ~20 ms of start-up, and only one with workers needs it
+        from multiprocessing.connection import wait
         for connection in wait(waiting, timeout=self.meter.timeout()):
             try:
                 message = connection.recv()
