@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pyrad.diagnostics import warn
-from pyrad.render.rays import RayBatch, selection, take_rows
+from pyrad.render.rays import RayBatch, any_true, selection
 
 FTINY = 1e-6
 
@@ -77,10 +77,20 @@ class Shading:
         """The rows selected by a mask or index array (copies) or a slice (views); a mask
         selecting every row counts as a slice."""
         index = selection(index)
-        sub = Shading(self.rays.subset(index), *(take_rows(a, index) for a in (
-            self.point, self.normal, self.t, self.surface, self.uv, self.pcol, self.pert)))
-        if self._rod is not None:
-            sub._rod = take_rows(self._rod, index)
+        sub = _new_shading(Shading)
+        if isinstance(index, slice):      # spelled out: thousands of small groups a picture
+            sub.__dict__.update(
+                rays=self.rays.subset(index), point=self.point[index],
+                normal=self.normal[index], t=self.t[index], surface=self.surface[index],
+                uv=self.uv[index], pcol=self.pcol[index], pert=self.pert[index],
+                _rod=None if self._rod is None else self._rod[index])
+        else:
+            sub.__dict__.update(
+                rays=self.rays.subset(index), point=self.point.take(index, 0),
+                normal=self.normal.take(index, 0), t=self.t.take(index),
+                surface=self.surface.take(index), uv=self.uv.take(index, 0),
+                pcol=self.pcol.take(index, 0), pert=self.pert.take(index, 0),
+                _rod=None if self._rod is None else self._rod.take(index))
         return sub
 
     def apart(self) -> "Shading":
@@ -100,6 +110,9 @@ class Shading:
                                             "pert")))
 
 
+_new_shading = object.__new__
+
+
 def raynormal(normal: np.ndarray, pert: np.ndarray, direction: np.ndarray,
               rod: np.ndarray, record=None):
     """Radiance's raynormal(): (normal + perturbation, normalized; its -cos with the ray;
@@ -108,12 +121,12 @@ def raynormal(normal: np.ndarray, pert: np.ndarray, direction: np.ndarray,
     A perturbation that would turn the surface around as seen by the ray is mirrored back
     (raynormal's orientation fix); one that cancels the normal is ignored with a warning."""
     textured = np.einsum("ij,ij->i", pert, pert) > FTINY * FTINY
-    if not textured.any():
+    if not any_true(textured):
         return normal, rod, textured
     n = normal + pert
     length = np.linalg.norm(n, axis=1)
     bad = textured & (length == 0.0)
-    if bad.any():
+    if any_true(bad):
         what = f" of {record.type} '{record.name}'" if record is not None else ""
         warn(f"illegal normal perturbation{what}")
     n = np.where(textured[:, None] & ~bad[:, None], n / np.where(length > 0, length, 1)[:, None],

@@ -71,26 +71,50 @@ class RayBatch:
         """The rays selected by a boolean mask or an index array (copies), or by a slice
         (views of this batch's arrays: cheap, but writing into them writes into this batch).
         A mask that selects every ray is taken as a slice: no copy."""
+        # Spelled out field by field, without __init__: a work list makes thousands of
+        # subsets of a few rays each, where the calls around the copies cost most.
         index = selection(index)
-        return RayBatch(*(take_rows(getattr(self, name), index) for name in FIELD_NAMES))
+        if isinstance(index, slice):
+            return _batch(self.origin[index], self.direction[index], self.tmax[index],
+                          self.coef[index], self.weight[index], self.depth[index],
+                          self.rtype[index], self.crtype[index], self.slot[index],
+                          self.source[index], self.cext[index])
+        return _batch(self.origin.take(index, 0), self.direction.take(index, 0),
+                      self.tmax.take(index), self.coef.take(index, 0),
+                      self.weight.take(index), self.depth.take(index),
+                      self.rtype.take(index), self.crtype.take(index),
+                      self.slot.take(index), self.source.take(index),
+                      self.cext.take(index, 0))
 
     def apart(self) -> "RayBatch":
         """The same rays with slots of their own (their row numbers) and coefficients 1:
         traced apart, nothing they find reaches the original rays' sums."""
-        rays = self.subset(slice(None))
-        rays.slot = np.arange(len(rays), dtype=np.int64)
-        rays.coef = np.ones((len(rays), 3))
-        return rays
+        n = len(self.slot)
+        return _batch(self.origin, self.direction, self.tmax, np.ones((n, 3)), self.weight,
+                      self.depth, self.rtype, self.crtype, np.arange(n, dtype=np.int64),
+                      self.source, self.cext)
 
     @staticmethod
     def concatenate(batches: list["RayBatch"]) -> "RayBatch":
         if len(batches) == 1:
             return batches[0]
-        return RayBatch(*(np.concatenate([getattr(b, name) for b in batches])
-                          for name in FIELD_NAMES))
+        return _batch(*(np.concatenate([getattr(b, name) for b in batches])
+                        for name in FIELD_NAMES))
 
 
 FIELD_NAMES = tuple(f.name for f in fields(RayBatch))
+_new_batch = object.__new__
+
+
+def _batch(origin, direction, tmax, coef, weight, depth, rtype, crtype, slot, source,
+           cext) -> RayBatch:
+    """RayBatch(...) of arrays already of the right types and shapes (cext included),
+    without the dataclass's __init__ and __post_init__ (a few microseconds a batch)."""
+    rays = _new_batch(RayBatch)
+    rays.__dict__.update(origin=origin, direction=direction, tmax=tmax, coef=coef,
+                         weight=weight, depth=depth, rtype=rtype, crtype=crtype, slot=slot,
+                         source=source, cext=cext)
+    return rays
 
 
 def selection(index):
@@ -99,9 +123,9 @@ def selection(index):
     "every ray but the few that ..." and "the shadow rays", which the integrator puts
     together in each group of hits)."""
     if isinstance(index, np.ndarray) and index.dtype == np.bool_:
-        if index.all():
+        if all_true(index):
             return slice(None)
-        rows = np.flatnonzero(index)
+        rows = index.nonzero()[0]      # flatnonzero of a 1-D mask, without its wrappers
         if len(rows) and rows[-1] - rows[0] + 1 == len(rows):
             return slice(int(rows[0]), int(rows[-1]) + 1)    # one run of rows: views too
         return rows
@@ -115,6 +139,30 @@ def take_rows(array: np.ndarray, index) -> np.ndarray:
     if isinstance(index, slice):
         return array[index]
     return array.take(index, axis=0)
+
+
+def any_true(a: np.ndarray) -> bool:
+    """a.any(): whether any element is nonzero (true). count_nonzero skips the reduction
+    machinery that costs a.any() and a.all() ~2 us, most of their time on the few rays of
+    a work list's later steps, where shading tests a dozen masks a group."""
+    return np.count_nonzero(a) != 0
+
+
+def all_true(a: np.ndarray) -> bool:
+    """a.all() (see any_true)."""
+    return np.count_nonzero(a) == a.size
+
+
+def distinct(values: np.ndarray) -> np.ndarray:
+    """np.unique(values) of a 1-D integer array (its sorted distinct values), without
+    np.unique's first call importing numpy.ma (~20 ms of every render's start-up)."""
+    ordered = np.sort(values)
+    if len(ordered) < 2:
+        return ordered
+    keep = np.empty(len(ordered), bool)
+    keep[0] = True
+    np.not_equal(ordered[1:], ordered[:-1], out=keep[1:])
+    return ordered[keep]
 
 
 def intensity(color: np.ndarray) -> np.ndarray:
@@ -153,9 +201,11 @@ def spawn(parent: RayBatch, parent_t: np.ndarray, rtype: int, origin: np.ndarray
     n = len(parent)
     rw = np.minimum(intensity(coef), 1.0)
     weight = parent.weight * rw
-    weight = weight * _extinction_estimate(parent.cext, parent_t)
+    if any_true(parent.cext):       # else the estimate is 1 everywhere (x * 1 is x exactly)
+        weight = weight * _extinction_estimate(parent.cext, parent_t)
     reflects = bool(rtype & RAYREFL)
-    depth = parent.depth + (1 if reflects else 0)
+    depth = (parent.depth + 1 if reflects else parent.depth.copy()).astype(np.int16,
+                                                                             copy=False)
     if tmax is None:
         if reflects:
             tmax = np.full(n, np.inf)
@@ -164,15 +214,15 @@ def spawn(parent: RayBatch, parent_t: np.ndarray, rtype: int, origin: np.ndarray
     crtype = parent.crtype | np.uint8(rtype)
     child_coef = parent.coef * coef
     keep = weight > 0.0
-    if not (crtype & SHADOW).all():
+    if not all_true(crtype & SHADOW):
         keep &= _survives(weight, depth, child_coef, crtype, max_depth, min_weight, rng)
-    child = RayBatch(np.asarray(origin, np.float64), np.asarray(direction, np.float64),
-                     np.asarray(tmax, np.float64), child_coef, weight, depth.astype(np.int16),
-                     np.full(n, rtype, np.uint8), crtype, parent.slot,
-                     _child_source(parent, reflects) if source is None
-                     else np.asarray(source, np.int32),
-                     parent.cext if cext is None else np.asarray(cext, np.float64))
-    return child.subset(keep)
+    child = _batch(np.asarray(origin, np.float64), np.asarray(direction, np.float64),
+                   np.asarray(tmax, np.float64), child_coef, weight, depth,
+                   np.full(n, rtype, np.uint8), crtype, parent.slot,
+                   _child_source(parent, reflects) if source is None
+                   else np.asarray(source, np.int32),
+                   parent.cext if cext is None else np.asarray(cext, np.float64))
+    return child if all_true(keep) else child.subset(keep)
 
 
 def _child_source(parent: RayBatch, reflects: bool) -> np.ndarray:
@@ -184,10 +234,10 @@ def _child_source(parent: RayBatch, reflects: bool) -> np.ndarray:
 def _extinction_estimate(cext: np.ndarray, t: np.ndarray) -> np.ndarray:
     """rayorigin()'s weight factor: exp(-re) with re = smallest cext times the parent's
     length, applied only when re > 0.1 (0 beyond 92)."""
-    if not cext.any():
+    if not any_true(cext):
         return np.ones(len(t))
     least = np.minimum(np.minimum(cext[:, 0], cext[:, 1]), cext[:, 2])
-    if not (least > 0).any():
+    if not any_true(least > 0):
         return np.ones(len(t))
     re = np.where(least > 0, least * np.where(np.isfinite(t), t, 1e10), 0.0)
     return np.where(re > 92.0, 0.0, np.where(re > 0.1, np.exp(-np.minimum(re, 92.0)), 1.0))
@@ -204,7 +254,7 @@ def _survives(weight, depth, child_coef, crtype, max_depth, min_weight, rng):
     if max_depth < 0:
         keep &= depth <= -max_depth
     light = (weight < min_weight) & ~is_shadow & keep
-    if light.any():
+    if any_true(light):
         draw = rng.random(int(light.sum()))
         survive = draw <= weight[light] / min_weight
         idx = np.flatnonzero(light)
