@@ -21,6 +21,14 @@ SCENES = REPO / "scenes"
 CAL = REPO / "cal"
 
 
+def pytest_configure(config):
+    """pyrad's disk cache (pyrad.disk_cache) in a directory of this test run, shared by its
+    workers and the commands they start, so no test reads what another checkout or an
+    earlier pyrad left in the user's cache, and the suite leaves nothing there."""
+    if "PYRAD_CACHE_DIR" not in os.environ:
+        os.environ["PYRAD_CACHE_DIR"] = str(config.rootpath / ".pytest_cache" / "pyrad_disk")
+
+
 def _radiance_dirs() -> tuple[Path, Path] | None:
     spec = importlib.util.find_spec("pyradiance")
     if spec is None or spec.origin is None:
