@@ -235,30 +235,168 @@ g polygon pane 0 0 12 .55 -.3 1.5  1.1 -.3 1.5  1.1 .3 1.5  .55 .3 1.5
 """
 
 
-# At the origin, with the brightest two sources blocked, pyrad's estimate of the untested
-# samples is 2-7% below Radiance's (the same before the loop traced ahead, to the bit): a
-# conformance gap of the estimate, not yet found.
-ESTIMATE_GAP = pytest.mark.xfail(strict=True, reason="untested-sample estimate 2-7% below "
-                                 "Radiance's when the two brightest are blocked")
-
-
 @pytest.mark.oracle
 @pytest.mark.parametrize("threshold,certainty,point", [
     (0.03, 0.5, [0, 0, 0]), (0.03, 0.5, [0.6, 0.1, 0.2]), (0.2, 0.0, [0.6, 0.1, 0.2]),
     (0.5, 0.0, [0.6, 0.1, 0.2]), (0.5, 0.5, [0.6, 0.1, 0.2]),
-    pytest.param(0.2, 0.0, [0, 0, 0], marks=ESTIMATE_GAP),
-    pytest.param(0.5, 0.0, [0, 0, 0], marks=ESTIMATE_GAP),
-    pytest.param(0.5, 0.5, [0, 0, 0], marks=ESTIMATE_GAP)])
+    (0.2, 0.0, [0, 0, 0]), (0.5, 0.0, [0, 0, 0]), (0.5, 0.5, [0, 0, 0])])
 def test_shadow_tests_of_many_distant_sources_match_rtrace(radiance, tmp_path, threshold,
                                                            certainty, point):
     """-dt/-dc over many distant sources with blockers and glass (one point per run, as
     above): the values and the estimates of untested samples are Radiance's. At -dt 0.03 every
     sample is tested; at -dt 0.5 -dc 0 at the origin the loop's third round takes values its
-    second traced ahead."""
+    second traced ahead. At the origin the two brightest are behind opaque squares, which
+    the shadow cache (pre-filled) drops before the test loop, as Radiance does."""
     normal = [[0.1, 0, 1]]
     expected = rtrace_irradiance(radiance, tmp_path, SKY_OF_SOURCES, [point], normal,
                                  "-dt", threshold, "-dc", certainty)
     ctx = make_context(SKY_OF_SOURCES, direct_threshold=threshold, direct_certainty=certainty)
     got = irradiance(ctx, [point], normal)
+    assert expected.max() > 0
+    np.testing.assert_allclose(got, expected, rtol=1e-4)
+
+
+@pytest.mark.oracle
+def test_shadow_cache_drops_blocked_samples_before_testing(radiance, tmp_path):
+    """-dt 0.9 -dc 0: Radiance tests the first two samples only. The brightest two sources
+    (s1, s4) are behind opaque squares; their samples are dropped up front by the pre-filled
+    shadow cache, so the two tested are s2 and s3 (Radiance: about 4.048)."""
+    point, normal = [[0, 0, 0]], [[0, 0, 1]]
+    expected = rtrace_irradiance(radiance, tmp_path, SKY_OF_SOURCES, point, normal,
+                                 "-dt", 0.9, "-dc", 0)
+    got = irradiance(make_context(SKY_OF_SOURCES, direct_threshold=0.9, direct_certainty=0.0),
+                     point, normal)
+    assert 4.0 < expected[0, 0] < 4.1
+    np.testing.assert_allclose(got, expected, rtol=1e-4)
+
+
+def repeated_lines(radiance, tmp_path, text, points, normals, repeats, **settings):
+    """rtrace -I with each point's line given ``repeats`` times in one run (Radiance's hit
+    statistics and shadow cache carry over from line to line), and pyrad's direct_now
+    called as many times in a row on one context."""
+    options = []
+    for name, flag in (("direct_threshold", "-dt"), ("direct_certainty", "-dc"),
+                       ("direct_sampling", "-ds")):
+        if name in settings:
+            options += [flag, settings[name]]
+    expected = rtrace_irradiance(radiance, tmp_path, text,
+                                 [p for p in points for _ in range(repeats)],
+                                 [n for n in normals for _ in range(repeats)], *options)
+    ctx = make_context(text, **settings)
+    got = np.concatenate([irradiance(ctx, [p], [n]) for p, n in zip(points, normals)
+                          for _ in range(repeats)])
+    return got, expected
+
+
+@pytest.mark.oracle
+def test_statistics_and_shadow_cache_carry_over_between_calls(radiance, tmp_path):
+    """Three identical lines at -dt 0.2 -dc 0 give three different values in Radiance
+    (about 4.21, 4.17, 4.15): the hit statistics of the line before change the estimate."""
+    got, expected = repeated_lines(radiance, tmp_path, SKY_OF_SOURCES, [[0, 0, 0]],
+                                   [[0.1, 0, 1]], 3, direct_threshold=0.2,
+                                   direct_certainty=0.0)
+    assert len(np.unique(np.round(expected[:, 0], 4))) == 3
+    np.testing.assert_allclose(got, expected, rtol=1e-4)
+
+
+# Local sources, the brightest two behind an opaque square (plastic) and a pane of glass,
+# and two faint ones the test loop leaves untested: spheres (the direction-cube cache) and
+# polygons (the flat cache).
+LOCAL_LIGHTS = {
+    "spheres": """void light A 0 0 3 400 400 400
+A sphere a 0 0 4 0 0 3 0.2
+void light B 0 0 3 300 280 260
+B sphere b 0 0 4 1.5 0 3 0.2
+void light C 0 0 3 60 60 60
+C sphere c 0 0 4 -1.5 0 3 0.2
+void light D 0 0 3 50 55 50
+D sphere d 0 0 4 0 1.5 3 0.2
+void light E 0 0 3 12 12 12
+E sphere e 0 0 4 1.5 1.5 3 0.2
+void light F 0 0 3 10 10 10
+F sphere f 0 0 4 -1.5 -1.5 3 0.2
+""",
+    "polygons": """void light A 0 0 3 400 400 400
+A polygon a 0 0 12 -.2 -.2 3  -.2 .2 3  .2 .2 3  .2 -.2 3
+void light B 0 0 3 300 280 260
+B polygon b 0 0 12 1.3 -.2 3  1.3 .2 3  1.7 .2 3  1.7 -.2 3
+void light C 0 0 3 60 60 60
+C polygon c 0 0 12 -1.7 -.2 3  -1.7 .2 3  -1.3 .2 3  -1.3 -.2 3
+void light D 0 0 3 50 55 50
+D polygon d 0 0 12 -.2 1.3 3  -.2 1.7 3  .2 1.7 3  .2 1.3 3
+void light E 0 0 3 12 12 12
+E polygon e 0 0 12 1.3 1.3 3  1.3 1.7 3  1.7 1.7 3  1.7 1.3 3
+void light F 0 0 3 10 10 10
+F polygon f 0 0 12 -1.7 -1.7 3  -1.7 -1.3 3  -1.3 -1.3 3  -1.3 -1.7 3
+"""}
+LOCAL_BLOCKERS = """void plastic grey 0 0 5 .5 .5 .5 0 0
+grey polygon blocker 0 0 12 -.3 -.3 1.5  .3 -.3 1.5  .3 .3 1.5  -.3 .3 1.5
+void {b_material}
+{b_name} polygon blocker2 0 0 12 .5 -.3 1.5  1.1 -.3 1.5  1.1 .3 1.5  .5 .3 1.5
+"""
+PLASTIC_B = "plastic greyb 0 0 5 .5 .5 .5 0 0"
+GLASS_B = "glass glassb 0 0 3 .9 .9 .9"
+
+
+LOCAL_POINTS = {"shadowed": ([0, 0, 0], [0.1, 0, 1]), "open": ([0.8, 0.1, 0], [0, 0.2, 1]),
+                "under": ([0.3, -0.2, 0.4], [0, 0, 1])}
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("point", sorted(LOCAL_POINTS))
+@pytest.mark.parametrize("threshold", [0.5, 0.9])
+@pytest.mark.parametrize("kind", sorted(LOCAL_LIGHTS))
+def test_local_sources_behind_opaque_blockers_match_rtrace(radiance, tmp_path, kind,
+                                                           threshold, point):
+    """Sphere and polygon lights, the two brightest behind opaque squares: the shadow cache
+    (pre-filled from the sources outward) drops their samples as Radiance's does; three
+    identical lines each."""
+    text = LOCAL_LIGHTS[kind] + LOCAL_BLOCKERS.format(b_material=PLASTIC_B, b_name="greyb")
+    p, n = LOCAL_POINTS[point]
+    got, expected = repeated_lines(radiance, tmp_path, text, [p], [n], 3,
+                                   direct_threshold=threshold, direct_certainty=0.0,
+                                   direct_sampling=0.0)
+    assert expected.max() > 0
+    np.testing.assert_allclose(got, expected, rtol=1e-4)
+
+
+@pytest.mark.oracle
+@pytest.mark.xfail(strict=True, reason="after a point whose brightest two are dropped by the "
+                   "cache, Radiance's next point in the open finds all its sources in full "
+                   "(as if their tests had missed before); pyrad estimates 0.5% lower")
+@pytest.mark.parametrize("kind", sorted(LOCAL_LIGHTS))
+def test_local_sources_point_after_shadowed_point(radiance, tmp_path, kind):
+    text = LOCAL_LIGHTS[kind] + LOCAL_BLOCKERS.format(b_material=PLASTIC_B, b_name="greyb")
+    points = [LOCAL_POINTS["shadowed"][0], LOCAL_POINTS["open"][0]]
+    normals = [LOCAL_POINTS["shadowed"][1], LOCAL_POINTS["open"][1]]
+    got, expected = repeated_lines(radiance, tmp_path, text, points, normals, 1,
+                                   direct_threshold=0.5, direct_certainty=0.0,
+                                   direct_sampling=0.0)
+    np.testing.assert_allclose(got, expected, rtol=1e-4)
+
+
+@pytest.mark.oracle
+@pytest.mark.parametrize("kind", sorted(LOCAL_LIGHTS))
+def test_glass_blockers_are_not_cached(radiance, tmp_path, kind):
+    """The second brightest behind glass: not a reliable blocker, never cached, its light
+    found through the pane as Radiance finds it."""
+    text = LOCAL_LIGHTS[kind] + LOCAL_BLOCKERS.format(b_material=GLASS_B, b_name="glassb")
+    points = [[0.8, 0.1, 0], [0.8, 0.1, 0], [0, 0, 0]]
+    normals = [[0, 0.2, 1], [0, 0.2, 1], [0.1, 0, 1]]
+    got, expected = repeated_lines(radiance, tmp_path, text, points, normals, 2,
+                                   direct_threshold=0.5, direct_certainty=0.0,
+                                   direct_sampling=0.0)
+    assert expected.max() > 0
+    np.testing.assert_allclose(got, expected, rtol=1e-4)
+
+
+@pytest.mark.oracle
+def test_distant_source_behind_glass_is_not_cached(radiance, tmp_path):
+    """SKY_OF_SOURCES with the brightest's square of glass: s1 is tested, not dropped."""
+    text = "void glass g1 0 0 3 .9 .9 .9\n" + \
+        SKY_OF_SOURCES.replace("grey polygon blocker 0", "g1 polygon blocker 0")
+    point, normal = [[0, 0, 0]], [[0.1, 0, 1]]
+    got, expected = repeated_lines(radiance, tmp_path, text, point, normal, 2,
+                                   direct_threshold=0.9, direct_certainty=0.0)
     assert expected.max() > 0
     np.testing.assert_allclose(got, expected, rtol=1e-4)

@@ -16,6 +16,8 @@ A chain with no material transmits the ray unchanged (raytrans).
 
 from __future__ import annotations
 
+from dataclasses import fields
+
 import numpy as np
 
 from pyrad.render.interaction import Shading
@@ -105,6 +107,7 @@ class RenderContext:
         self.sources = SourceSet(self)
         self._result: np.ndarray | None = None
         self._pending: list[RayBatch] = []
+        self._traced: list = []             # queue_traced(): (rays, their hits)
         self._collectors: dict = {}       # gather(): per work list, flushed at its end
         self.ray_count = 0
         self.meter = NULL_METER             # progress reports (pyrad.render.progress)
@@ -124,9 +127,10 @@ class RenderContext:
 
         The caller's own work list and sums are left untouched, so this nests: shadow tests
         with -dt/-dc, ambient records and rtrace -I all use it."""
-        saved = (self._result, self._pending, self._collectors)
+        saved = (self._result, self._pending, self._traced, self._collectors)
         self._result = np.zeros((slots, 3))
         self._pending = []
+        self._traced = []
         self._collectors = {}
         try:
             start()
@@ -138,7 +142,7 @@ class RenderContext:
                 self._run_pending()
             return self._result
         finally:
-            self._result, self._pending, self._collectors = saved
+            self._result, self._pending, self._traced, self._collectors = saved
 
     def evaluate(self, batch: RayBatch) -> np.ndarray:
         """The value of each ray of ``batch`` (N,3), traced to completion now.
@@ -192,6 +196,13 @@ class RenderContext:
         """Queue ready-made rays (e.g. shadow rays built by the source sampler)."""
         if len(batch):
             self._pending.append(batch)
+
+    def queue_traced(self, batch: RayBatch, hits) -> None:
+        """Queue rays already intersected (``hits``: Tracer.nearest's answer for them): the
+        work list shades them at its next step without tracing them again."""
+        if len(batch):
+            self.ray_count += len(batch)
+            self._traced.append((batch, hits))
 
     def direct(self, shading: Shading, brdf, known=None) -> None:
         """Source contributions: shadow rays toward every source sample, weighted by brdf.
@@ -257,7 +268,16 @@ class RenderContext:
         next batch on a helper thread while one is shaded was tried: the GIL hand-offs and
         the halved batches it needs cost more than the overlap gained, 14.7 s against
         13.4 s for the tutorial at 2400x2400.)"""
-        while self._pending:
+        while self._pending or self._traced:
+            if self._traced:            # all rays queued traced, in one step
+                traced, self._traced = self._traced, []
+                rays = RayBatch.concatenate([r for r, _ in traced])
+                hits = traced[0][1] if len(traced) == 1 else type(traced[0][1])(
+                    *(np.concatenate([getattr(h, f.name) for _, h in traced])
+                      for f in fields(traced[0][1])))
+                self._shade_step(rays, hits)
+                self.meter.tick()
+                continue
             rays = self._next_piece()
             self.ray_count += len(rays)
             self._shade_step(rays, self.tracer.nearest(rays.origin, rays.direction, rays.tmax))

@@ -56,6 +56,7 @@ class Samples:
     direction: np.ndarray   # (M,3) unit, from the hit point toward the sample
     distance: np.ndarray    # (M,) FHUGE for distant sources
     omega: np.ndarray       # (M,) solid angle the sample stands for
+    parts: np.ndarray       # (M,) parts of its source at this point (Radiance's si.np)
 
     def __len__(self) -> int:
         return len(self.row)
@@ -277,9 +278,10 @@ def _place_samples(table, origins, row, src, parts: _Parts, jitter, rng) -> Samp
         focus = dist + table.spot_flen[src]
         omega = np.where(spot & ~distant, omega * dist ** 2 / focus ** 2, omega)
     if ok.all():
-        return Samples(row, src, direction, dist, omega)
+        return Samples(row, src, direction, dist, omega, parts.count)
     keep = np.flatnonzero(ok)
-    return Samples(row[keep], src[keep], direction[keep], dist[keep], omega[keep])
+    return Samples(row[keep], src[keep], direction[keep], dist[keep], omega[keep],
+                   parts.count[keep])
 
 
 def _trim_circular(vpos, flags, count, jitter):

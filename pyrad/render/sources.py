@@ -94,6 +94,7 @@ class SourceSet:
         self._weak = None                # illum or glow, per source (weak())
         self._distant_kind = None        # distant or not, per source (_is_distant())
         self._stopping = None            # per modifier: stops shadow rays (1), not (0)
+        self._shadow_cache = False       # made when first needed (shadow_cache)
         self.reset_statistics()
         # aiming credit (Radiance's sa.success): the second failure is reported (fourth for
         # cylinders)
@@ -371,14 +372,29 @@ class SourceSet:
                                  params.direct_jitter, self.ctx.rng)
         if not len(samples):
             return
-        samples.row = samples.row + start
-        coef = np.asarray(brdf(samples.row, samples.direction, samples.omega), np.float64)
+        row = samples.row + start
+        src, direction = samples.source, samples.direction
+        # where each sample stands in its point's list (Radiance's srccnt), and whether it is
+        # the first or last of its source there: which misses may teach the shadow cache
+        new_row = np.r_[True, row[1:] != row[:-1]]
+        first = new_row | np.r_[True, src[1:] != src[:-1]]
+        last = np.r_[first[1:], True]
+        place = np.arange(len(row)) - np.maximum.accumulate(np.where(new_row,
+                                                                     np.arange(len(row)), 0))
+        keep = self._not_blocked(shading, row, src, direction, samples.parts)
+        omega = samples.omega
+        if keep is not None:
+            row, src, direction, omega = row[keep], src[keep], direction[keep], omega[keep]
+            first, last, place = first[keep], last[keep], place[keep]
+            if not len(row):
+                return
+        coef = np.asarray(brdf(row, direction, omega), np.float64)
         useful = largest(coef) > 0.0
         if not useful.any():
             return
-        row, src, direction = samples.row, samples.source, samples.direction
         if not useful.all():
             row, src, direction, coef = row[useful], src[useful], direction[useful], coef[useful]
+            first, last, place = first[useful], last[useful], place[useful]
         batch = self._shadow_rays(shading, row, src, direction, coef)
         potential = self._potential(batch, src) * coef
         worth = bright(potential) > 0.0
@@ -386,8 +402,42 @@ class SourceSet:
             return
         if not worth.all():
             row, src, coef, potential = row[worth], src[worth], coef[worth], potential[worth]
+            first, last, place = first[worth], last[worth], place[worth]
             batch = batch.subset(worth)
-        self._test_shadows(shading, known, row, src, coef, potential, batch, synchronous, found)
+        # Radiance's test: the sample is first of its source in the point's list and last of
+        # it, or at or past the count of samples with any brightness (ncnts) less one
+        ncnts = np.bincount(row, minlength=len(shading))
+        lone = first & (last | (place >= ncnts[row] - 1))
+        self._test_shadows(shading, known, row, src, coef, potential, batch, synchronous,
+                           found, lone)
+
+    def _not_blocked(self, shading, row, src, direction, parts):
+        """The samples the shadow cache does not drop (None: all of them): those of sources
+        in one part here whose ray meets their cell's cached blocker are dropped."""
+        cache = self.shadow_cache
+        if cache is None:
+            return None
+        check = (parts == 1) & cache.usable[src]
+        if not check.any():
+            return None
+        idx = np.flatnonzero(check)
+        blocked = cache.blocked(src[idx], np.take(shading.point, row[idx], axis=0),
+                                direction[idx])
+        if not blocked.any():
+            return None
+        keep = np.ones(len(row), bool)
+        keep[idx[blocked]] = False
+        return keep
+
+    @property
+    def shadow_cache(self):
+        """The sources' shadow cache (pyrad.render.shadow_cache; None if no source can have
+        one), made when first needed."""
+        if self._shadow_cache is False:
+            from pyrad.render.shadow_cache import ShadowCache
+            cache = ShadowCache(self.ctx, self.sources, self.table)
+            self._shadow_cache = cache if cache.active else None
+        return self._shadow_cache
 
     def _shadow_rays(self, shading, row, src, direction, coef) -> RayBatch:
         """Shadow rays (Radiance's rayorigin(SHADOW)): from the hit toward each sample."""
@@ -447,16 +497,25 @@ class SourceSet:
         source at a 50% hit probability (newsource)."""
         self.tests = np.full(len(self.sources), 2.0)
         self.hits = np.full(len(self.sources), 1.0)
+        if self._shadow_cache:
+            self._shadow_cache.reset()      # the blockers learned go too; pre-filled ones stay
 
     @contextlib.contextmanager
     def fresh_statistics(self):
-        """reset_statistics() for a while: the statistics are put back afterwards."""
+        """reset_statistics() for a while: the statistics (and shadow cache) are put back
+        afterwards."""
         saved = self.tests, self.hits
-        self.reset_statistics()
+        cache = self.shadow_cache
+        if cache is not None:
+            cache.put_aside()
+        self.tests = np.full(len(self.sources), 2.0)
+        self.hits = np.full(len(self.sources), 1.0)
         try:
             yield
         finally:
             self.tests, self.hits = saved
+            if cache is not None:
+                cache.take_back()
 
     def _all_distant(self, src: np.ndarray) -> bool:
         return bool(self._is_distant(src).all())
@@ -490,44 +549,73 @@ class SourceSet:
     # ----- the shadow testing strategy (-dt, -dc) --------------------------------------------
 
     def _test_shadows(self, shading, known, row, src, coef, potential, batch, synchronous,
-                      found) -> None:
+                      found, lone) -> None:
         params = self.ctx.params
+        lessons = _Lessons()
         if not synchronous and _at_most_per_row(row, len(shading), MIN_SHADOW_TESTS):
-            self.ctx.queue(batch)   # the first two samples of a point are always tested
+            self._queue(batch, row, lone, lessons)  # a point's first two are always tested
+            self._learn(lessons)
             return
         order = np.lexsort((-bright(potential), row))
-        row, src, coef, potential = row[order], src[order], coef[order], potential[order]
-        plan = _TestPlan(row, bright(potential), params.direct_certainty,
+        plan = _TestPlan(row[order], bright(potential[order]), params.direct_certainty,
                          params.direct_threshold / shading.rays.weight,
                          np.zeros(len(shading)) if known is None else bright(known))
         certain = plan.all_certainly_tested()
         if certain.all() and not synchronous:
-            self.ctx.queue(batch)   # nothing to decide: run them with the rest of the work list
+            self._queue(batch, row, lone, lessons)  # nothing to decide: run with the rest
+            self._learn(lessons)
             return
+        row, src, coef, potential, lone = (row[order], src[order], coef[order],
+                                           potential[order], lone[order])
         batch = batch.subset(order)
         if certain.any():
+            idx = np.flatnonzero(certain)
             if synchronous:
-                idx = np.flatnonzero(certain)
-                value, _ = self._shadow_values(batch.subset(idx), src[idx], coef[idx],
-                                               potential[idx])
+                value, _, first_hit = self._shadow_values(batch.subset(idx), src[idx],
+                                                          coef[idx], potential[idx])
                 np.add.at(found, row[idx], value)
+                learner = lone[idx] & (bright(value) <= FTINY)
+                lessons.add(row, batch, idx[learner], first_hit[learner])
             else:
-                self.ctx.queue(batch.subset(certain))
+                self._queue(batch.subset(idx), row[idx], lone[idx], lessons)
         if not certain.all():
-            found += self._run_tests(plan, ~certain, src, coef, potential, batch)
+            found += self._run_tests(plan, ~certain, src, coef, potential, batch, lone,
+                                     lessons)
+        self._learn(lessons)
+
+    def _queue(self, batch, row, lone, lessons) -> None:
+        """Queue shadow rays for the work list. Where the shadow cache may learn from them
+        they are traced here (the work list shades them without tracing them again) and
+        those that meet a surface first that it can cache are lessons: such a surface gives
+        a shadow ray nothing (an opaque material, or another source's light)."""
+        cache = self.shadow_cache
+        learner = lone & cache.usable[batch.source] if cache is not None else None
+        if learner is None or not learner.any():
+            self.ctx.queue(batch)
+            return
+        hits = self.ctx.tracer.nearest(batch.origin, batch.direction, batch.tmax)
+        self.ctx.queue_traced(batch, hits)
+        lessons.add(row, batch, np.flatnonzero(learner),
+                    np.asarray(hits.surface, np.int64)[learner])
+
+    def _learn(self, lessons: "_Lessons") -> None:
+        if lessons.parts and self.shadow_cache is not None:
+            self.shadow_cache.learn(*lessons.gathered())
 
     def _shadow_values(self, batch, src, coef, potential):
         """Trace shadow rays now (through glass, illum...): (their values times coefficients,
-        each source's hit ratio right after each test). Keeps the sources' hit statistics,
-        updated in the order of the tests as Radiance does one test after another."""
-        value = self._trace_shadows(batch, coef, potential)
-        return value, self._record_tests(src, bright(value) > FTINY)
+        each source's hit ratio right after each test, the surface each ray met first).
+        Keeps the sources' hit statistics, updated in the order of the tests as Radiance does
+        one test after another."""
+        value, first_hit = self._trace_shadows(batch, coef, potential)
+        return value, self._record_tests(src, bright(value) > FTINY), first_hit
 
     def _trace_shadows(self, batch, coef, potential):
         """The shadow rays' values times their coefficients, traced now; zero where a ray
-        brings nothing (a hit is a value above FTINY). A shadow ray's value depends on
-        nothing but the ray (no random draw: spawn never rolls for shadow rays), so rays may
-        be traced before their test is decided and the value kept.
+        brings nothing (a hit is a value above FTINY); and the surface each ray met first
+        (-1: none). A shadow ray's value depends on nothing but the ray (no random draw:
+        spawn never rolls for shadow rays), so rays may be traced before their test is
+        decided and the value kept.
 
         Most rays need no shading: one that meets nothing on its way to a distant source
         brings its potential (srcvalue shaded that very ray's arrival), one that meets a
@@ -545,7 +633,8 @@ class SourceSet:
         if rest.any():
             idx = np.flatnonzero(rest)
             value[idx] = ctx.evaluate_traced(batch.subset(idx), _hit_rows(hits, idx)) * coef[idx]
-        return np.where((bright(value) > FTINY)[:, None], value, 0.0)
+        return (np.where((bright(value) > FTINY)[:, None], value, 0.0),
+                np.asarray(hits.surface, np.int64))
 
     def _is_distant(self, source: np.ndarray) -> np.ndarray:
         """Whether each aimed source index (-1: none) is a distant source."""
@@ -589,9 +678,10 @@ class SourceSet:
         return ratio
 
     def _run_tests(self, plan: "_TestPlan", selected, src, coef, potential,
-                   batch) -> np.ndarray:
+                   batch, lone, lessons) -> np.ndarray:
         """Test shadows of the selected samples' rows in Radiance's order; returns the direct
-        value found for every shading row (tested hits plus estimated untested samples)."""
+        value found for every shading row (tested hits plus estimated untested samples).
+        The tested misses of lone samples go to ``lessons`` for the shadow cache."""
         n_rows = len(plan.base)
         found = np.zeros((n_rows, 3))
         value = np.zeros((len(src), 3))
@@ -616,6 +706,9 @@ class SourceSet:
             np.add.at(hit_weight, plan.row[idx], ratio_after)
             np.add.at(hits_so_far, plan.row[idx[got]], bright(result[got]))
             active &= ~plan.stopped_rows(active, todo)
+        missed = np.flatnonzero(tested & ~hit & lone)
+        if len(missed):
+            lessons.add(plan.row, batch, missed, ahead.first_hit[missed])
         rows = plan.row
         ratio = self.hits / self.tests
         np.add.at(found, rows[tested & hit], value[tested & hit])
@@ -627,6 +720,26 @@ class SourceSet:
         prob = np.minimum(rate[rows[untested]] * ratio[src[untested]], 1.0)
         np.add.at(found, rows[untested], potential[untested] * prob[:, None])
         return found
+
+
+class _Lessons:
+    """Misses the shadow cache learns from, gathered over one call of the test strategy and
+    put in the order of their hit points. Within a point the order does not matter: its lone
+    samples are of different sources, whose cells are apart."""
+
+    def __init__(self):
+        self.parts = []
+
+    def add(self, row, batch: RayBatch, idx: np.ndarray, surface: np.ndarray) -> None:
+        """The samples ``idx`` of ``batch`` (their hit points ``row[idx]``)."""
+        if len(idx):
+            self.parts.append((row[idx], batch.source[idx].astype(np.int64),
+                               batch.origin[idx], batch.direction[idx], surface))
+
+    def gathered(self):
+        row, src, origin, direction, surface = (np.concatenate(a) for a in zip(*self.parts))
+        order = np.argsort(row, kind="stable")
+        return src[order], origin[order], direction[order], surface[order]
 
 
 class _TracedAhead:
@@ -644,6 +757,7 @@ class _TracedAhead:
                  potential: np.ndarray):
         self.sources, self.batch, self.coef, self.potential = sources, batch, coef, potential
         self.value = np.zeros((len(batch), 3))
+        self.first_hit = np.full(len(batch), -1, np.int64)
         self.traced = np.zeros(len(batch), bool)
         self.rounds = 0
 
@@ -655,7 +769,7 @@ class _TracedAhead:
             self.rounds += 1
             if self.rounds > SPECULATE_AFTER:
                 missing = np.union1d(missing, np.flatnonzero(later & ~self.traced))
-            self.value[missing] = self.sources._trace_shadows(
+            self.value[missing], self.first_hit[missing] = self.sources._trace_shadows(
                 self.batch.subset(missing), self.coef[missing], self.potential[missing])
             self.traced[missing] = True
         return self.value[idx]
