@@ -43,8 +43,8 @@ from pyrad.errors import SceneError
 from pyrad.render import source_shapes as shapes
 from pyrad.render.interaction import Shading
 from pyrad.render.rays import SHADOW, RayBatch, intensity as largest, take_rows
-from pyrad.render.source_samples import SourceTable, sample_sources
-from pyrad.render.source_shapes import FLAT, PROX, SKIP, SPOT
+from pyrad.render.source_samples import MAXSPART, SourceTable, sample_sources
+from pyrad.render.source_shapes import CYLINDER, FLAT, PROX, SKIP, SPOT
 from pyrad.scene.chains import find_material
 from pyrad.scene.types import TYPES
 
@@ -373,28 +373,31 @@ class SourceSet:
         if not len(samples):
             return
         row = samples.row + start
-        src, direction = samples.source, samples.direction
-        # where each sample stands in its point's list (Radiance's srccnt), and whether it is
-        # the first or last of its source there: which misses may teach the shadow cache
-        new_row = np.r_[True, row[1:] != row[:-1]]
-        first = new_row | np.r_[True, src[1:] != src[:-1]]
-        last = np.r_[first[1:], True]
-        place = np.arange(len(row)) - np.maximum.accumulate(np.where(new_row,
-                                                                     np.arange(len(row)), 0))
-        keep = self._not_blocked(shading, row, src, direction, samples.parts)
-        omega = samples.omega
-        if keep is not None:
-            row, src, direction, omega = row[keep], src[keep], direction[keep], omega[keep]
-            first, last, place = first[keep], last[keep], place[keep]
-            if not len(row):
-                return
+        src, direction, omega = samples.source, samples.direction, samples.omega
+        cache = self.shadow_cache
+        if cache is not None:
+            # where each sample stands in its point's list (Radiance's srccnt), and whether
+            # it is the first or last of its source there: which misses may teach the cache
+            new_row = np.r_[True, row[1:] != row[:-1]]
+            first = new_row | np.r_[True, src[1:] != src[:-1]]
+            last = np.r_[first[1:], True]
+            place = np.arange(len(row)) - np.maximum.accumulate(
+                np.where(new_row, np.arange(len(row)), 0))
+            where = np.stack([first, last, place])
+            keep = self._not_blocked(shading, row, src, direction, samples.parts)
+            if keep is not None:
+                row, src, direction, omega = row[keep], src[keep], direction[keep], omega[keep]
+                where = where[:, keep]
+                if not len(row):
+                    return
         coef = np.asarray(brdf(row, direction, omega), np.float64)
         useful = largest(coef) > 0.0
         if not useful.any():
             return
         if not useful.all():
             row, src, direction, coef = row[useful], src[useful], direction[useful], coef[useful]
-            first, last, place = first[useful], last[useful], place[useful]
+            if cache is not None:
+                where = where[:, useful]
         batch = self._shadow_rays(shading, row, src, direction, coef)
         potential = self._potential(batch, src) * coef
         worth = bright(potential) > 0.0
@@ -402,12 +405,17 @@ class SourceSet:
             return
         if not worth.all():
             row, src, coef, potential = row[worth], src[worth], coef[worth], potential[worth]
-            first, last, place = first[worth], last[worth], place[worth]
             batch = batch.subset(worth)
-        # Radiance's test: the sample is first of its source in the point's list and last of
-        # it, or at or past the count of samples with any brightness (ncnts) less one
-        ncnts = np.bincount(row, minlength=len(shading))
-        lone = first & (last | (place >= ncnts[row] - 1))
+            if cache is not None:
+                where = where[:, worth]
+        lone = None
+        if cache is not None:
+            # Radiance's test: the sample is first of its source in the point's list and
+            # last of it, or at or past the count of samples with any brightness (ncnts)
+            # less one; only those of sources with a cache may teach it
+            first, last, place = where[0] != 0, where[1] != 0, where[2]
+            ncnts = np.bincount(row, minlength=len(shading))
+            lone = first & (last | (place >= ncnts[row] - 1)) & cache.usable[src]
         self._test_shadows(shading, known, row, src, coef, potential, batch, synchronous,
                            found, lone)
 
@@ -434,10 +442,44 @@ class SourceSet:
         """The sources' shadow cache (pyrad.render.shadow_cache; None if no source can have
         one), made when first needed."""
         if self._shadow_cache is False:
-            from pyrad.render.shadow_cache import ShadowCache
-            cache = ShadowCache(self.ctx, self.sources, self.table)
-            self._shadow_cache = cache if cache.active else None
+            self._shadow_cache = None
+            if self._shadow_cache_can_matter():
+                from pyrad.render.shadow_cache import ShadowCache
+                cache = ShadowCache(self.ctx, self.sources, self.table)
+                self._shadow_cache = cache if cache.active else None
         return self._shadow_cache
+
+    def _shadow_cache_can_matter(self) -> bool:
+        """Whether the shadow cache can change any value of this scene and these options.
+
+        In Radiance's direct() the cache only drops samples that a shadow test would find
+        blocked. A dropped sample adds nothing to the point; a tested miss adds nothing
+        either, but it counts in its source's ntests and in the point's ncnts, and so in
+        the hit rates that estimate untested samples. Untested samples exist only where
+        the test loop breaks: at a sample of rank sn >= MINSHADCNT whose window of the
+        potential left (cntord[sn].brt, less cntord[sn+nshadcheck].brt) is below
+        ourthresh * bright(r->rcol), ourthresh = shadthresh / r->rweight. The window is
+        a sum of positive potentials, so nothing is ever left untested when
+          - -dt is 0 or less (ourthresh * bright(rcol) is then never above a positive
+            window), or
+          - no point can have more than MINSHADCNT samples: sources and virtual sources
+            not skipped, counting MAXSPART for those partit() may split (flat ones and
+            cylinders, with -ds above FTINY; distant sources and spheres are nopart(),
+            always one part).
+        Every sample of every point is then tested, a dropped sample and a tested miss
+        give the same value, and no estimate ever reads the statistics: the cache is not
+        made at all (no pre-fill, no checks, no learning, no early tracing)."""
+        params = self.ctx.params
+        if params.direct_threshold <= 0.0:
+            return False
+        table = self.table
+        sampled = np.asarray(table.sampled, bool)
+        if params.direct_sampling > FTINY:
+            divisible = (table.flags & (FLAT | CYLINDER)) != 0
+            parts = np.where(divisible, MAXSPART, 1)
+        else:
+            parts = np.ones(len(sampled), np.int64)
+        return int(parts[sampled].sum()) > MIN_SHADOW_TESTS
 
     def _shadow_rays(self, shading, row, src, direction, coef) -> RayBatch:
         """Shadow rays (Radiance's rayorigin(SHADOW)): from the hit toward each sample."""
@@ -565,8 +607,9 @@ class SourceSet:
             self._queue(batch, row, lone, lessons)  # nothing to decide: run with the rest
             self._learn(lessons)
             return
-        row, src, coef, potential, lone = (row[order], src[order], coef[order],
-                                           potential[order], lone[order])
+        row, src, coef, potential = row[order], src[order], coef[order], potential[order]
+        if lone is not None:
+            lone = lone[order]
         batch = batch.subset(order)
         if certain.any():
             idx = np.flatnonzero(certain)
@@ -574,10 +617,12 @@ class SourceSet:
                 value, _, first_hit = self._shadow_values(batch.subset(idx), src[idx],
                                                           coef[idx], potential[idx])
                 np.add.at(found, row[idx], value)
-                learner = lone[idx] & (bright(value) <= FTINY)
-                lessons.add(row, batch, idx[learner], first_hit[learner])
+                if lone is not None:
+                    learner = lone[idx] & (bright(value) <= FTINY)
+                    lessons.add(row, batch, idx[learner], first_hit[learner])
             else:
-                self._queue(batch.subset(idx), row[idx], lone[idx], lessons)
+                self._queue(batch.subset(idx), row[idx],
+                            None if lone is None else lone[idx], lessons)
         if not certain.all():
             found += self._run_tests(plan, ~certain, src, coef, potential, batch, lone,
                                      lessons)
@@ -588,15 +633,12 @@ class SourceSet:
         they are traced here (the work list shades them without tracing them again) and
         those that meet a surface first that it can cache are lessons: such a surface gives
         a shadow ray nothing (an opaque material, or another source's light)."""
-        cache = self.shadow_cache
-        learner = lone & cache.usable[batch.source] if cache is not None else None
-        if learner is None or not learner.any():
+        if lone is None or not lone.any():
             self.ctx.queue(batch)
             return
         hits = self.ctx.tracer.nearest(batch.origin, batch.direction, batch.tmax)
         self.ctx.queue_traced(batch, hits)
-        lessons.add(row, batch, np.flatnonzero(learner),
-                    np.asarray(hits.surface, np.int64)[learner])
+        lessons.add(row, batch, np.flatnonzero(lone), np.asarray(hits.surface, np.int64)[lone])
 
     def _learn(self, lessons: "_Lessons") -> None:
         if lessons.parts and self.shadow_cache is not None:
@@ -706,9 +748,10 @@ class SourceSet:
             np.add.at(hit_weight, plan.row[idx], ratio_after)
             np.add.at(hits_so_far, plan.row[idx[got]], bright(result[got]))
             active &= ~plan.stopped_rows(active, todo)
-        missed = np.flatnonzero(tested & ~hit & lone)
-        if len(missed):
-            lessons.add(plan.row, batch, missed, ahead.first_hit[missed])
+        if lone is not None:
+            missed = np.flatnonzero(tested & ~hit & lone)
+            if len(missed):
+                lessons.add(plan.row, batch, missed, ahead.first_hit[missed])
         rows = plan.row
         ratio = self.hits / self.tests
         np.add.at(found, rows[tested & hit], value[tested & hit])
