@@ -79,9 +79,64 @@ class ObjectTests:
         self._tri_start = np.r_[0, np.cumsum(counts)[:-1]] if n else np.zeros(0, np.int64)
         self._normals = np.asarray(scene.arrays["triangle_normal"], np.float64) \
             if len(tri_surface) else np.zeros((0, 3))
+        self._kernel_args = None
+
+    def _kernel(self):
+        """The tables of shadow_cache_numba's kernels, made on first use: per surface its
+        family (-1: no test) and row in the stacked quadric rows; the triangles in surface
+        order as float64 (P,3,3) with their normals."""
+        if self._kernel_args is None:
+            from pyrad.render import shadow_cache_numba as kernels
+            c = self._codes
+            family = np.full(len(self.kind), -1, np.int64)
+            qrow = np.zeros(len(self.kind), np.int64)
+            rows, offset = [np.zeros((0, 9))], 0
+            for fam, codes, table in ((kernels.SPHERE, ("sphere", "bubble"), self.tracer.spheres),
+                                      (kernels.CONE, ("cone", "cup", "cylinder", "tube"),
+                                       self.tracer.cones),
+                                      (kernels.RING, ("ring",), self.tracer.rings)):
+                sel = np.isin(self.kind, [c[k] for k in codes]) & (self._row >= 0)
+                family[sel] = fam
+                qrow[sel] = self._row[sel] + offset
+                if len(table):
+                    r = table.kernel_rows()
+                    rows.append(np.pad(r, ((0, 0), (0, 9 - r.shape[1]))))
+                    offset += len(table)
+            family[(self.kind == c["polygon"]) & (self._tri_count > 0)] = kernels.POLYGON
+            tri = self._tri_order
+            tri_v = np.ascontiguousarray(self.tracer.vertices[self.tracer.indices[tri]],
+                                         np.float64).reshape(-1, 3, 3)
+            tri_n = np.ascontiguousarray(self._normals[tri]).reshape(-1, 3) if len(tri) \
+                else np.zeros((0, 3))
+            self._kernel_args = (family, qrow, np.ascontiguousarray(np.concatenate(rows)),
+                                 self._tri_start.astype(np.int64),
+                                 self._tri_count.astype(np.int64), tri_v, tri_n)
+        return self._kernel_args
 
     def intersect(self, surface, origins, dirs, tmax) -> np.ndarray:
         """Distance t in (FTINY, tmax) of each ray to its surface; inf where it misses."""
+        from pyrad.render.shadow_cache_numba import object_t
+        out = np.empty(len(surface))
+        object_t(np.ascontiguousarray(surface, np.int64), *self._kernel(),
+                 np.ascontiguousarray(origins, np.float64),
+                 np.ascontiguousarray(dirs, np.float64),
+                 np.ascontiguousarray(np.broadcast_to(tmax, len(surface)), np.float64), out)
+        return out
+
+    def blocked(self, obs, source_surface, local, origins, dirs) -> np.ndarray:
+        """srcblocked for each ray: it meets obs (>= 0; -1: no blocker) and, where local, not
+        its source_surface before it."""
+        from pyrad.render.shadow_cache_numba import blocked_rays
+        out = np.empty(len(obs), bool)
+        blocked_rays(np.ascontiguousarray(obs, np.int64),
+                     np.ascontiguousarray(source_surface, np.int64),
+                     np.ascontiguousarray(local, bool), *self._kernel(),
+                     np.ascontiguousarray(origins, np.float64),
+                     np.ascontiguousarray(dirs, np.float64), out)
+        return out
+
+    def intersect_numpy(self, surface, origins, dirs, tmax) -> np.ndarray:
+        """intersect() in numpy, one group of rays per kind (the reference of the kernel)."""
         t = np.full(len(surface), np.inf)
         kind = self.kind[surface]
         c = self._codes
@@ -270,22 +325,10 @@ class ShadowCache:
     def blocked(self, src, origin, direction) -> np.ndarray:
         """srcblocked: whether each shadow ray meets its cell's blocker (before its source,
         for a local source)."""
-        result = np.zeros(len(src), bool)
         cell = self.cells(src, origin, direction)
         obs = np.where(cell >= 0, self.obs[np.maximum(cell, 0)], -1)
-        idx = np.flatnonzero(obs >= 0)
-        if not len(idx):
-            return result
-        o, d = origin[idx], direction[idx]
-        t = self.tests.intersect(obs[idx], o, d, np.full(len(idx), np.inf))
-        hit = np.isfinite(t)
-        local = hit & (self.mode[src[idx]] != DISTANT_CACHE)
-        if local.any():
-            j = np.flatnonzero(local)
-            ts = self.tests.intersect(self.source_surface[src[idx[j]]], o[j], d[j], t[j])
-            hit[j] = ~np.isfinite(ts)
-        result[idx] = hit
-        return result
+        return self.tests.blocked(obs, self.source_surface[src],
+                                  self.mode[src] != DISTANT_CACHE, origin, direction)
 
     def learn(self, src, origin, direction, surface) -> None:
         """srcblocker for these misses, in order: record each ray's first-hit surface where

@@ -1,0 +1,108 @@
+"""Compiled (numba) ray tests against one given surface per ray, for the shadow cache.
+
+ShadowCache checks every sample of a source in one part against its cell's cached blocker
+(and, for a local source, the source itself): one ray, one object. The numpy version of these
+tests (ObjectTests.intersect_numpy) grouped the rays by kind and expanded each polygon's
+triangles per ray, which cost more per sample than the shadow rays the cache saves. Here each
+ray is one loop iteration: the quadrics through quadric_numba's scalar twins (the same
+arithmetic as the numpy tables), polygons through the same Moeller-Trumbore test over the
+polygon's triangles as the numpy version, operation for operation (dot products as
+(x + y) + z), so both give the same distances.
+
+Importing this module imports numba; each kernel compiles on its first call (cache=True).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from pyrad.geometry.quadric_numba import JIT, cone_t, ring_t, sphere_t
+
+FTINY = 1e-6
+SPHERE, CONE, RING, POLYGON = 0, 1, 2, 3
+
+
+@njit(**JIT)
+def _polygon_t(tri_v, tri_n, start, count, o0, o1, o2, d0, d1, d2, tmax):
+    """Nearest t in (FTINY, tmax) of the ray with the polygon's triangles; inf on a miss."""
+    best = np.inf
+    for k in range(start, start + count):
+        v00, v01, v02 = tri_v[k, 0, 0], tri_v[k, 0, 1], tri_v[k, 0, 2]
+        e10, e11, e12 = tri_v[k, 1, 0] - v00, tri_v[k, 1, 1] - v01, tri_v[k, 1, 2] - v02
+        e20, e21, e22 = tri_v[k, 2, 0] - v00, tri_v[k, 2, 1] - v01, tri_v[k, 2, 2] - v02
+        # p = d x e2
+        p0 = d1 * e22 - d2 * e21
+        p1 = d2 * e20 - d0 * e22
+        p2 = d0 * e21 - d1 * e20
+        det = e10 * p0 + e11 * p1 + e12 * p2
+        if det == 0.0:
+            continue
+        facing = abs(d0 * tri_n[k, 0] + d1 * tri_n[k, 1] + d2 * tri_n[k, 2]) > FTINY
+        if not facing:
+            continue
+        inv = 1.0 / det
+        s0, s1, s2 = o0 - v00, o1 - v01, o2 - v02
+        u = (s0 * p0 + s1 * p1 + s2 * p2) * inv
+        # q = s x e1
+        q0 = s1 * e12 - s2 * e11
+        q1 = s2 * e10 - s0 * e12
+        q2 = s0 * e11 - s1 * e10
+        w = (d0 * q0 + d1 * q1 + d2 * q2) * inv
+        tt = (e20 * q0 + e21 * q1 + e22 * q2) * inv
+        if u >= 0 and w >= 0 and u + w <= 1 and tt > FTINY and tt < tmax and tt < best:
+            best = tt
+    return best
+
+
+@njit(**JIT)
+def object_t(surface, family, qrow, qdata, tri_start, tri_count, tri_v, tri_n,
+             origins, dirs, tmax, out):
+    """out[i]: distance t in (FTINY, tmax[i]) of ray i to surface[i]; inf where it misses or
+    the surface has no test (family -1)."""
+    for i in range(len(surface)):
+        out[i] = _one_t(surface[i], family, qrow, qdata, tri_start, tri_count, tri_v, tri_n,
+                        origins[i, 0], origins[i, 1], origins[i, 2],
+                        dirs[i, 0], dirs[i, 1], dirs[i, 2], tmax[i])
+
+
+@njit(**JIT)
+def blocked_rays(obs, source_surface, local, family, qrow, qdata, tri_start, tri_count,
+                 tri_v, tri_n, origins, dirs, out):
+    """srcblocked for each ray: whether it meets obs[i] (>= 0), and, where local[i], does
+    not meet its source (source_surface[i]) before it."""
+    for i in range(len(obs)):
+        out[i] = False
+        s = obs[i]
+        if s < 0:
+            continue
+        o0, o1, o2 = origins[i, 0], origins[i, 1], origins[i, 2]
+        d0, d1, d2 = dirs[i, 0], dirs[i, 1], dirs[i, 2]
+        t = _one_t(s, family, qrow, qdata, tri_start, tri_count, tri_v, tri_n,
+                   o0, o1, o2, d0, d1, d2, np.inf)
+        if not math.isfinite(t):
+            continue
+        if local[i]:
+            ts = _one_t(source_surface[i], family, qrow, qdata, tri_start, tri_count, tri_v,
+                        tri_n, o0, o1, o2, d0, d1, d2, t)
+            out[i] = not math.isfinite(ts)
+        else:
+            out[i] = True
+
+
+@njit(**JIT)
+def _one_t(s, family, qrow, qdata, tri_start, tri_count, tri_v, tri_n,
+           o0, o1, o2, d0, d1, d2, tmax):
+    f = family[s]
+    t = np.inf
+    if f == SPHERE:
+        t = sphere_t(qdata, qrow[s], o0, o1, o2, d0, d1, d2, FTINY, np.inf)
+    elif f == CONE:
+        t = cone_t(qdata, qrow[s], o0, o1, o2, d0, d1, d2, FTINY, np.inf)
+    elif f == RING:
+        t = ring_t(qdata, qrow[s], o0, o1, o2, d0, d1, d2, FTINY, np.inf)
+    elif f == POLYGON:
+        t = _polygon_t(tri_v, tri_n, tri_start[s], tri_count[s], o0, o1, o2, d0, d1, d2, tmax)
+    return t if t < tmax else np.inf
