@@ -212,6 +212,7 @@ class ShadowCache:
         self.filled = ~self.usable.copy()
         self._saved: list[np.ndarray] = []      # cells put aside (SourceSet.fresh_statistics)
         self._distant_frame(ns)
+        self._sloc = np.ascontiguousarray(table.sloc, np.float64)
         if (self.mode == FLAT_CACHE).any():
             u = table.ss[:, 0] / np.maximum(np.linalg.norm(table.ss[:, 0], axis=1),
                                             1e-300)[:, None]
@@ -275,6 +276,15 @@ class ShadowCache:
         return np.where(local >= 0, self.offset[src] + local, -1)
 
     def _distant_cells(self, src, origin, direction):
+        from pyrad.render.shadow_cache_numba import distant_cells
+        out = np.empty(len(src), np.int64)
+        distant_cells(np.ascontiguousarray(src, np.int64),
+                      np.ascontiguousarray(origin, np.float64), self.d_ax, self.d_o, self.d_e,
+                      self._sloc, float(2 * SHADCACHE), out)
+        return out
+
+    def _distant_cells_numpy(self, src, origin, direction):
+        """_distant_cells in numpy (the reference of the kernel)."""
         s2 = 2 * SHADCACHE
         ax = self.d_ax[src]
         rows = np.arange(len(src))

@@ -106,3 +106,24 @@ def _one_t(s, family, qrow, qdata, tri_start, tri_count, tri_v, tri_n,
     elif f == POLYGON:
         t = _polygon_t(tri_v, tri_n, tri_start[s], tri_count[s], o0, o1, o2, d0, d1, d2, tmax)
     return t if t < tmax else np.inf
+
+
+@njit(**JIT)
+def distant_cells(src, origin, d_ax, d_o, d_e, sloc, s2, out):
+    """ShadowCache._distant_cells for each ray (its source's local cell, -1: none), with the
+    same arithmetic in the same order (Radiance's srcobstructp for SDISTANT)."""
+    for i in range(len(src)):
+        k = src[i]
+        ax = d_ax[k]
+        ax1 = (ax + 1) % 3
+        ax2 = (ax + 2) % 3
+        t = (d_o[k, ax] - origin[i, ax]) / sloc[k, ax]
+        x1 = s2 * d_e[k, 0] * (origin[i, ax1] + t * sloc[k, ax1] - d_o[k, ax1])
+        x2 = s2 * d_e[k, 1] * (origin[i, ax2] + t * sloc[k, ax2] - d_o[k, ax2])
+        c1 = np.trunc(x1)                   # staying a float (inf, nan: no cell)
+        c2 = np.trunc(x2)
+        ondx = s2 * c1 + c2
+        if t > FTINY and ondx >= 0 and ondx < s2 * s2:
+            out[i] = np.int64(ondx)
+        else:
+            out[i] = -1
