@@ -400,3 +400,76 @@ def test_distant_source_behind_glass_is_not_cached(radiance, tmp_path):
                                    direct_threshold=0.9, direct_certainty=0.0)
     assert expected.max() > 0
     np.testing.assert_allclose(got, expected, rtol=1e-4)
+
+
+# Two distant sources, each behind an opaque square for some points: no point has more than
+# MINSHADCNT samples, so Radiance tests every sample and its shadow cache changes nothing.
+TWO_BEHIND_BLOCKERS = """void light S1 0 0 3 4000 4000 4000
+S1 source s1 0 0 4 0 0 1 2
+void light S4 0 0 3 200 210 220
+S4 source s4 0 0 4 -0.5 0 1 6
+void plastic grey 0 0 5 .5 .5 .5 0 0
+grey polygon blocker 0 0 12 -.2 -.2 1  .2 -.2 1  .2 .2 1  -.2 .2 1
+grey polygon blocker2 0 0 12 -.65 -.15 1  -.35 -.15 1  -.35 .15 1  -.65 .15 1
+"""
+
+
+@pytest.mark.parametrize("text,settings,made", [
+    (SCENES["distant"], {}, False),                     # one part, one source
+    (SCENES["sphere"], {"direct_sampling": 0.2}, False),  # spheres are never split
+    (TWO_BEHIND_BLOCKERS, {}, False),                   # two samples at most
+    (SKY_OF_SOURCES, {}, True),
+    (SKY_OF_SOURCES, {"direct_threshold": 0.0}, False),  # -dt 0: everything is tested
+    (SCENES["square"], {"direct_sampling": 0.2}, True),  # may be split in many parts
+    (SCENES["square"], {"direct_sampling": 0.0}, False),
+    (SCENES["square"] + SCENES["distant"].replace("L", "D"), {}, False),
+])
+def test_shadow_cache_is_made_only_where_it_can_change_a_value(text, settings, made):
+    ctx = make_context(text, **settings)
+    assert (ctx.sources.shadow_cache is not None) == made
+
+
+@pytest.mark.oracle
+def test_two_sources_behind_blockers_match_rtrace_without_cache(radiance, tmp_path):
+    """With no more than two samples a point, pyrad makes no shadow cache and still gives
+    Radiance's values (which used its cache), the points in one run, shadowed and not."""
+    points = [[0, 0, 0], [0.6, 0.1, 0.2], [0.05, 0.02, 0], [0.1, 0, 0], [2, 2, 0], [-1, 0, 0]]
+    normals = [[0.1, 0, 1]] * len(points)
+    expected = rtrace_irradiance(radiance, tmp_path, TWO_BEHIND_BLOCKERS, points, normals,
+                                 "-dt", 0.5, "-dc", 0)
+    ctx = make_context(TWO_BEHIND_BLOCKERS, direct_threshold=0.5, direct_certainty=0.0)
+    assert ctx.sources.shadow_cache is None
+    got = irradiance(ctx, points, normals)
+    assert (expected[:, 0] < 1e-3).any() and (expected[:, 0] > 1).any()
+    np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-9)
+
+
+@pytest.mark.parametrize("kind", sorted(LOCAL_LIGHTS))
+def test_shadow_cache_kernels_match_their_numpy_versions(kind):
+    """The compiled blocker tests and distant cells give the numpy versions' answers."""
+    text = SKY_OF_SOURCES + LOCAL_LIGHTS[kind] + LOCAL_BLOCKERS.format(
+        b_material=PLASTIC_B, b_name="greyb") + \
+        "void plastic p 0 0 5 .5 .5 .5 0 0\np ring r 0 0 8 0 0 .4 0 0 1 0.1 0.3\n" \
+        "p cone c 0 0 8 1 1 0 1 1 1 0.3 0.1\np sphere s 0 0 4 -1 -1 0.5 0.3\n"
+    ctx = make_context(text, direct_sampling=0.2)
+    cache = ctx.sources.shadow_cache
+    tests = cache.tests
+    rng = np.random.default_rng(3)
+    n = 20000
+    origins = rng.uniform(-2, 2, (n, 3))
+    dirs = rng.normal(size=(n, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    # each ray against what it meets first if that has a test, else any surface with one
+    met = np.asarray(ctx.tracer.nearest(origins, dirs, None).surface, np.int64)
+    surface = rng.choice(np.flatnonzero(tests.tested), n)
+    aimed = (met >= 0) & tests.tested[np.maximum(met, 0)]
+    surface[aimed] = met[aimed]
+    tmax = np.where(rng.random(n) < 0.5, np.inf, rng.uniform(0, 4, n))
+    got = tests.intersect(surface, origins, dirs, tmax)
+    want = tests.intersect_numpy(surface, origins, dirs, tmax)
+    assert np.isfinite(want).sum() > n // 50
+    np.testing.assert_array_equal(got, want)
+    distant = np.flatnonzero(cache.mode == 1)
+    src = rng.choice(distant, n)
+    np.testing.assert_array_equal(cache._distant_cells(src, origins, dirs),
+                                  cache._distant_cells_numpy(src, origins, dirs))

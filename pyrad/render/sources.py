@@ -23,9 +23,10 @@ certainly tested, e.g. -dt 0 or few samples) they are queued and run with the re
 list; otherwise they are evaluated synchronously with ``ctx.evaluate``.
 
 Differences from Radiance, all in what it does per ray and pyrad per batch: source hit
-statistics (nhits/ntests) are updated per batch of shadow tests, not per ray; Radiance's shadow
-(obstructor) cache, an optimization that can skip sampling a source behind a recently found
-blocker, is not used. -dr and -dp are accepted: Radiance uses them only for virtual sources
+statistics (nhits/ntests) are updated per batch of shadow tests, not per ray, and so is
+Radiance's shadow (obstructor) cache (pyrad.render.shadow_cache), which drops samples of a
+source behind the blocker it last found in that direction; it is not made at all where it
+cannot change a value (SourceSet._shadow_cache_can_matter). -dr and -dp are accepted: Radiance uses them only for virtual sources
 (mirror, prism1, prism2 relays and their pretest); they take effect once pyrad has those
 materials.
 """
@@ -460,8 +461,8 @@ class SourceSet:
         potential left (cntord[sn].brt, less cntord[sn+nshadcheck].brt) is below
         ourthresh * bright(r->rcol), ourthresh = shadthresh / r->rweight. The window is
         a sum of positive potentials, so nothing is ever left untested when
-          - -dt is 0 or less (ourthresh * bright(rcol) is then never above a positive
-            window), or
+          - -dt is 0 (ourthresh * bright(rcol) is then 0, never above a window; a negative
+            -dt is not enough, with a negative value found so far), or
           - no point can have more than MINSHADCNT samples: sources and virtual sources
             not skipped, counting MAXSPART for those partit() may split (flat ones and
             cylinders, with -ds above FTINY; distant sources and spheres are nopart(),
@@ -470,7 +471,7 @@ class SourceSet:
         give the same value, and no estimate ever reads the statistics: the cache is not
         made at all (no pre-fill, no checks, no learning, no early tracing)."""
         params = self.ctx.params
-        if params.direct_threshold <= 0.0:
+        if params.direct_threshold == 0.0:
             return False
         table = self.table
         sampled = np.asarray(table.sampled, bool)
