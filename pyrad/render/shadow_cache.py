@@ -213,6 +213,7 @@ class ShadowCache:
         self._saved: list[np.ndarray] = []      # cells put aside (SourceSet.fresh_statistics)
         self._distant_frame(ns)
         self._sloc = np.ascontiguousarray(table.sloc, np.float64)
+        self._all_distant = None        # every source with a cache is distant
         if (self.mode == FLAT_CACHE).any():
             u = table.ss[:, 0] / np.maximum(np.linalg.norm(table.ss[:, 0], axis=1),
                                             1e-300)[:, None]
@@ -335,10 +336,25 @@ class ShadowCache:
     def blocked(self, src, origin, direction) -> np.ndarray:
         """srcblocked: whether each shadow ray meets its cell's blocker (before its source,
         for a local source)."""
+        src = np.asarray(src, np.int64)
+        if self._distant_only(src):
+            from pyrad.render.shadow_cache_numba import blocked_distant
+            self._fill(src)
+            out = np.empty(len(src), bool)
+            blocked_distant(src, np.ascontiguousarray(origin, np.float64),
+                            np.ascontiguousarray(direction, np.float64), self.d_ax, self.d_o,
+                            self.d_e, self._sloc, float(2 * SHADCACHE), self.offset, self.obs,
+                            *self.tests._kernel(), out)
+            return out
         cell = self.cells(src, origin, direction)
         obs = np.where(cell >= 0, self.obs[np.maximum(cell, 0)], -1)
         return self.tests.blocked(obs, self.source_surface[src],
                                   self.mode[src] != DISTANT_CACHE, origin, direction)
+
+    def _distant_only(self, src) -> bool:
+        if self._all_distant is None:
+            self._all_distant = bool((self.mode[self.usable] == DISTANT_CACHE).all())
+        return self._all_distant or bool((self.mode[src] == DISTANT_CACHE).all())
 
     def learn(self, src, origin, direction, surface) -> None:
         """srcblocker for these misses, in order: record each ray's first-hit surface where
@@ -349,6 +365,14 @@ class ShadowCache:
         if not keep.any():
             return
         idx = np.flatnonzero(keep)
+        if self._distant_only(src[idx]):
+            from pyrad.render.shadow_cache_numba import record_distant
+            self._fill(src[idx])
+            record_distant(np.ascontiguousarray(src[idx], np.int64),
+                           np.ascontiguousarray(origin[idx], np.float64), self.d_ax, self.d_o,
+                           self.d_e, self._sloc, float(2 * SHADCACHE), self.offset,
+                           np.ascontiguousarray(surface[idx], np.int64), self.obs)
+            return
         cell = self.cells(src[idx], origin[idx], direction[idx])
         self._record(self.obs, cell, surface[idx])
 

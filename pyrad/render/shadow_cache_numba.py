@@ -127,3 +127,51 @@ def distant_cells(src, origin, d_ax, d_o, d_e, sloc, s2, out):
             out[i] = np.int64(ondx)
         else:
             out[i] = -1
+
+
+@njit(**JIT)
+def _distant_cell(k, o0, o1, o2, d_ax, d_o, d_e, sloc, s2):
+    """distant_cells for one ray of source k (-1: none)."""
+    ax = d_ax[k]
+    ax1 = (ax + 1) % 3
+    ax2 = (ax + 2) % 3
+    org = (o0, o1, o2)
+    t = (d_o[k, ax] - org[ax]) / sloc[k, ax]
+    x1 = s2 * d_e[k, 0] * (org[ax1] + t * sloc[k, ax1] - d_o[k, ax1])
+    x2 = s2 * d_e[k, 1] * (org[ax2] + t * sloc[k, ax2] - d_o[k, ax2])
+    ondx = s2 * np.trunc(x1) + np.trunc(x2)
+    if t > FTINY and ondx >= 0 and ondx < s2 * s2:
+        return np.int64(ondx)
+    return -1
+
+
+@njit(**JIT)
+def blocked_distant(src, origins, dirs, d_ax, d_o, d_e, sloc, s2, offset, obs,
+                    family, qrow, qdata, tri_start, tri_count, tri_v, tri_n, out):
+    """srcblocked for rays of distant sources, in one pass: each ray's cell, its cached
+    blocker (obs, -1: none) and the ray's test against it."""
+    for i in range(len(src)):
+        out[i] = False
+        k = src[i]
+        o0, o1, o2 = origins[i, 0], origins[i, 1], origins[i, 2]
+        cell = _distant_cell(k, o0, o1, o2, d_ax, d_o, d_e, sloc, s2)
+        if cell < 0:
+            continue
+        s = obs[offset[k] + cell]
+        if s < 0:
+            continue
+        t = _one_t(s, family, qrow, qdata, tri_start, tri_count, tri_v, tri_n,
+                   o0, o1, o2, dirs[i, 0], dirs[i, 1], dirs[i, 2], np.inf)
+        out[i] = math.isfinite(t)
+
+
+@njit(**JIT)
+def record_distant(src, origins, d_ax, d_o, d_e, sloc, s2, offset, surface, obs):
+    """srcblocker for misses of distant sources, in order: each ray's first-hit surface goes
+    to its cell (the last of a cell wins)."""
+    for i in range(len(src)):
+        k = src[i]
+        cell = _distant_cell(k, origins[i, 0], origins[i, 1], origins[i, 2], d_ax, d_o, d_e,
+                             sloc, s2)
+        if cell >= 0:
+            obs[offset[k] + cell] = surface[i]
