@@ -379,12 +379,17 @@ class SourceSet:
         if cache is not None:
             # where each sample stands in its point's list (Radiance's srccnt), and whether
             # it is the first or last of its source there: which misses may teach the cache
-            new_row = np.r_[True, row[1:] != row[:-1]]
-            first = new_row | np.r_[True, src[1:] != src[:-1]]
-            last = np.r_[first[1:], True]
-            place = np.arange(len(row)) - np.maximum.accumulate(
-                np.where(new_row, np.arange(len(row)), 0))
-            where = np.stack([first, last, place])
+            m = len(row)
+            index = np.arange(m)
+            first = np.ones(m, bool)
+            np.not_equal(row[1:], row[:-1], out=first[1:])
+            place = index - np.maximum.accumulate(np.where(first, index, 0))
+            first[1:] |= src[1:] != src[:-1]
+            where = np.empty((3, m), np.int64)
+            where[0] = first
+            where[1, :-1] = first[1:]
+            where[1, -1] = True
+            where[2] = place
             keep = self._not_blocked(shading, row, src, direction, samples.parts)
             if keep is not None:
                 row, src, direction, omega = row[keep], src[keep], direction[keep], omega[keep]
