@@ -92,7 +92,7 @@ def blocked_rays(obs, source_surface, local, family, qrow, qdata, tri_start, tri
             out[i] = True
 
 
-@njit(**JIT)
+@njit(inline="always", **JIT)
 def _one_t(s, family, qrow, qdata, tri_start, tri_count, tri_v, tri_n,
            o0, o1, o2, d0, d1, d2, tmax):
     f = family[s]
@@ -129,16 +129,19 @@ def distant_cells(src, origin, d_ax, d_o, d_e, sloc, s2, out):
             out[i] = -1
 
 
-@njit(**JIT)
+@njit(inline="always", **JIT)
 def _distant_cell(k, o0, o1, o2, d_ax, d_o, d_e, sloc, s2):
     """distant_cells for one ray of source k (-1: none)."""
     ax = d_ax[k]
-    ax1 = (ax + 1) % 3
-    ax2 = (ax + 2) % 3
-    org = (o0, o1, o2)
-    t = (d_o[k, ax] - org[ax]) / sloc[k, ax]
-    x1 = s2 * d_e[k, 0] * (org[ax1] + t * sloc[k, ax1] - d_o[k, ax1])
-    x2 = s2 * d_e[k, 1] * (org[ax2] + t * sloc[k, ax2] - d_o[k, ax2])
+    if ax == 0:
+        oa, ob, oc, ax1, ax2 = o0, o1, o2, 1, 2
+    elif ax == 1:
+        oa, ob, oc, ax1, ax2 = o1, o2, o0, 2, 0
+    else:
+        oa, ob, oc, ax1, ax2 = o2, o0, o1, 0, 1
+    t = (d_o[k, ax] - oa) / sloc[k, ax]
+    x1 = s2 * d_e[k, 0] * (ob + t * sloc[k, ax1] - d_o[k, ax1])
+    x2 = s2 * d_e[k, 1] * (oc + t * sloc[k, ax2] - d_o[k, ax2])
     ondx = s2 * np.trunc(x1) + np.trunc(x2)
     if t > FTINY and ondx >= 0 and ondx < s2 * s2:
         return np.int64(ondx)

@@ -432,6 +432,9 @@ class SourceSet:
         if cache is None:
             return None
         check = (parts == 1) & cache.usable[src]
+        if check.all():             # a sky of distant sources: every sample
+            blocked = cache.blocked(src, np.take(shading.point, row, axis=0), direction)
+            return ~blocked if blocked.any() else None
         if not check.any():
             return None
         idx = np.flatnonzero(check)
