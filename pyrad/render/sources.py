@@ -23,9 +23,10 @@ certainly tested, e.g. -dt 0 or few samples) they are queued and run with the re
 list; otherwise they are evaluated synchronously with ``ctx.evaluate``.
 
 Differences from Radiance, all in what it does per ray and pyrad per batch: source hit
-statistics (nhits/ntests) are updated per batch of shadow tests, not per ray; Radiance's shadow
-(obstructor) cache, an optimization that can skip sampling a source behind a recently found
-blocker, is not used. -dr and -dp are accepted: Radiance uses them only for virtual sources
+statistics (nhits/ntests) are updated per batch of shadow tests, not per ray, and so is
+Radiance's shadow (obstructor) cache (pyrad.render.shadow_cache), which drops samples of a
+source behind the blocker it last found in that direction; it is not made at all where it
+cannot change a value (SourceSet._shadow_cache_can_matter). -dr and -dp are accepted: Radiance uses them only for virtual sources
 (mirror, prism1, prism2 relays and their pretest); they take effect once pyrad has those
 materials.
 """
@@ -43,8 +44,8 @@ from pyrad.errors import SceneError
 from pyrad.render import source_shapes as shapes
 from pyrad.render.interaction import Shading
 from pyrad.render.rays import SHADOW, RayBatch, intensity as largest, take_rows
-from pyrad.render.source_samples import SourceTable, sample_sources
-from pyrad.render.source_shapes import FLAT, PROX, SKIP, SPOT
+from pyrad.render.source_samples import MAXSPART, SourceTable, sample_sources
+from pyrad.render.source_shapes import CYLINDER, FLAT, PROX, SKIP, SPOT
 from pyrad.scene.chains import find_material
 from pyrad.scene.types import TYPES
 
@@ -94,6 +95,7 @@ class SourceSet:
         self._weak = None                # illum or glow, per source (weak())
         self._distant_kind = None        # distant or not, per source (_is_distant())
         self._stopping = None            # per modifier: stops shadow rays (1), not (0)
+        self._shadow_cache = False       # made when first needed (shadow_cache)
         self.reset_statistics()
         # aiming credit (Radiance's sa.success): the second failure is reported (fourth for
         # cylinders)
@@ -371,14 +373,37 @@ class SourceSet:
                                  params.direct_jitter, self.ctx.rng)
         if not len(samples):
             return
-        samples.row = samples.row + start
-        coef = np.asarray(brdf(samples.row, samples.direction, samples.omega), np.float64)
+        row = samples.row + start
+        src, direction, omega = samples.source, samples.direction, samples.omega
+        cache = self.shadow_cache
+        if cache is not None:
+            # where each sample stands in its point's list (Radiance's srccnt), and whether
+            # it is the first or last of its source there: which misses may teach the cache
+            m = len(row)
+            index = np.arange(m)
+            first = np.ones(m, bool)
+            np.not_equal(row[1:], row[:-1], out=first[1:])
+            place = index - np.maximum.accumulate(np.where(first, index, 0))
+            first[1:] |= src[1:] != src[:-1]
+            where = np.empty((3, m), np.int64)
+            where[0] = first
+            where[1, :-1] = first[1:]
+            where[1, -1] = True
+            where[2] = place
+            keep = self._not_blocked(shading, row, src, direction, samples.parts)
+            if keep is not None:
+                row, src, direction, omega = row[keep], src[keep], direction[keep], omega[keep]
+                where = where[:, keep]
+                if not len(row):
+                    return
+        coef = np.asarray(brdf(row, direction, omega), np.float64)
         useful = largest(coef) > 0.0
         if not useful.any():
             return
-        row, src, direction = samples.row, samples.source, samples.direction
         if not useful.all():
             row, src, direction, coef = row[useful], src[useful], direction[useful], coef[useful]
+            if cache is not None:
+                where = where[:, useful]
         batch = self._shadow_rays(shading, row, src, direction, coef)
         potential = self._potential(batch, src) * coef
         worth = bright(potential) > 0.0
@@ -387,7 +412,83 @@ class SourceSet:
         if not worth.all():
             row, src, coef, potential = row[worth], src[worth], coef[worth], potential[worth]
             batch = batch.subset(worth)
-        self._test_shadows(shading, known, row, src, coef, potential, batch, synchronous, found)
+            if cache is not None:
+                where = where[:, worth]
+        lone = None
+        if cache is not None:
+            # Radiance's test: the sample is first of its source in the point's list and
+            # last of it, or at or past the count of samples with any brightness (ncnts)
+            # less one; only those of sources with a cache may teach it
+            first, last, place = where[0] != 0, where[1] != 0, where[2]
+            ncnts = np.bincount(row, minlength=len(shading))
+            lone = first & (last | (place >= ncnts[row] - 1)) & cache.usable[src]
+        self._test_shadows(shading, known, row, src, coef, potential, batch, synchronous,
+                           found, lone)
+
+    def _not_blocked(self, shading, row, src, direction, parts):
+        """The samples the shadow cache does not drop (None: all of them): those of sources
+        in one part here whose ray meets their cell's cached blocker are dropped."""
+        cache = self.shadow_cache
+        if cache is None:
+            return None
+        check = (parts == 1) & cache.usable[src]
+        if check.all():             # a sky of distant sources: every sample
+            blocked = cache.blocked(src, np.take(shading.point, row, axis=0), direction)
+            return ~blocked if blocked.any() else None
+        if not check.any():
+            return None
+        idx = np.flatnonzero(check)
+        blocked = cache.blocked(src[idx], np.take(shading.point, row[idx], axis=0),
+                                direction[idx])
+        if not blocked.any():
+            return None
+        keep = np.ones(len(row), bool)
+        keep[idx[blocked]] = False
+        return keep
+
+    @property
+    def shadow_cache(self):
+        """The sources' shadow cache (pyrad.render.shadow_cache; None if no source can have
+        one), made when first needed."""
+        if self._shadow_cache is False:
+            self._shadow_cache = None
+            if self._shadow_cache_can_matter():
+                from pyrad.render.shadow_cache import ShadowCache
+                cache = ShadowCache(self.ctx, self.sources, self.table)
+                self._shadow_cache = cache if cache.active else None
+        return self._shadow_cache
+
+    def _shadow_cache_can_matter(self) -> bool:
+        """Whether the shadow cache can change any value of this scene and these options.
+
+        In Radiance's direct() the cache only drops samples that a shadow test would find
+        blocked. A dropped sample adds nothing to the point; a tested miss adds nothing
+        either, but it counts in its source's ntests and in the point's ncnts, and so in
+        the hit rates that estimate untested samples. Untested samples exist only where
+        the test loop breaks: at a sample of rank sn >= MINSHADCNT whose window of the
+        potential left (cntord[sn].brt, less cntord[sn+nshadcheck].brt) is below
+        ourthresh * bright(r->rcol), ourthresh = shadthresh / r->rweight. The window is
+        a sum of positive potentials, so nothing is ever left untested when
+          - -dt is 0 (ourthresh * bright(rcol) is then 0, never above a window; a negative
+            -dt is not enough, with a negative value found so far), or
+          - no point can have more than MINSHADCNT samples: sources and virtual sources
+            not skipped, counting MAXSPART for those partit() may split (flat ones and
+            cylinders, with -ds above FTINY; distant sources and spheres are nopart(),
+            always one part).
+        Every sample of every point is then tested, a dropped sample and a tested miss
+        give the same value, and no estimate ever reads the statistics: the cache is not
+        made at all (no pre-fill, no checks, no learning, no early tracing)."""
+        params = self.ctx.params
+        if params.direct_threshold == 0.0:
+            return False
+        table = self.table
+        sampled = np.asarray(table.sampled, bool)
+        if params.direct_sampling > FTINY:
+            divisible = (table.flags & (FLAT | CYLINDER)) != 0
+            parts = np.where(divisible, MAXSPART, 1)
+        else:
+            parts = np.ones(len(sampled), np.int64)
+        return int(parts[sampled].sum()) > MIN_SHADOW_TESTS
 
     def _shadow_rays(self, shading, row, src, direction, coef) -> RayBatch:
         """Shadow rays (Radiance's rayorigin(SHADOW)): from the hit toward each sample."""
@@ -447,16 +548,25 @@ class SourceSet:
         source at a 50% hit probability (newsource)."""
         self.tests = np.full(len(self.sources), 2.0)
         self.hits = np.full(len(self.sources), 1.0)
+        if self._shadow_cache:
+            self._shadow_cache.reset()      # the blockers learned go too; pre-filled ones stay
 
     @contextlib.contextmanager
     def fresh_statistics(self):
-        """reset_statistics() for a while: the statistics are put back afterwards."""
+        """reset_statistics() for a while: the statistics (and shadow cache) are put back
+        afterwards."""
         saved = self.tests, self.hits
-        self.reset_statistics()
+        cache = self.shadow_cache
+        if cache is not None:
+            cache.put_aside()
+        self.tests = np.full(len(self.sources), 2.0)
+        self.hits = np.full(len(self.sources), 1.0)
         try:
             yield
         finally:
             self.tests, self.hits = saved
+            if cache is not None:
+                cache.take_back()
 
     def _all_distant(self, src: np.ndarray) -> bool:
         return bool(self._is_distant(src).all())
@@ -490,44 +600,73 @@ class SourceSet:
     # ----- the shadow testing strategy (-dt, -dc) --------------------------------------------
 
     def _test_shadows(self, shading, known, row, src, coef, potential, batch, synchronous,
-                      found) -> None:
+                      found, lone) -> None:
         params = self.ctx.params
+        lessons = _Lessons()
         if not synchronous and _at_most_per_row(row, len(shading), MIN_SHADOW_TESTS):
-            self.ctx.queue(batch)   # the first two samples of a point are always tested
+            self._queue(batch, row, lone, lessons)  # a point's first two are always tested
+            self._learn(lessons)
             return
         order = np.lexsort((-bright(potential), row))
-        row, src, coef, potential = row[order], src[order], coef[order], potential[order]
-        plan = _TestPlan(row, bright(potential), params.direct_certainty,
+        plan = _TestPlan(row[order], bright(potential[order]), params.direct_certainty,
                          params.direct_threshold / shading.rays.weight,
                          np.zeros(len(shading)) if known is None else bright(known))
         certain = plan.all_certainly_tested()
         if certain.all() and not synchronous:
-            self.ctx.queue(batch)   # nothing to decide: run them with the rest of the work list
+            self._queue(batch, row, lone, lessons)  # nothing to decide: run with the rest
+            self._learn(lessons)
             return
+        row, src, coef, potential = row[order], src[order], coef[order], potential[order]
+        if lone is not None:
+            lone = lone[order]
         batch = batch.subset(order)
         if certain.any():
+            idx = np.flatnonzero(certain)
             if synchronous:
-                idx = np.flatnonzero(certain)
-                value, _ = self._shadow_values(batch.subset(idx), src[idx], coef[idx],
-                                               potential[idx])
+                value, _, first_hit = self._shadow_values(batch.subset(idx), src[idx],
+                                                          coef[idx], potential[idx])
                 np.add.at(found, row[idx], value)
+                if lone is not None:
+                    learner = lone[idx] & (bright(value) <= FTINY)
+                    lessons.add(row, batch, idx[learner], first_hit[learner])
             else:
-                self.ctx.queue(batch.subset(certain))
+                self._queue(batch.subset(idx), row[idx],
+                            None if lone is None else lone[idx], lessons)
         if not certain.all():
-            found += self._run_tests(plan, ~certain, src, coef, potential, batch)
+            found += self._run_tests(plan, ~certain, src, coef, potential, batch, lone,
+                                     lessons)
+        self._learn(lessons)
+
+    def _queue(self, batch, row, lone, lessons) -> None:
+        """Queue shadow rays for the work list. Where the shadow cache may learn from them
+        they are traced here (the work list shades them without tracing them again) and
+        those that meet a surface first that it can cache are lessons: such a surface gives
+        a shadow ray nothing (an opaque material, or another source's light)."""
+        if lone is None or not lone.any():
+            self.ctx.queue(batch)
+            return
+        hits = self.ctx.tracer.nearest(batch.origin, batch.direction, batch.tmax)
+        self.ctx.queue_traced(batch, hits)
+        lessons.add(row, batch, np.flatnonzero(lone), np.asarray(hits.surface, np.int64)[lone])
+
+    def _learn(self, lessons: "_Lessons") -> None:
+        if lessons.parts and self.shadow_cache is not None:
+            self.shadow_cache.learn(*lessons.gathered())
 
     def _shadow_values(self, batch, src, coef, potential):
         """Trace shadow rays now (through glass, illum...): (their values times coefficients,
-        each source's hit ratio right after each test). Keeps the sources' hit statistics,
-        updated in the order of the tests as Radiance does one test after another."""
-        value = self._trace_shadows(batch, coef, potential)
-        return value, self._record_tests(src, bright(value) > FTINY)
+        each source's hit ratio right after each test, the surface each ray met first).
+        Keeps the sources' hit statistics, updated in the order of the tests as Radiance does
+        one test after another."""
+        value, first_hit = self._trace_shadows(batch, coef, potential)
+        return value, self._record_tests(src, bright(value) > FTINY), first_hit
 
     def _trace_shadows(self, batch, coef, potential):
         """The shadow rays' values times their coefficients, traced now; zero where a ray
-        brings nothing (a hit is a value above FTINY). A shadow ray's value depends on
-        nothing but the ray (no random draw: spawn never rolls for shadow rays), so rays may
-        be traced before their test is decided and the value kept.
+        brings nothing (a hit is a value above FTINY); and the surface each ray met first
+        (-1: none). A shadow ray's value depends on nothing but the ray (no random draw:
+        spawn never rolls for shadow rays), so rays may be traced before their test is
+        decided and the value kept.
 
         Most rays need no shading: one that meets nothing on its way to a distant source
         brings its potential (srcvalue shaded that very ray's arrival), one that meets a
@@ -545,7 +684,8 @@ class SourceSet:
         if rest.any():
             idx = np.flatnonzero(rest)
             value[idx] = ctx.evaluate_traced(batch.subset(idx), _hit_rows(hits, idx)) * coef[idx]
-        return np.where((bright(value) > FTINY)[:, None], value, 0.0)
+        return (np.where((bright(value) > FTINY)[:, None], value, 0.0),
+                np.asarray(hits.surface, np.int64))
 
     def _is_distant(self, source: np.ndarray) -> np.ndarray:
         """Whether each aimed source index (-1: none) is a distant source."""
@@ -589,9 +729,10 @@ class SourceSet:
         return ratio
 
     def _run_tests(self, plan: "_TestPlan", selected, src, coef, potential,
-                   batch) -> np.ndarray:
+                   batch, lone, lessons) -> np.ndarray:
         """Test shadows of the selected samples' rows in Radiance's order; returns the direct
-        value found for every shading row (tested hits plus estimated untested samples)."""
+        value found for every shading row (tested hits plus estimated untested samples).
+        The tested misses of lone samples go to ``lessons`` for the shadow cache."""
         n_rows = len(plan.base)
         found = np.zeros((n_rows, 3))
         value = np.zeros((len(src), 3))
@@ -616,6 +757,10 @@ class SourceSet:
             np.add.at(hit_weight, plan.row[idx], ratio_after)
             np.add.at(hits_so_far, plan.row[idx[got]], bright(result[got]))
             active &= ~plan.stopped_rows(active, todo)
+        if lone is not None:
+            missed = np.flatnonzero(tested & ~hit & lone)
+            if len(missed):
+                lessons.add(plan.row, batch, missed, ahead.first_hit[missed])
         rows = plan.row
         ratio = self.hits / self.tests
         np.add.at(found, rows[tested & hit], value[tested & hit])
@@ -627,6 +772,26 @@ class SourceSet:
         prob = np.minimum(rate[rows[untested]] * ratio[src[untested]], 1.0)
         np.add.at(found, rows[untested], potential[untested] * prob[:, None])
         return found
+
+
+class _Lessons:
+    """Misses the shadow cache learns from, gathered over one call of the test strategy and
+    put in the order of their hit points. Within a point the order does not matter: its lone
+    samples are of different sources, whose cells are apart."""
+
+    def __init__(self):
+        self.parts = []
+
+    def add(self, row, batch: RayBatch, idx: np.ndarray, surface: np.ndarray) -> None:
+        """The samples ``idx`` of ``batch`` (their hit points ``row[idx]``)."""
+        if len(idx):
+            self.parts.append((row[idx], batch.source[idx].astype(np.int64),
+                               batch.origin[idx], batch.direction[idx], surface))
+
+    def gathered(self):
+        row, src, origin, direction, surface = (np.concatenate(a) for a in zip(*self.parts))
+        order = np.argsort(row, kind="stable")
+        return src[order], origin[order], direction[order], surface[order]
 
 
 class _TracedAhead:
@@ -644,6 +809,7 @@ class _TracedAhead:
                  potential: np.ndarray):
         self.sources, self.batch, self.coef, self.potential = sources, batch, coef, potential
         self.value = np.zeros((len(batch), 3))
+        self.first_hit = np.full(len(batch), -1, np.int64)
         self.traced = np.zeros(len(batch), bool)
         self.rounds = 0
 
@@ -655,7 +821,7 @@ class _TracedAhead:
             self.rounds += 1
             if self.rounds > SPECULATE_AFTER:
                 missing = np.union1d(missing, np.flatnonzero(later & ~self.traced))
-            self.value[missing] = self.sources._trace_shadows(
+            self.value[missing], self.first_hit[missing] = self.sources._trace_shadows(
                 self.batch.subset(missing), self.coef[missing], self.potential[missing])
             self.traced[missing] = True
         return self.value[idx]
