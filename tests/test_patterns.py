@@ -19,7 +19,7 @@ from pyrad.image import Header, write_picture
 from pyrad.render.interaction import Shading
 from pyrad.render.plugins import implementation, load_implementations
 from pyrad.patterns.calenv import FHUGE, FunctionFrame, ray_variables
-from pyrad.patterns.picture import PictureData, datavalue_step
+from pyrad.patterns.picture import PictureData
 from pyrad.render.integrator import RenderContext
 from pyrad.render.params import RenderParams
 from pyrad.render.rays import RayBatch
@@ -400,28 +400,9 @@ def test_ray_variables_on_a_distant_source():
     assert v["T"][0] == FHUGE and v["Nx"][0] == -1.0
 
 
-def lookup_numpy(data: PictureData, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """PictureData.lookup in numpy: the reference picture_kernels.lookup is tested against
-    (four neighbours gathered per value, all three branches of datavalue()'s step)."""
-    rows, columns = data.pixels.shape[:2]
-    iy, y = _grid_position(v, data.height, rows)
-    ix, x = _grid_position(u, data.width, columns)
-    p = data.pixels
-    below = datavalue_step(p[iy, ix], p[iy, ix + 1], ix, x)
-    above = datavalue_step(p[iy + 1, ix], p[iy + 1, ix + 1], ix, x)
-    return datavalue_step(below, above, iy, y)
-
-
-def _grid_position(coordinate: np.ndarray, extent: float, count: int):
-    """Cell index i (0..count-2, C's truncation then clamping) and position x in pixel units."""
-    x = coordinate / extent * (count - 1)
-    i = np.clip(np.trunc(x), 0, count - 2).astype(np.intp)
-    return i, x
-
-
 @pytest.mark.parametrize("lookup", [PictureData.lookup, PictureData.lookup_compiled,
-                                    PictureData.lookup_numpy, lookup_numpy],
-                         ids=["lookup", "lookup_compiled", "pyrad_lookup_numpy", "lookup_numpy"])
+                                    PictureData.lookup_numpy],
+                         ids=["lookup", "lookup_compiled", "lookup_numpy"])
 def test_picture_interpolation_rules(lookup):
     """data.c: pixel k of n at k/(n-1); linear inside and one spacing beyond; harmonic
     taper (2*y1 - y0)/(x - (i-1)) farther out."""
@@ -450,9 +431,9 @@ def test_picture_kernel_is_the_numpy_reference(rows, columns, aspect, seed):
     u = rng.uniform(-3.0, 3.0, 500) * data.width
     v = rng.uniform(-3.0, 3.0, 500) * data.height
     u[:4], v[:4] = [0.0, data.width, -1e30, 1e30], [data.height, 0.0, 1e30, -1e30]
-    expected = lookup_numpy(data, u, v)
-    np.testing.assert_array_equal(data.lookup_compiled(u, v), expected)
-    np.testing.assert_array_equal(data.lookup_numpy(u, v), expected)
+    # lookup_numpy is the kernel's pure-numpy reference (and is itself held to data.c's
+    # rules by test_picture_interpolation_rules)
+    np.testing.assert_array_equal(data.lookup_compiled(u, v), data.lookup_numpy(u, v))
 
 
 def test_picture_lookup_goes_compiled_once_it_pays(monkeypatch):
@@ -466,7 +447,7 @@ def test_picture_lookup_goes_compiled_once_it_pays(monkeypatch):
     u, v = rng.uniform(-1, 2, 300), rng.uniform(-1, 2, 300)
     calls = []
     monkeypatch.setattr(PictureData, "lookup_compiled",
-                        lambda self, a, b: calls.append("compiled") or lookup_numpy(self, a, b))
+                        lambda self, a, b: calls.append("compiled") or self.lookup_numpy(a, b))
     for name in picture_module._KERNEL_MODULES:
         monkeypatch.delitem(sys.modules, name, raising=False)
     monkeypatch.setattr(picture_module, "_numpy_effort", 0)
@@ -476,7 +457,7 @@ def test_picture_lookup_goes_compiled_once_it_pays(monkeypatch):
     second = data.lookup(u, v)                     # 1100: the kernel from now on
     assert calls == ["compiled"]
     np.testing.assert_array_equal(first, second)
-    np.testing.assert_array_equal(first, lookup_numpy(data, u, v))
+    np.testing.assert_array_equal(first, data.lookup_numpy(u, v))
 
 
 # ----- bad input ---------------------------------------------------------------------------------

@@ -75,8 +75,8 @@ class PictureData:
         return self.lookup_numpy(u, v)
 
     def lookup_compiled(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """lookup() by the numba kernel (its numpy reference is lookup_numpy in
-        tests/test_patterns.py)."""
+        """lookup() by the numba kernel (lookup_numpy is its reference, tests/test_patterns.py
+        holds the two equal)."""
         from pyrad.patterns import picture_kernels
         return picture_kernels.lookup(self.pixels, float(self.height), float(self.width),
                                       np.ascontiguousarray(u, np.float64),

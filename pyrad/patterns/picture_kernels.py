@@ -2,7 +2,7 @@
 
 Profiled on the tutorial's image-based lighting (-ab 1), looking up the probe for every
 ambient sample that leaves the scene was the largest single stage of shading: the numpy
-version (lookup_numpy in tests/test_patterns.py, the reference) gathers four neighbours per
+version (PictureData.lookup_numpy, the reference) gathers four neighbours per
 row and evaluates all three branches of datavalue()'s step for each. This kernel takes one
 branch per value with the same arithmetic, so both give identical numbers; the test checks it.
 
