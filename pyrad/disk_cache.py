@@ -10,6 +10,12 @@ of its inputs and of the sources of the code that made it, so a changed input or
 pyrad simply computes it anew. A cache that cannot be read or written is ignored (the value is
 computed, as without it); only values computed without error are kept.
 
+An entry is untrusted input: anyone who can write the directory could have written it. So it
+is read by an unpickler that builds only the types ``allowed`` names (no other class or
+function is ever looked up, so reading cannot run code), and ``accept`` checks the value's
+whole structure before it is used (a parsed .cal file reaches the .cal compiler's generated
+source; pyrad.cal.parser.valid_definitions).
+
 Where: $PYRAD_CACHE_DIR, else $XDG_CACHE_HOME/pyrad, else ~/.cache/pyrad; PYRAD_CACHE_DIR=""
 turns it off.
 """
@@ -17,6 +23,7 @@ turns it off.
 from __future__ import annotations
 
 import hashlib
+import io
 import os
 import pickle
 from functools import lru_cache
@@ -56,18 +63,41 @@ def _entry(kind: str, sources: tuple[str, ...], parts: Iterable[bytes]) -> Path 
     return root / kind / f"{digest.hexdigest()}.pickle"
 
 
+class _AllowedUnpickler(pickle.Unpickler):
+    """Builds only the (module, name) pairs it is given; anything else is refused."""
+
+    def __init__(self, data: bytes, allowed: frozenset):
+        super().__init__(io.BytesIO(data))
+        self._allowed = allowed
+
+    def find_class(self, module, name):
+        if (module, name) not in self._allowed:
+            raise pickle.UnpicklingError(f"{module}.{name} is not allowed in pyrad's cache")
+        return super().find_class(module, name)
+
+
+# what numpy arrays pickle as (numpy 1 and 2 module names)
+NUMPY_ARRAYS = frozenset({("numpy.core.multiarray", "_reconstruct"),
+                          ("numpy._core.multiarray", "_reconstruct"),
+                          ("numpy.core.numeric", "_frombuffer"),
+                          ("numpy._core.numeric", "_frombuffer"),
+                          ("numpy", "ndarray"), ("numpy", "dtype")})
+
+
 def cached(kind: str, sources: tuple[str, ...], parts: Iterable[bytes],
-           compute: Callable[[], object], accept: Callable[[object], bool]) -> object:
+           compute: Callable[[], object], accept: Callable[[object], bool],
+           allowed: frozenset = frozenset()) -> object:
     """``compute()``, or the value it gave the last time for the same ``parts`` (bytes) and
-    the same code (``sources``: files under pyrad/), read from disk when ``accept`` takes it.
-    ``kind`` is the entry's folder."""
+    the same code (``sources``: files under pyrad/), read from disk when it holds only the
+    classes ``allowed`` names ((module, name) pairs; plain containers, numbers and strings
+    need none) and ``accept`` takes it. ``kind`` is the entry's folder."""
     try:
         path = _entry(kind, sources, parts)
     except OSError:
         path = None
     if path is not None:
         try:
-            value = pickle.loads(path.read_bytes())
+            value = _AllowedUnpickler(path.read_bytes(), allowed).load()
             if accept(value):
                 return value
         except Exception:         # absent, unreadable or from an incompatible pyrad

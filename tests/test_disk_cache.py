@@ -97,3 +97,38 @@ def test_quadric_tree_read_back_is_the_built_one(cache, monkeypatch):
     for name in ("node_lo", "node_hi", "node_left", "node_right", "node_first",
                  "node_count", "order", "node_lo64", "node_hi64", "depth"):
         assert np.array_equal(getattr(fresh, name), getattr(again, name)), name
+
+
+def test_a_cache_entry_is_untrusted_input(tmp_path, monkeypatch):
+    """A parse read back must be parse_text's shapes only: an entry holding another class
+    (which could run code when read) or an operator that is not one of + - * / ^ (which the
+    compiler writes into generated source) is ignored and the text parsed again."""
+    import dataclasses
+    import os
+    import pickle
+    from pyrad.cal import context
+    from pyrad.cal.parser import Bin, Num
+    monkeypatch.setenv(disk_cache.CACHE_VARIABLE, str(tmp_path))
+    text = "a(x) = x^2 + 1.5*$1; b = select(1, 2, -3) / a(2);\n"
+    context._parse_file_cached.cache_clear()
+    fresh = context._parse_file_cached(text, "t.cal")
+    entry = next((tmp_path / "cal").iterdir())
+    context._parse_file_cached.cache_clear()
+    monkeypatch.setattr(context, "_parse_cached", lambda *a: pytest.fail("parsed again"))
+    assert context._parse_file_cached(text, "t.cal") == fresh       # read from disk
+    monkeypatch.undo()
+    monkeypatch.setenv(disk_cache.CACHE_VARIABLE, str(tmp_path))
+    ran = tmp_path / "ran"
+
+    class Evil:
+        def __reduce__(self):
+            return (os.mkdir, (str(ran),))
+
+    code = dataclasses.replace(fresh[0], body=Bin("+ __import__('os').getpid() +",
+                                                  Num(1.0), Num(2.0)))
+    for tampered in (pickle.dumps(Evil()), pickle.dumps((code, *fresh[1:]))):
+        entry.write_bytes(tampered)
+        context._parse_file_cached.cache_clear()
+        assert context._parse_file_cached(text, "t.cal") == fresh
+    assert not ran.exists()
+    context._parse_file_cached.cache_clear()

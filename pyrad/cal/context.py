@@ -21,7 +21,7 @@ import numpy as np
 
 from pyrad.cal import library
 from pyrad.cal.compiler import GENERATED_FILENAME, RAY_VARIABLES, EvalEnv, Linker
-from pyrad.cal.parser import Definition, parse_text
+from pyrad.cal.parser import PARSE_CLASSES, Definition, parse_text, valid_definitions
 from pyrad.disk_cache import cached
 from pyrad.errors import SceneError
 from pyrad.searchpath import find_file
@@ -62,7 +62,7 @@ def _parse_file_cached(text: str, filename: str) -> tuple[Definition, ...]:
     pyrad.disk_cache); other texts given inline are parsed again by every process."""
     key = [s.encode("utf-8", "surrogatepass") for s in (filename, text)]
     return cached("cal", PARSER_SOURCES, key, lambda: _parse_cached(text, filename),
-                  lambda value: isinstance(value, tuple))
+                  valid_definitions, PARSE_CLASSES)
 
 
 def _flatten_inputs(variables: Mapping, args: Sequence, extra: Sequence = ()):

@@ -95,6 +95,47 @@ class Definition:
         return self.params is not None
 
 
+OPERATORS = frozenset("+-*/^")
+# the classes a parse is made of, as pyrad.disk_cache's unpickler may build them
+PARSE_CLASSES = frozenset([(__name__, cls) for cls in
+                           ("Num", "Var", "Chan", "Call", "Bin", "Neg", "Definition")]
+                          + [("builtins", "set")])
+
+
+def valid_definitions(value) -> bool:
+    """Whether a parse read back from pyrad's disk cache has exactly parse_text's shapes: its
+    operators and numbers reach the compiler's generated source, so an entry someone else
+    wrote must hold nothing else (names are only looked up, never written into it)."""
+    if not isinstance(value, tuple):
+        return False
+    for d in value:
+        if not (type(d) is Definition and type(d.name) is str and type(d.file) is str
+                and type(d.line) is int and type(d.constant) is bool
+                and type(d.uses) is dict and _valid_params(d.params)
+                and all(_valid_node(node) for node in iter_nodes(d.body))):
+            return False
+    return True
+
+
+def _valid_params(params) -> bool:
+    return params is None or (type(params) is tuple and all(type(p) is str for p in params))
+
+
+def _valid_node(node) -> bool:
+    kind = type(node)
+    if kind is Num:
+        return type(node.value) is float
+    if kind is Var:
+        return type(node.name) is str and type(node.line) is int
+    if kind is Chan:
+        return type(node.number) is int and type(node.line) is int
+    if kind is Call:
+        return type(node.name) is str and type(node.args) is tuple and type(node.line) is int
+    if kind is Bin:
+        return type(node.op) is str and node.op in OPERATORS
+    return kind is Neg
+
+
 # Comments --------------------------------------------------------------------------------------
 
 

@@ -74,11 +74,12 @@ class QuadricIndex:
         if len(lo) < CACHE_MIN_QUADRICS:
             *tree, self.depth = _sah_build(lo, hi)
         else:       # the same boxes give the same tree: built once, kept on disk
-            from pyrad.disk_cache import cached
+            from pyrad.disk_cache import NUMPY_ARRAYS, cached
             *tree, self.depth = cached(
                 "quadric_bvh", ("geometry/quadric_bvh.py",),
                 (np.ascontiguousarray(lo).tobytes(), np.ascontiguousarray(hi).tobytes()),
-                lambda: _sah_build(lo, hi), lambda value: isinstance(value, tuple))
+                lambda: _sah_build(lo, hi), lambda value: _valid_tree(value, len(lo)),
+                NUMPY_ARRAYS)
         self._store(*tree)
 
     def _store(self, node_lo, node_hi, left, right, first, count, order) -> None:
@@ -258,6 +259,28 @@ def _morton_build(lo: np.ndarray, hi: np.ndarray):
         ends = np.stack([mids, ends[split]], axis=1).reshape(-1)
     return (np.concatenate(node_lo), np.concatenate(node_hi), np.concatenate(left),
             np.concatenate(right), np.concatenate(first), np.concatenate(count), order, depth)
+
+
+def _valid_tree(value, quadrics: int) -> bool:
+    """Whether a tree read from pyrad's disk cache has _sah_build's shape: six node arrays of
+    one length, nodes' children and ranges inside the tree, an order of every quadric, and a
+    depth (an entry is untrusted input)."""
+    if not (isinstance(value, tuple) and len(value) == 8 and isinstance(value[7], int)):
+        return False
+    node_lo, node_hi, left, right, first, count, order = value[:7]
+    arrays = (node_lo, node_hi, left, right, first, count, order)
+    if not all(isinstance(a, np.ndarray) and a.dtype.kind in "fiu" for a in arrays):
+        return False
+    nodes = len(left)
+    if not (node_lo.shape == node_hi.shape == (nodes, 3) and
+            right.shape == first.shape == count.shape == (nodes,) and
+            order.shape == (quadrics,)):
+        return False
+    children = np.concatenate([left, right])
+    return bool((children >= -1).all() and (children < nodes).all() and
+                (first >= 0).all() and (count >= 0).all() and
+                (first + count <= quadrics).all() and
+                np.array_equal(np.sort(order), np.arange(quadrics)))
 
 
 def _sah_build(lo: np.ndarray, hi: np.ndarray):
